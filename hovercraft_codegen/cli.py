@@ -1,0 +1,61 @@
+"""Command line: `hovercraft-codegen verify|generate|simulate|tune`.
+
+Exit codes: 0 all conditions hold, 1 a condition fails, 2 unusable input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+
+from .design import DesignError, load_design
+
+__all__ = ["main"]
+
+DEFAULT_DESIGN = "design/hovercraft.toml"
+
+
+class UsageError(Exception):
+    """Bad command-line input (exit 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse exits 2 as well; keep one line
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _verify(args: argparse.Namespace) -> int:
+    from .verify import render_table, verify
+
+    report = verify(load_design(args.design), eps=args.eps)
+    print(json.dumps(report, indent=2, ensure_ascii=False) if args.json else render_table(report))
+    return 0 if report["passed"] else 1
+
+
+def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argparse.ArgumentParser:
+    parser = _Parser(prog="hovercraft-codegen", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    verify = sub.add_parser("verify", help="check the paper's claims and a design's conditions")
+    verify.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
+    verify.add_argument("--eps", type=float, help="Young's ε (default: the ε maximising min ϑ_i)")
+    verify.add_argument("--json", action="store_true", help="machine-readable report")
+    verify.set_defaults(run=commands["verify"])
+    return parser
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"verify": _verify}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser(COMMANDS).parse_args(argv)
+    try:
+        return args.run(args)
+    except (DesignError, UsageError) as error:
+        print(f"hovercraft-codegen: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,148 @@
+"""The verification report of a design: its conditions, and the paper's claims checked."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from . import paper
+from .backstepping import lyapunov_analysis
+from .certificate import NORMS, Conditions, conditions
+from .claims import paper_findings
+from .design import Design, DesignError, parse_design
+from .observer import LyapunovMatrix, lyapunov_matrix
+
+__all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
+
+AGREEMENT = 1e-9  # closed-form Q vs python-control, relative
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    value: str
+    passed: bool
+    meaning: str
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Everything Theorem 3 needs for one design."""
+
+    q_v: LyapunovMatrix
+    q_w: LyapunovMatrix
+    conditions: Conditions
+
+
+def parameter_values(design: Design, q_v: LyapunovMatrix, q_w: LyapunovMatrix) -> dict[str, float]:
+    c, o, d = design.controller, design.observer, design.disturbance_bounds
+    return dict(k1=c.k1, k2=c.k2, k3=c.k3, delta_1=c.delta[0], delta_2=c.delta[1],
+                sigma_v=o.sigma_v, sigma_omega=o.sigma_omega, zeta_v=o.zeta_v,
+                zeta_omega=o.zeta_omega, lambda_max_Qv=q_v.lambda_max,
+                lambda_max_Qomega=q_w.lambda_max, fbar_v=d.fv_dot, fbar_omega=d.fomega_dot)
+
+
+def certify(design: Design, eps: float | None = None) -> Certificate:
+    """Lyapunov matrices and Theorem 3's conditions for a design (at ε, or the best ε)."""
+    if eps is not None and not (math.isfinite(eps) and eps > 0):
+        raise DesignError(f"--eps = {eps!r}: must be a finite number > 0")
+    q_v = lyapunov_matrix("v", design.observer.zeta_v)
+    q_w = lyapunov_matrix("omega", design.observer.zeta_omega)
+    eigen = [0.5, q_v.lambda_min, q_v.lambda_max, q_w.lambda_min, q_w.lambda_max]
+    weights = (min(eigen), max(eigen))
+    return Certificate(q_v, q_w, conditions(parameter_values(design, q_v, q_w), weights, eps))
+
+
+def _observer_entry(q: LyapunovMatrix, zeta: float) -> dict:
+    return {"zeta": zeta, "hurwitz": q.hurwitz,
+            "spectral_abscissa": float(q.eigenvalues_C.real.max()),
+            "lambda_max_Q": q.lambda_max, "lambda_min_Q": q.lambda_min,
+            "Q_closed_form_vs_control": q.mismatch, "Q": q.closed_form.tolist()}
+
+
+def _checks(cert: Certificate, identity: bool, eps_given: bool) -> list[Check]:
+    c = cert.conditions
+    theta_ok = all(t > 0 for t in c.theta)
+    checks = [
+        Check("observer.v.hurwitz", f"max Re eig(C_v) = {cert.q_v.eigenvalues_C.real.max():.4g}",
+              cert.q_v.hurwitz, "the linear-velocity observer error converges (ḟ_v = 0)"),
+        Check("observer.omega.hurwitz",
+              f"max Re eig(C_ω) = {cert.q_w.eigenvalues_C.real.max():.4g}", cert.q_w.hurwitz,
+              "the yaw-rate observer error converges (ḟ_ω = 0)"),
+        Check("observer.v.Q", f"λmax {cert.q_v.lambda_max:.4g}, mismatch {cert.q_v.mismatch:.1e}",
+              cert.q_v.mismatch <= AGREEMENT, "closed-form Q_v(ζ_v) agrees with python-control"),
+        Check("observer.omega.Q",
+              f"λmax {cert.q_w.lambda_max:.4g}, mismatch {cert.q_w.mismatch:.1e}",
+              cert.q_w.mismatch <= AGREEMENT, "closed-form Q_ω(ζ_ω) agrees with python-control"),
+        Check("lyapunov_identity", "zero residual" if identity else "nonzero residual", identity,
+              "V̇3 = -W3 + z1ᵀRδ + Ω1 + Ω2 along the closed loop"),
+        Check("conditions.feasible",
+              f"ε ∈ ({c.eps_interval[0]:.4g}, {c.eps_interval[1]:.4g})" if c.feasible else
+              f"best min ϑ_i = {c.best_min_theta:.4g} at ε = {c.best_eps:.4g}", c.feasible,
+              "some ε > 0 makes every re-derived ϑ_i > 0 (Theorem 3 applies)"),
+    ]
+    if eps_given:
+        checks.append(Check("conditions.theta_at_eps", f"min ϑ_i = {min(c.theta):.4g} at ε = "
+                            f"{c.eps:.4g}", theta_ok, "every ϑ_i > 0 at the given ε"))
+    return checks
+
+
+def _conditions_entry(c: Conditions) -> dict:
+    entry = asdict(c)
+    entry["theta"] = list(c.theta)
+    entry["theta_names"] = [f"theta{i} ({n})" for i, n in enumerate(NORMS, 1)]
+    entry["eps_interval"] = None if c.eps_interval is None else list(c.eps_interval)
+    entry["v4_weights"] = list(c.v4_weights)
+    return entry
+
+
+def verify(design: Design, eps: float | None = None) -> dict:
+    """The complete verification report (JSON-ready)."""
+    cert = certify(design, eps)
+    lyap = lyapunov_analysis()
+    experiment = parse_design(paper.EXPERIMENT, "paper section 6")
+    experiment_cert = certify(experiment)
+    zetas = {"Q_v": experiment.observer.zeta_v, "Q_ω": experiment.observer.zeta_omega}
+    findings = paper_findings(zetas, experiment_cert.conditions)
+    checks = _checks(cert, lyap.identity, eps is not None)
+    return {
+        "design": {"source": design.source, "digest": design.digest},
+        "observer": {"v": _observer_entry(cert.q_v, design.observer.zeta_v),
+                     "omega": _observer_entry(cert.q_w, design.observer.zeta_omega)},
+        "lyapunov_identity": lyap.identity,
+        "lyapunov": {"V1_dot_form": lyap.V1_dot_form, "V2_dot_form": lyap.V2_dot_form,
+                     "V3_dot_form": lyap.V3_dot_form, "omega1": str(lyap.omega1),
+                     "omega2": str(lyap.omega2)},
+        "conditions": _conditions_entry(cert.conditions),
+        "checks": [asdict(c) for c in checks],
+        "findings": [f.as_dict() for f in findings],
+        "passed": all(c.passed for c in checks),
+    }
+
+
+def _table(rows: list[tuple[str, str, str, str]], widths: tuple[int, ...]) -> list[str]:
+    return ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows]
+
+
+def render_table(report: dict) -> str:
+    """A readable summary: design checks, then the paper's claims."""
+    c = report["conditions"]
+    lines = [f"design {report['design']['source']} (sha256 {report['design']['digest'][:12]})", ""]
+    rows = [("check", "value", "result", "meaning")]
+    rows += [(k["name"], k["value"], "pass" if k["passed"] else "FAIL", k["meaning"])
+             for k in report["checks"]]
+    lines += _table(rows, (26, 40, 6, 0))
+    thetas = ", ".join(f"{t:.4g}" for t in c["theta"])
+    lines += ["", f"Theorem 3 at ε = {c['eps']:.4g}: ϑ1..ϑ5 = [{thetas}], ϑ = {c['theta_constant']:.4g}"]
+    if c["feasible"]:
+        lines += [f"  ultimate bound on ‖z‖: {c['ultimate_bound']:.4g} at this ε "
+                  f"(best over ε: {c['best_ultimate_bound']:.4g}; the printed (ϑ/ϑ_min)^½ "
+                  f"would claim {c['paper_bound']:.4g})"]
+    else:
+        lines += ["  no certificate: Theorem 3 gives no bound for these gains"]
+    lines += ["", "the paper's claims:"]
+    for f in report["findings"]:
+        lines += [f"  [{'holds' if f['holds'] else 'DOES NOT HOLD'}] {f['claim']}",
+                  f"      {f['detail']}"]
+    verdict = "every condition of the design holds" if report["passed"] else "a condition FAILS"
+    return "\n".join(lines + ["", verdict])

@@ -1,0 +1,81 @@
+"""The paper's claims as reported, and `hovercraft-codegen verify`."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hovercraft_codegen import paper
+from hovercraft_codegen.claims import worst_case_gain
+from hovercraft_codegen.cli import main
+
+
+@pytest.fixture(scope="module")
+def report():
+    from hovercraft_codegen.design import load_design
+    from hovercraft_codegen.verify import verify
+    from tests.conftest import DESIGN_PATH
+
+    return verify(load_design(DESIGN_PATH))
+
+
+def finding(report, prefix):
+    (match,) = [f for f in report["findings"] if f["claim"].startswith(prefix)]
+    return match
+
+
+EXPECTED = {
+    "Theorem 1: observers": True, "Theorem 1: eig(A)": True, "Theorem 1: the eigenvalues": True,
+    "Remark 1": True, "Theorem 1 (proof)": False, "Theorem 1: ‖z_v‖": False,
+    "Theorem 2: observers": True, "Theorem 2: Re eig": True, "Theorem 2: C is Hurwitz": True,
+    "Theorem 2 (proof): V̇_c": True, "Theorem 2 (proof): z converges": False,
+    "Section 5": True, "Theorem 3 (proof): Ω1": True, "Theorem 3 (proof): Ω2": False,
+    "(14)": True, "Theorem 3: ϑ1": False, "Theorem 3: ϑ2": True, "Theorem 3: ϑ5": True,
+    "Theorem 3: ϑ =": True, "Theorem 3: ‖z‖": False, "Section 6": False,
+}
+
+
+@pytest.mark.parametrize("prefix, holds", EXPECTED.items())
+def test_findings(report, prefix, holds):
+    assert finding(report, prefix)["holds"] is holds
+
+
+def test_ramp_counterexample_to_theorem1_bound(report):
+    assert "sqrt(19)" in finding(report, "Theorem 1: ‖z_v‖")["detail"]
+
+
+def test_worst_case_gain_reaches_the_ramp_value():
+    C = np.array(paper.matrix_C(1.0, 1), dtype=float)
+    B = np.array([0.0, 0.0, -1.0])
+    ramp = np.linalg.norm(np.linalg.solve(C, -B))
+    assert worst_case_gain(C, B) >= ramp * (1 - 1e-3)
+
+
+def test_report_keys(report):
+    for key in ("hurwitz", "lambda_max_Q"):
+        assert key in report["observer"]["v"] and key in report["observer"]["omega"]
+    c = report["conditions"]
+    assert len(c["theta"]) == 5 and c["feasible"] is False and c["eps_interval"] is None
+    assert c["ultimate_bound"] is None and report["lyapunov_identity"] is True
+
+
+def test_cli_json_and_exit_code(capsys):
+    assert main(["verify", "--json"]) == 1  # the paper's gains fail Theorem 3
+    data = json.loads(capsys.readouterr().out)
+    assert data["passed"] is False and len(data["findings"]) >= 20
+
+
+def test_cli_table_and_eps(capsys):
+    assert main(["verify", "--eps", "0.01"]) == 1
+    out = capsys.readouterr().out
+    assert "conditions.theta_at_eps" in out and "DOES NOT HOLD" in out
+
+
+def test_cli_passes_a_certified_design(tmp_path, design_text, capsys):
+    text = (design_text.replace("k2 = 1.0", "k2 = 4.0").replace("k3 = 1.0", "k3 = 50.0")
+            .replace("zeta_v = 0.01", "zeta_v = 1.0").replace("zeta_omega = 0.002", "zeta_omega = 1.0"))
+    path = tmp_path / "ok.toml"
+    path.write_text(text)
+    assert main(["verify", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["conditions"]["feasible"] and data["conditions"]["ultimate_bound"] > 0
