@@ -34,6 +34,17 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if report["passed"] else 1
 
 
+def _generate(args: argparse.Namespace) -> int:
+    from .codegen import generate
+
+    result = generate(load_design(args.design), args.out)
+    radius = result.manifest["spectral_radius"]
+    print(f"wrote {len(result.files)} files to {result.directory} "
+          f"({result.manifest['discretisation']} observer; discrete spectral radius "
+          f"euler {radius['euler']:.6f}, exact {radius['exact']:.6f})")
+    return 0
+
+
 def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argparse.ArgumentParser:
     parser = _Parser(prog="hovercraft-codegen", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -42,10 +53,15 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     verify.add_argument("--eps", type=float, help="Young's ε (default: the ε maximising min ϑ_i)")
     verify.add_argument("--json", action="store_true", help="machine-readable report")
     verify.set_defaults(run=commands["verify"])
+    generate = sub.add_parser("generate", help="emit C and the Python binding for a design")
+    generate.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
+    generate.add_argument("--out", default="generated", help="output folder (default generated/)")
+    generate.set_defaults(run=commands["generate"])
     return parser
 
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"verify": _verify}
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"verify": _verify,
+                                                             "generate": _generate}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

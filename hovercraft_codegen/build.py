@@ -1,0 +1,71 @@
+"""Build stage: compile generated C with explicit paths and flags, cached by content."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sysconfig
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+from .codegen import Variant
+
+__all__ = ["BuildError", "compile_shared", "build_extension", "STRICT_FLAGS", "c_sources"]
+
+STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
+EXTENSION_FLAGS = ("-O2", "-fPIC", "-shared", "-Wall")
+
+
+class BuildError(RuntimeError):
+    """A compiler invocation failed; the message carries its diagnostics."""
+
+
+def c_sources(generated: Path, variant: Variant) -> list[Path]:
+    """The controller's C sources of one variant (without the Python binding)."""
+    return [generated / f"{variant.prefix}.c", generated / f"{variant.prefix}_kernels.c"]
+
+
+def _run(command: Sequence[str]) -> None:
+    result = subprocess.run(list(command), capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        raise BuildError(f"{' '.join(command)}\n{result.stderr.strip()}")
+
+
+def compile_shared(sources: Sequence[Path], output: Path, *, flags: Sequence[str] = (),
+                   include: Sequence[Path] = (), compiler: str = "gcc") -> Path:
+    """Compile `sources` into `output` unless an identical build is already there."""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=output.parent, suffix=output.suffix, delete=False) as tmp:
+        partial = Path(tmp.name)
+    try:
+        _run([compiler, *flags, *(f"-I{d}" for d in include), *map(str, sources),
+              "-o", str(partial), "-lm"])
+        os.replace(partial, output)  # atomic: concurrent builders never see half a file
+    finally:
+        partial.unlink(missing_ok=True)
+    return output
+
+
+def _content_key(paths: Sequence[Path], flags: Sequence[str]) -> str:
+    digest = hashlib.sha256(" ".join(flags).encode())
+    for path in paths:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def build_extension(generated: Path, variant: Variant, build_root: Path | None = None) -> Path:
+    """The CPython extension of one variant, compiled once per content."""
+    sources = [*c_sources(generated, variant), generated / f"{variant.prefix}_python.c"]
+    missing = [str(p) for p in sources if not p.exists()]
+    if missing:
+        raise BuildError(f"generated sources missing: {', '.join(missing)}; run `make generate`")
+    include = [generated, Path(sysconfig.get_paths()["include"])]
+    flags = list(EXTENSION_FLAGS)
+    key = _content_key(sources, flags + [sysconfig.get_config_var("EXT_SUFFIX") or ""])
+    root = build_root or generated.parent / "build"
+    output = root / key / (variant.module + sysconfig.get_config_var("EXT_SUFFIX"))
+    if output.exists():
+        return output
+    return compile_shared(sources, output, flags=flags, include=include)

@@ -1,0 +1,139 @@
+"""Numeric stage: the design's control law, sampled observer and reference as CasADi Functions.
+
+Inputs are flat vectors whose layout the C header names:
+y = (p_x, p_y, ψ, ω), x̂ = OBSERVER_STATE, r = (p_d, ṗ_d, p̈_d, p⃛_d), r4 adds p_d⁽⁴⁾.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from .backstepping import control_law as derived_law
+from .casadi_bridge import to_casadi
+from .design import Design
+from .discretise import DiscreteObserver, discretise, gain_values, observer_form, state_symbols
+from .model import REFERENCE_ORDER, symbols
+
+__all__ = ["Kernels", "build_kernels", "reference_expressions", "direct_control_law",
+           "wrap_angle", "design_values"]
+
+MEASUREMENT = ("p_x", "p_y", "psi", "omega")
+
+
+def wrap_angle(angle: ca.SX) -> ca.SX:
+    """The representative of `angle` in [-π, π)."""
+    return angle - 2 * ca.pi * ca.floor((angle + ca.pi) / (2 * ca.pi))
+
+
+def design_values(design: Design) -> dict[sp.Symbol, float]:
+    x, c = symbols(), design.controller
+    return gain_values(design) | {x.k1: c.k1, x.k2: c.k2, x.k3: c.k3, x.delta[0]: c.delta[0],
+                                  x.delta[1]: c.delta[1]}
+
+
+def reference_expressions(design: Design) -> list[sp.Matrix]:
+    """p_d(t) of the design and its derivatives up to the fourth, by differentiation."""
+    ref, t = design.reference, sp.Symbol("t", real=True)
+    pd = sp.Matrix([ref.dx * sp.cos(ref.rx * t) + ref.center[0],
+                    ref.dy * sp.sin(ref.ry * t) + ref.center[1]])
+    return [pd.diff(t, k) if k else pd for k in range(REFERENCE_ORDER)]
+
+
+@dataclass(frozen=True)
+class Kernels:
+    """CasADi Functions of one design, ready for code generation."""
+
+    init: ca.Function          # y → x̂ from a first measurement
+    control_law: ca.Function   # (y, x̂, r) → (T, τ), the continuous-time law, unsaturated
+    step: ca.Function          # (y, x̂, r) → (command, applied command, x̂ next)
+    reference: ca.Function     # t → (p_d, ..., p_d⁽⁴⁾)
+    observer: DiscreteObserver
+
+
+def _environment(y: ca.SX, xhat: ca.SX, r: ca.SX) -> dict[sp.Symbol, ca.SX]:
+    x = symbols()
+    env = {x.p[0]: y[0], x.p[1]: y[1], x.psi: y[2], x.w: y[3],
+           x.c: ca.cos(y[2]), x.s: ca.sin(y[2])}
+    env |= dict(zip(state_symbols(), ca.vertsplit(xhat)))
+    for k in range(4):
+        env |= {x.pd[k][0]: r[2 * k], x.pd[k][1]: r[2 * k + 1]}
+    return env
+
+
+def _constant(matrix: np.ndarray) -> ca.DM:
+    """A numeric matrix for the generated code, to 12 significant digits, so that the emitted
+    text does not depend on the last bits of the linear algebra library."""
+    return ca.DM(np.vectorize(lambda v: float(f"{v:.12g}"))(matrix))
+
+
+def _clamp(value: ca.SX, low: float, high: float) -> ca.SX:
+    if np.isfinite(high):
+        value = ca.fmin(value, high)
+    if np.isfinite(low):
+        value = ca.fmax(value, low)
+    return value
+
+
+def build_kernels(design: Design) -> Kernels:
+    """Convert the derived law and the sampled observer of `design` to CasADi."""
+    x, law, values = symbols(), derived_law(), design_values(design)
+    y, xhat, r, t = ca.SX.sym("y", 4), ca.SX.sym("xhat", 9), ca.SX.sym("r", 8), ca.SX.sym("t")
+    env = _environment(y, xhat, r)
+    command = ca.vertcat(*(to_casadi(e.subs(values), env) for e in (law.T, law.tau)))
+    limits = design.limits
+    applied = ca.vertcat(_clamp(command[0], limits.thrust_min, limits.thrust_max),
+                         _clamp(command[1], -limits.torque_max, limits.torque_max))
+    obs = discretise(design)
+    form = observer_form()
+    env_applied = env | {x.T: applied[0], x.tau: applied[1]}
+    w = ca.vertcat(*(to_casadi(e.subs(values), env_applied) for e in form.w))
+    innovation = ca.vertcat(y[0] - xhat[0], y[1] - xhat[1], wrap_angle(y[2] - xhat[6]))
+    nxt = ca.mtimes(_constant(obs.Phi), xhat) + ca.mtimes(_constant(obs.Gamma), w) \
+        + ca.mtimes(_constant(obs.L), innovation)
+    nxt = ca.vertcat(nxt[:6], wrap_angle(nxt[6]), nxt[7:])
+    ref_exprs = [e for m in reference_expressions(design) for e in m]
+    t_sym = sp.Symbol("t", real=True)
+    ref = ca.vertcat(*(to_casadi(e, {t_sym: t}) for e in ref_exprs))
+    names = dict(input_names=["y", "xhat", "r"])
+    first = ca.vertcat(y[0], y[1], 0, 0, 0, 0, wrap_angle(y[2]), y[3], 0)
+    return Kernels(
+        init=ca.Function("init", [y], [first], ["y"], ["xhat"]),
+        control_law=ca.Function("control_law", [y, xhat, r], [command], *names.values(), ["u"]),
+        step=ca.Function("step", [y, xhat, r], [command, applied, nxt], *names.values(),
+                         ["u", "u_applied", "xhat_next"]),
+        reference=ca.Function("reference", [t], [ref], ["t"], ["r"]),
+        observer=obs,
+    )
+
+
+def direct_control_law(design: Design) -> ca.Function:
+    """(11) and (14) built in CasADi alone, ĥ̇ by CasADi's own differentiation.
+
+    An independent route to the same law, used only to cross-check the SymPy derivation.
+    """
+    c, m, J = design.controller, design.vehicle.mass, design.vehicle.inertia
+    y, xhat, r = ca.SX.sym("y", 4), ca.SX.sym("xhat", 9), ca.SX.sym("r", 8)
+    pd_next = ca.SX.sym("pd4", 2)  # p_d^(4) may not enter τ
+    p, psi, omega = y[:2], y[2], y[3]
+    v_hat, fv_hat, fw_hat = xhat[2:4], xhat[4:6], xhat[8]
+    pd = [r[2 * k:2 * k + 2] for k in range(4)] + [pd_next]
+    R = ca.vertcat(ca.horzcat(ca.cos(psi), -ca.sin(psi)), ca.horzcat(ca.sin(psi), ca.cos(psi)))
+    delta = ca.DM(list(c.delta))
+    z1 = p - pd[0]
+    z2 = R.T @ (v_hat - pd[1] + c.k1 * z1) - delta
+    h = R.T @ (z1 + fv_hat - pd[2] + c.k1 * (v_hat - pd[1])) + c.k2 * z2
+    T = -m * (c.delta[1] * omega + h[0])
+    states = ca.vertcat(p, psi, v_hat, fv_hat, r, pd_next)
+    # certainty-equivalent rates: ṗ = v̂, ψ̇ = ω, v̂̇ = f̂_v + T R u1 / m, f̂̇_v = 0, ṗ_d^(k) = p_d^(k+1)
+    rates = ca.vertcat(v_hat, omega, fv_hat + T * R[:, 0] / m, ca.DM.zeros(2),
+                       *pd[1:], ca.DM.zeros(2))
+    h_hat_dot = ca.jtimes(h, states, rates)
+    z3 = -c.delta[0] * omega + h[1]
+    tau = J / c.delta[0] * (h_hat_dot[1] + c.k3 * z3 + z2[1]) - J * fw_hat
+    if ca.depends_on(tau, pd_next):
+        raise ValueError("τ must not depend on p_d^(4)")
+    return ca.Function("direct_control_law", [y, xhat, r], [ca.vertcat(T, tau)])

@@ -1,0 +1,250 @@
+${stamp}
+/* CPython binding of ${prefix}.h: scalar calls take Python numbers and 2-sequences;
+ * batch calls take C-contiguous buffers of ${real} (numpy arrays) and loop in C. */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include "${prefix}.h"
+
+typedef ${prefix}_real real;
+
+static int read_pair(PyObject *obj, real out[2]) {
+    PyObject *seq = PySequence_Fast(obj, "expected a sequence of 2 numbers");
+    Py_ssize_t i;
+    if (seq == NULL) {
+        return -1;
+    }
+    if (PySequence_Fast_GET_SIZE(seq) != 2) {
+        Py_DECREF(seq);
+        PyErr_SetString(PyExc_ValueError, "expected a sequence of 2 numbers");
+        return -1;
+    }
+    for (i = 0; i < 2; ++i) {
+        double value = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+        if (value == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            return -1;
+        }
+        out[i] = (real)value;
+    }
+    Py_DECREF(seq);
+    return 0;
+}
+
+static int read_number(PyObject *obj, real *out) {
+    double value = PyFloat_AsDouble(obj);
+    if (value == -1.0 && PyErr_Occurred()) {
+        return -1;
+    }
+    *out = (real)value;
+    return 0;
+}
+
+/* A C-contiguous buffer of `rows` x `width` reals; rows = -1 takes it from the buffer. */
+static int open_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t *rows, Py_ssize_t width,
+                       int writable) {
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    Py_ssize_t count;
+    if (PyObject_GetBuffer(obj, view, flags) != 0) {
+        return -1;
+    }
+    if (view->itemsize != (Py_ssize_t)sizeof(real) || view->format == NULL ||
+        view->format[0] != '${format}' || view->format[1] != '\0') {
+        PyBuffer_Release(view);
+        PyErr_SetString(PyExc_TypeError, "expected a contiguous array of ${real}");
+        return -1;
+    }
+    count = view->len / (Py_ssize_t)sizeof(real);
+    if (*rows < 0 && count % width == 0) {
+        *rows = count / width;
+    }
+    if (count != *rows * width) {
+        PyBuffer_Release(view);
+        PyErr_Format(PyExc_ValueError, "expected %zd x %zd values, found %zd", *rows, width, count);
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *py_control_law(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    ${prefix}_measurement y;
+    ${prefix}_observer obs = {{0}, {0}, {0}, 0, 0, 0};
+    ${prefix}_reference ref;
+    ${prefix}_command cmd;
+    (void)self;
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError, "control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, "
+                                         "pd, pd1, pd2, pd3) takes 10 arguments");
+        return NULL;
+    }
+    if (read_pair(args[0], y.p) || read_number(args[1], &y.psi) ||
+        read_number(args[2], &y.omega) || read_pair(args[3], obs.v_hat) ||
+        read_pair(args[4], obs.fv_hat) || read_number(args[5], &obs.fomega_hat) ||
+        read_pair(args[6], ref.pd) || read_pair(args[7], ref.pd1) ||
+        read_pair(args[8], ref.pd2) || read_pair(args[9], ref.pd3)) {
+        return NULL;
+    }
+    ${prefix}_control_law(&y, &obs, &ref, &cmd);
+    return Py_BuildValue("(dd)", (double)cmd.thrust, (double)cmd.torque);
+}
+
+/* step(state[9], y[4], r[8]) -> (T, tau, status); state is updated in place. */
+static PyObject *py_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    Py_buffer state, y, r;
+    Py_ssize_t one = 1;
+    ${prefix}_command cmd;
+    ${prefix}_status status;
+    (void)self;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "step(state, y, r) takes 3 arguments");
+        return NULL;
+    }
+    if (open_buffer(args[0], &state, &one, 9, 1)) {
+        return NULL;
+    }
+    if (open_buffer(args[1], &y, &one, 4, 0)) {
+        PyBuffer_Release(&state);
+        return NULL;
+    }
+    if (open_buffer(args[2], &r, &one, 8, 0)) {
+        PyBuffer_Release(&state);
+        PyBuffer_Release(&y);
+        return NULL;
+    }
+    status = ${prefix}_step((${prefix}_observer *)state.buf, (const ${prefix}_measurement *)y.buf,
+                         (const ${prefix}_reference *)r.buf, &cmd);
+    PyBuffer_Release(&state);
+    PyBuffer_Release(&y);
+    PyBuffer_Release(&r);
+    return Py_BuildValue("(ddi)", (double)cmd.thrust, (double)cmd.torque, status);
+}
+
+/* The batch calls: buffers of N rows; the outputs are written in place. */
+static PyObject *run_batch(PyObject *const *args, Py_ssize_t nargs, const Py_ssize_t *widths,
+                           const int *writable, Py_ssize_t count,
+                           void (*body)(size_t, void **)) {
+    Py_buffer views[6];
+    void *bufs[6];
+    Py_ssize_t rows = -1, i;
+    if (nargs != count) {
+        PyErr_Format(PyExc_TypeError, "expected %zd arguments, found %zd", count, nargs);
+        return NULL;
+    }
+    for (i = 0; i < count; ++i) {
+        if (open_buffer(args[i], &views[i], &rows, widths[i], writable[i])) {
+            while (i-- > 0) {
+                PyBuffer_Release(&views[i]);
+            }
+            return NULL;
+        }
+        bufs[i] = views[i].buf;
+    }
+    Py_BEGIN_ALLOW_THREADS
+    body((size_t)rows, bufs);
+    Py_END_ALLOW_THREADS
+    for (i = 0; i < count; ++i) {
+        PyBuffer_Release(&views[i]);
+    }
+    Py_RETURN_NONE;
+}
+
+static void control_law_body(size_t n, void **b) {
+    ${prefix}_control_law_batch(n, b[0], b[1], b[2], b[3]);
+}
+
+static void step_body(size_t n, void **b) {
+    size_t i;
+    real *status = b[4];
+    ${prefix}_status s;
+    for (i = 0; i < n; ++i) {
+        s = ${prefix}_step((${prefix}_observer *)b[0] + i, (const ${prefix}_measurement *)b[1] + i,
+                        (const ${prefix}_reference *)b[2] + i, (${prefix}_command *)b[3] + i);
+        status[i] = (real)s;
+    }
+}
+
+static void init_body(size_t n, void **b) {
+    size_t i;
+    real *status = b[2];
+    for (i = 0; i < n; ++i) {
+        status[i] = (real)${prefix}_init((${prefix}_observer *)b[0] + i,
+                                       (const ${prefix}_measurement *)b[1] + i);
+    }
+}
+
+static void reference_body(size_t n, void **b) {
+    size_t i;
+    real *t = b[0], *out = b[1];
+    for (i = 0; i < n; ++i) {
+        ${prefix}_reference_at(t[i], (${prefix}_reference *)(out + 10 * i), out + 10 * i + 8);
+    }
+}
+
+/* control_law_batch(y[N,4], xhat[N,9], r[N,8], out[N,2]) */
+static PyObject *py_control_law_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    static const Py_ssize_t widths[] = {4, 9, 8, 2};
+    static const int writable[] = {0, 0, 0, 1};
+    (void)self;
+    return run_batch(args, nargs, widths, writable, 4, control_law_body);
+}
+
+/* step_batch(state[N,9], y[N,4], r[N,8], out[N,2], status[N]) */
+static PyObject *py_step_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    static const Py_ssize_t widths[] = {9, 4, 8, 2, 1};
+    static const int writable[] = {1, 0, 0, 1, 1};
+    (void)self;
+    return run_batch(args, nargs, widths, writable, 5, step_body);
+}
+
+/* init_batch(state[N,9], y[N,4], status[N]) */
+static PyObject *py_init_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    static const Py_ssize_t widths[] = {9, 4, 1};
+    static const int writable[] = {1, 0, 1};
+    (void)self;
+    return run_batch(args, nargs, widths, writable, 3, init_body);
+}
+
+/* reference_batch(t[N], out[N,10]) */
+static PyObject *py_reference_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    static const Py_ssize_t widths[] = {1, 10};
+    static const int writable[] = {0, 1};
+    (void)self;
+    return run_batch(args, nargs, widths, writable, 2, reference_body);
+}
+
+static PyMethodDef methods[] = {
+    {"control_law", (PyCFunction)(void (*)(void))py_control_law, METH_FASTCALL,
+     "The continuous-time control law, unsaturated: (T, tau)."},
+    {"step", (PyCFunction)(void (*)(void))py_step, METH_FASTCALL,
+     "One tick; updates the observer state in place: (T, tau, status)."},
+    {"control_law_batch", (PyCFunction)(void (*)(void))py_control_law_batch, METH_FASTCALL,
+     "control_law over N rows, into out[N,2]."},
+    {"step_batch", (PyCFunction)(void (*)(void))py_step_batch, METH_FASTCALL,
+     "step over N rows, in place."},
+    {"init_batch", (PyCFunction)(void (*)(void))py_init_batch, METH_FASTCALL,
+     "init over N rows, in place."},
+    {"reference_batch", (PyCFunction)(void (*)(void))py_reference_batch, METH_FASTCALL,
+     "The reference and its derivatives up to the fourth, into out[N,10]."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "${module}", "Generated hovercraft controller (${real}).", -1, methods,
+    NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit_${module}(void) {
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL) {
+        return NULL;
+    }
+    if (PyModule_AddStringConstant(m, "design_digest", "${digest}") ||
+        PyModule_AddIntConstant(m, "INVALID_INPUT", ${PREFIX}_INVALID_INPUT) ||
+        PyModule_AddIntConstant(m, "THRUST_SATURATED", ${PREFIX}_THRUST_SATURATED) ||
+        PyModule_AddIntConstant(m, "TORQUE_SATURATED", ${PREFIX}_TORQUE_SATURATED) ||
+        PyModule_AddObject(m, "rate_hz", PyFloat_FromDouble((double)${PREFIX}_RATE_HZ))) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

@@ -1,0 +1,122 @@
+"""Python wrapper of the generated C: `load_generated()` builds if needed and loads it.
+
+Every function takes single values or batches (a leading dimension N); a batch is one
+call into C.
+"""
+
+from __future__ import annotations
+
+import importlib.machinery
+import importlib.util
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from .build import build_extension
+from .codegen import VARIANTS
+
+__all__ = ["GeneratedController", "Reference", "load_generated", "DEFAULT_GENERATED"]
+
+DEFAULT_GENERATED = Path(__file__).resolve().parent.parent / "generated"
+STATE_SIZE = 9
+
+
+class Reference(NamedTuple):
+    """p_d and its time derivatives up to the fourth, each (2,) or (N, 2)."""
+
+    pd: np.ndarray
+    pd1: np.ndarray
+    pd2: np.ndarray
+    pd3: np.ndarray
+    pd4: np.ndarray
+
+
+def _pack(n: int, dtype: np.dtype, *parts: tuple[object, int]) -> np.ndarray:
+    """Rows of N: each part a scalar/vector (broadcast) or N of them, `width` columns."""
+    out = np.empty((n, sum(width for _, width in parts)), dtype)
+    column = 0
+    for value, width in parts:
+        block = np.asarray(value, dtype=dtype)
+        out[:, column:column + width] = block if block.ndim == 0 else block.reshape(-1, width)
+        column += width
+    return out
+
+
+def _is_scalar(value: object) -> bool:
+    return isinstance(value, (int, float)) or np.ndim(value) == 0
+
+
+class GeneratedController:
+    """The generated controller of one precision ("double" or "single")."""
+
+    def __init__(self, module, precision: str):
+        self._c = module
+        self.precision = precision
+        self.dtype = np.dtype(np.float64 if precision == "double" else np.float32)
+        self.rate_hz = float(module.rate_hz)
+        self.period = 1.0 / self.rate_hz
+        self.design_digest = module.design_digest
+        self.INVALID_INPUT = module.INVALID_INPUT
+        self.THRUST_SATURATED = module.THRUST_SATURATED
+        self.TORQUE_SATURATED = module.TORQUE_SATURATED
+
+    def control_law(self, p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3):
+        """The continuous-time law (11), (14), unsaturated: (T, τ)."""
+        if _is_scalar(psi):
+            return self._c.control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
+        n = len(psi)
+        y = _pack(n, self.dtype, (p, 2), (psi, 1), (omega, 1))
+        xhat = _pack(n, self.dtype, (0.0, 2), (v_hat, 2), (fv_hat, 2), (0.0, 2), (fomega_hat, 1))
+        r = _pack(n, self.dtype, (pd, 2), (pd1, 2), (pd2, 2), (pd3, 2))
+        out = np.empty((n, 2), self.dtype)
+        self._c.control_law_batch(y, xhat, r, out)
+        return out[:, 0], out[:, 1]
+
+    def reference(self, t) -> Reference:
+        """The design's reference at t (s)."""
+        times = np.atleast_1d(np.asarray(t, dtype=self.dtype))
+        out = np.empty((times.size, 10), self.dtype)
+        self._c.reference_batch(np.ascontiguousarray(times), out)
+        parts = [out[:, 2 * k:2 * k + 2] for k in range(5)]
+        return Reference(*(part[0] for part in parts) if _is_scalar(t) else parts)
+
+    def init(self, p, psi, omega) -> np.ndarray:
+        """Observer state (9,) or (N, 9) from a first measurement; NaN input → ValueError."""
+        n = 1 if _is_scalar(psi) else len(psi)
+        state = np.empty((n, STATE_SIZE), self.dtype)
+        status = np.empty(n, self.dtype)
+        self._c.init_batch(state, _pack(n, self.dtype, (p, 2), (psi, 1), (omega, 1)), status)
+        if np.any(status.astype(int) & self.INVALID_INPUT):
+            raise ValueError("init: the first measurement is not finite")
+        return state[0] if _is_scalar(psi) else state
+
+    def step(self, state: np.ndarray, p, psi, omega, pd, pd1, pd2, pd3):
+        """One tick: (T, τ, status) applied; `state` (9,) or (N, 9) is updated in place."""
+        if state.dtype != self.dtype or not state.flags.c_contiguous:
+            raise TypeError(f"state must be a C-contiguous {self.dtype} array from init()")
+        n = 1 if state.ndim == 1 else state.shape[0]
+        y = _pack(n, self.dtype, (p, 2), (psi, 1), (omega, 1))
+        r = _pack(n, self.dtype, (pd, 2), (pd1, 2), (pd2, 2), (pd3, 2))
+        if state.ndim == 1:
+            return self._c.step(state, y, r)
+        out = np.empty((n, 2), self.dtype)
+        status = np.empty(n, self.dtype)
+        self._c.step_batch(state, y, r, out, status)
+        return out[:, 0], out[:, 1], status.astype(np.int32)
+
+
+def load_generated(path: str | Path | None = None, *, precision: str = "double",
+                   build_root: str | Path | None = None) -> GeneratedController:
+    """Build the generated C in `path` (default: the project's generated/) if needed, load it."""
+    if precision not in ("double", "single"):
+        raise ValueError(f"precision must be 'double' or 'single', found {precision!r}")
+    variant = VARIANTS[0] if precision == "double" else VARIANTS[1]
+    generated = Path(path) if path is not None else DEFAULT_GENERATED
+    library = build_extension(generated.resolve(), variant,
+                              Path(build_root) if build_root is not None else None)
+    loader = importlib.machinery.ExtensionFileLoader(variant.module, str(library))
+    spec = importlib.util.spec_from_file_location(variant.module, str(library), loader=loader)
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    return GeneratedController(module, precision)
