@@ -5,10 +5,13 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 DESIGN ?= design/hovercraft.toml
 CLI := $(BIN)/hovercraft-codegen
+ARM_CC := arm-none-eabi-gcc
+STRICT := -std=c99 -Wall -Wextra -Werror -pedantic -O2
+CORTEX_M4 := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Wdouble-promotion
 
-.PHONY: all verify test clean
+.PHONY: all verify generate build simulate-demo test bench toolchain clean
 
-all: verify
+all: verify generate build simulate-demo
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,12 +19,38 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# Debian's cross compiler for the float32 Cortex-M4F build (installed once, as root).
+toolchain:
+	@command -v $(ARM_CC) >/dev/null 2>&1 || { \
+	  echo "installing gcc-arm-none-eabi"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	    gcc-arm-none-eabi libnewlib-arm-none-eabi >/dev/null; }
+
 # A failing condition of the design is a finding (exit 1), not a make error; exit 2 is.
 verify: $(STAMP)
 	$(CLI) verify $(DESIGN) || [ $$? -eq 1 ]
 
-test: $(STAMP)
+generate: $(STAMP)
+	$(CLI) generate $(DESIGN) --out generated
+
+# The generated C under the strict flags, and the float32 variant for a Cortex-M4F.
+build: generate toolchain
+	mkdir -p build/c
+	gcc $(STRICT) -c generated/hovercraft.c -o build/c/hovercraft.o
+	gcc $(STRICT) -c generated/hovercraft_kernels.c -o build/c/hovercraft_kernels.o
+	$(ARM_CC) $(STRICT) $(CORTEX_M4) -fstack-usage -c generated/hovercraft_f32.c -o build/c/hovercraft_f32.o
+	$(ARM_CC) $(STRICT) $(CORTEX_M4) -fstack-usage -c generated/hovercraft_f32_kernels.c -o build/c/hovercraft_f32_kernels.o
+	arm-none-eabi-size build/c/hovercraft_f32.o build/c/hovercraft_f32_kernels.o
+
+simulate-demo: $(STAMP)
+	@if $(CLI) simulate --help >/dev/null 2>&1; then \
+	  $(CLI) simulate $(DESIGN) --duration 60 --out out/demo; fi
+
+test: $(STAMP) toolchain
 	$(BIN)/python -m pytest -q
+
+bench: $(STAMP) toolchain
+	$(BIN)/python benchmarks/bench.py
 
 clean:
 	rm -rf $(VENV) build out

@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import hashlib
+import importlib.machinery
+import importlib.util
 import os
 import subprocess
 import sysconfig
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from types import ModuleType
 
 from .codegen import Variant
 
-__all__ = ["BuildError", "compile_shared", "build_extension", "STRICT_FLAGS", "c_sources"]
+__all__ = ["BuildError", "compile_shared", "build_extension", "build_extension_from",
+           "load_extension", "STRICT_FLAGS", "c_sources"]
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
 EXTENSION_FLAGS = ("-O2", "-fPIC", "-shared", "-Wall")
@@ -61,11 +65,38 @@ def build_extension(generated: Path, variant: Variant, build_root: Path | None =
     missing = [str(p) for p in sources if not p.exists()]
     if missing:
         raise BuildError(f"generated sources missing: {', '.join(missing)}; run `make generate`")
-    include = [generated, Path(sysconfig.get_paths()["include"])]
-    flags = list(EXTENSION_FLAGS)
-    key = _content_key(sources, flags + [sysconfig.get_config_var("EXT_SUFFIX") or ""])
     root = build_root or generated.parent / "build"
-    output = root / key / (variant.module + sysconfig.get_config_var("EXT_SUFFIX"))
+    return _cached_extension(sources, variant.module, root, include=[generated])
+
+
+def _cached_extension(sources: Sequence[Path], module: str, root: Path,
+                      include: Sequence[Path]) -> Path:
+    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+    key = _content_key(sources, [*EXTENSION_FLAGS, suffix])
+    output = root / key / (module + suffix)
     if output.exists():
         return output
-    return compile_shared(sources, output, flags=flags, include=include)
+    python = Path(sysconfig.get_paths()["include"])
+    return compile_shared(sources, output, flags=EXTENSION_FLAGS, include=[*include, python])
+
+
+def build_extension_from(files: dict[str, str], module: str, root: Path) -> Path:
+    """An extension from in-memory sources, written under root/<content hash>/ and built once."""
+    digest = hashlib.sha256("".join(f"{n}\0{t}\0" for n, t in sorted(files.items())).encode())
+    directory = root / "src" / digest.hexdigest()[:16]
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        path = directory / name
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+    sources = [directory / name for name in sorted(files) if name.endswith(".c")]
+    return _cached_extension(sources, module, root, include=[directory])
+
+
+def load_extension(library: Path, name: str) -> ModuleType:
+    """Import a compiled extension module from its file."""
+    loader = importlib.machinery.ExtensionFileLoader(name, str(library))
+    spec = importlib.util.spec_from_file_location(name, str(library), loader=loader)
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    return module

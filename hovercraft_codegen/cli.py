@@ -45,6 +45,39 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .sim import simulate
+    from .simreport import write_outputs
+
+    design = load_design(args.design)
+    long_run = args.runs * (args.duration or design.simulation.duration) > 600
+    result = simulate(design, duration=args.duration, scenario=args.scenario, runs=args.runs,
+                      seed=args.seed, progress=long_run and sys.stderr.isatty() or args.progress)
+    written = write_outputs(result, design, Path(args.out))
+    s = result.summary
+    print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady state "
+          f"from {s['steady_from_s']:g} s: RMSE ‖z1‖ {s['rmse_z1']:.4f} m, ‖z2‖ {s['rmse_z2']:.4f} "
+          f"m/s, |z3| {s['rmse_z3']:.4f} rad/s, ‖ṽ‖ {s['rmse_vtilde']:.4f} m/s")
+    print(f"wrote {', '.join(written)} to {args.out}")
+    return 0 if s["finite"] else 1
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, found {text}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number ≥ 1, found {text}")
+    return value
+
+
 def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argparse.ArgumentParser:
     parser = _Parser(prog="hovercraft-codegen", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -57,11 +90,20 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     generate.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
     generate.add_argument("--out", default="generated", help="output folder (default generated/)")
     generate.set_defaults(run=commands["generate"])
+    simulate = sub.add_parser("simulate", help="closed-loop simulation with the generated C")
+    simulate.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
+    simulate.add_argument("--duration", type=_positive_float, help="seconds (default: design)")
+    simulate.add_argument("--scenario", default="nominal")
+    simulate.add_argument("--runs", type=_positive_int, default=1, help="Monte Carlo runs")
+    simulate.add_argument("--seed", type=int)
+    simulate.add_argument("--out", default="out/simulation")
+    simulate.add_argument("--progress", action="store_true", help="always show a progress bar")
+    simulate.set_defaults(run=commands["simulate"])
     return parser
 
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"verify": _verify,
-                                                             "generate": _generate}
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "verify": _verify, "generate": _generate, "simulate": _simulate}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

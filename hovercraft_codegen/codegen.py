@@ -20,7 +20,7 @@ from .design import Design, DesignError
 from .discretise import discretise
 from .kernels import Kernels, build_kernels
 
-__all__ = ["Variant", "VARIANTS", "GeneratedFiles", "render", "generate"]
+__all__ = ["Variant", "VARIANTS", "GeneratedFiles", "render", "generate", "emit_casadi", "template"]
 
 
 @dataclass(frozen=True)
@@ -71,14 +71,13 @@ def _renamed(function: ca.Function, name: str) -> ca.Function:
                        function.name_out())
 
 
-def _casadi_sources(kernels: Kernels, variant: Variant) -> tuple[str, str]:
-    """The kernels through CasADi's code generator, as (C source, header)."""
-    name = f"{variant.prefix}_kernels"
+def emit_casadi(functions: list[ca.Function], name: str, variant: Variant) -> tuple[str, str]:
+    """`functions` through CasADi's code generator, as (C source of name.c, header)."""
     options = {"casadi_real": variant.real, "casadi_int": "int", "with_header": True,
                "prefix": f"{variant.prefix}_casadi_", "with_export": False}
     generator = ca.CodeGenerator(f"{name}.c", options)
-    for function in _functions(kernels):
-        generator.add(_renamed(function, f"{variant.prefix}_kernel_{function.name()}"))
+    for function in functions:
+        generator.add(function)
     with tempfile.TemporaryDirectory() as scratch:
         generator.generate(scratch + "/")
         source = Path(scratch, f"{name}.c").read_text()
@@ -86,6 +85,12 @@ def _casadi_sources(kernels: Kernels, variant: Variant) -> tuple[str, str]:
     if re.search(r"\b(w|iw)\[", source):
         raise RuntimeError("the kernels use work memory; the API passes none")
     return _normalise(source, variant), _normalise(header, variant)
+
+
+def _casadi_sources(kernels: Kernels, variant: Variant) -> tuple[str, str]:
+    """The design's kernels, named after the variant."""
+    functions = [_renamed(f, f"{variant.prefix}_kernel_{f.name()}") for f in _functions(kernels)]
+    return emit_casadi(functions, f"{variant.prefix}_kernels", variant)
 
 
 def _sub(pattern: str, replacement: str, text: str, *, required: bool = True) -> str:
@@ -118,7 +123,7 @@ def _literal(value: float, variant: Variant) -> str:
     return repr(float(value)) + ("F" if variant.single else "")
 
 
-def _template(name: str) -> Template:
+def template(name: str) -> Template:
     return Template(resources.files("hovercraft_codegen").joinpath("templates", name).read_text())
 
 
@@ -144,11 +149,12 @@ def render(design: Design) -> dict[str, str]:
             torque_max=_literal(design.limits.torque_max, variant),
             zero="0.0F" if variant.single else "0.0", module=variant.module,
             format=variant.buffer_format, digest=design.digest)
+        values["buffers"] = template("buffers.c").substitute(values)
         files[f"{variant.prefix}_kernels.c"] = f"{stamp}\n{source}"
         files[f"{variant.prefix}_kernels.h"] = f"{stamp}\n{header}"
-        files[f"{variant.prefix}.h"] = _template("api.h").substitute(values)
-        files[f"{variant.prefix}.c"] = _template("api.c").substitute(values)
-        files[f"{variant.prefix}_python.c"] = _template("python_module.c").substitute(values)
+        files[f"{variant.prefix}.h"] = template("api.h").substitute(values)
+        files[f"{variant.prefix}.c"] = template("api.c").substitute(values)
+        files[f"{variant.prefix}_python.c"] = template("python_module.c").substitute(values)
     files["manifest.json"] = json.dumps(_manifest(design, kernels, files), indent=2) + "\n"
     return files
 

@@ -24,6 +24,8 @@ __all__ = [
     "Loop",
     "Limits",
     "Reference",
+    "Simulation",
+    "Scenario",
     "Design",
     "load_design",
     "parse_design",
@@ -31,6 +33,7 @@ __all__ = [
 ]
 
 DISCRETISATIONS = ("euler", "exact")
+DISTURBANCES = ("none", "constant", "sinusoidal", "random")
 REFERENCE_KINDS = ("ellipse",)
 
 
@@ -94,6 +97,40 @@ class Reference:
 
 
 @dataclass(frozen=True)
+class Simulation:
+    duration: float = 400.0   # s, the paper's experiment
+    steady_from: float = 100.0  # s, statistics over [steady_from, duration]
+    substeps: int = 8         # RK4 steps of the plant per control period
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Conditions of one simulated flight."""
+
+    name: str = "nominal"
+    disturbance: str = "none"             # none, constant, sinusoidal, random
+    fv: tuple[float, float] = (0.0, 0.0)  # m/s², amplitude of f_v
+    fomega: float = 0.0                   # rad/s², amplitude of f_ω
+    fv_bias: tuple[float, float] = (0.0, 0.0)  # m/s², constant part of f_v
+    fomega_bias: float = 0.0              # rad/s², constant part of f_ω
+    frequency: float = 1.0                # rad/s (sinusoidal; highest one for random)
+    noise_p: float = 0.0                  # m, standard deviation per sample
+    noise_psi: float = 0.0                # rad
+    noise_omega: float = 0.0              # rad/s
+    delay: int = 0                        # whole samples of measurement delay
+    p_offset: tuple[float, float] = (0.0, 0.0)  # initial position minus p_d(0), m
+    psi0: float = 0.0                     # initial heading, rad
+    v0: tuple[float, float] = (0.0, 0.0)  # initial velocity, m/s
+    omega0: float = 0.0                   # initial yaw rate, rad/s
+    mass: float | None = None             # true plant mass (default: the vehicle's)
+    inertia: float | None = None          # true plant inertia
+
+
+NOMINAL = Scenario()
+
+
+@dataclass(frozen=True)
 class Design:
     vehicle: Vehicle
     controller: Controller
@@ -102,7 +139,17 @@ class Design:
     loop: Loop
     reference: Reference
     limits: Limits = Limits()
+    simulation: Simulation = Simulation()
+    scenarios: tuple[Scenario, ...] = (NOMINAL,)
     source: str = "<memory>"
+
+    def scenario(self, name: str) -> Scenario:
+        """The named scenario of the design file ("nominal" always exists)."""
+        for scenario in self.scenarios:
+            if scenario.name == name:
+                return scenario
+        names = ", ".join(s.name for s in self.scenarios)
+        raise DesignError(f"{self.source}: no scenario {name!r}; defined: {names}")
 
     @property
     def digest(self) -> str:
@@ -146,6 +193,17 @@ def number(low: float = -math.inf, high: float = math.inf, *, open_low: bool = T
     return check
 
 
+def integer(low: int) -> Check:
+    """A whole number ≥ low."""
+
+    def check(value: Any) -> str | None:
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= low
+        return None if ok else f"a whole number ≥ {low}"
+
+    check.integer = True  # type: ignore[attr-defined]
+    return check
+
+
 def pair(element: Check) -> Check:
     """A list of two numbers, each passing `element`."""
 
@@ -183,8 +241,19 @@ SCHEMA: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
                frozenset({"thrust_min", "thrust_max", "torque_max"})),
     "reference": (Reference, {"kind": one_of(*REFERENCE_KINDS), "dx": ANY, "dy": ANY,
                               "rx": ANY, "ry": ANY, "center": pair(ANY)}, frozenset()),
+    "simulation": (Simulation, {"duration": POSITIVE, "steady_from": NONNEGATIVE,
+                                "substeps": integer(1), "seed": integer(0)},
+                   frozenset({"duration", "steady_from", "substeps", "seed"})),
 }
-OPTIONAL_SECTIONS = frozenset({"limits"})
+SCENARIO_KEYS: dict[str, Check] = {
+    "disturbance": one_of(*DISTURBANCES), "fv": pair(ANY), "fomega": ANY, "frequency": POSITIVE,
+    "fv_bias": pair(ANY), "fomega_bias": ANY,
+    "noise_p": NONNEGATIVE, "noise_psi": NONNEGATIVE, "noise_omega": NONNEGATIVE,
+    "delay": integer(0), "p_offset": pair(ANY), "psi0": ANY, "v0": pair(ANY), "omega0": ANY,
+    "mass": POSITIVE, "inertia": POSITIVE,
+}
+SCHEMA["scenario"] = (Scenario, SCENARIO_KEYS, frozenset(SCENARIO_KEYS))
+OPTIONAL_SECTIONS = frozenset({"limits", "simulation", "scenario"})
 
 
 def _check_delta(value: Any) -> str | None:
@@ -194,8 +263,9 @@ def _check_delta(value: Any) -> str | None:
     return "a list of 2 finite numbers with delta[0] != 0" if value[0] == 0 else None
 
 
-def _section(where: str, name: str, table: Any) -> Any:
-    cls, checks, optional = SCHEMA[name]
+def _section(where: str, name: str, table: Any, schema: str | None = None,
+             extra: dict[str, Any] | None = None) -> Any:
+    cls, checks, optional = SCHEMA[schema or name]
     if not isinstance(table, dict):
         raise DesignError(f"{where}: [{name}] must be a table, found {table!r}")
     for key in table:
@@ -211,9 +281,21 @@ def _section(where: str, name: str, table: Any) -> Any:
         problem = (check or _check_delta)(value)
         if problem:
             raise DesignError(f"{where}: [{name}] {key} = {value!r}: must be {problem}")
-        values[key] = tuple(float(v) for v in value) if isinstance(value, list) else (
-            float(value) if _finite(value) else value)
-    return cls(**values)
+        if isinstance(value, list):
+            value = tuple(float(v) for v in value)
+        elif _finite(value) and not getattr(check, "integer", False):
+            value = float(value)
+        values[key] = value
+    return cls(**values, **(extra or {}))
+
+
+def _scenarios(where: str, tables: Any) -> tuple[Scenario, ...]:
+    if not isinstance(tables, dict) or not all(isinstance(t, dict) for t in tables.values()):
+        raise DesignError(f"{where}: [scenario] must hold named tables such as [scenario.nominal]")
+    named = {name: _section(where, f"scenario.{name}", table, "scenario", {"name": name})
+             for name, table in tables.items()}
+    named.setdefault("nominal", NOMINAL)
+    return tuple(named.values())
 
 
 def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
@@ -224,7 +306,10 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
     for name in SCHEMA:
         if name not in data and name not in OPTIONAL_SECTIONS:
             raise DesignError(f"{source}: missing section [{name}]")
-    sections = {name: _section(source, name, table) for name, table in data.items()}
+    sections = {name: _section(source, name, table) for name, table in data.items()
+                if name != "scenario"}
+    if "scenario" in data:
+        sections["scenarios"] = _scenarios(source, data["scenario"])
     limits = sections.get("limits", Limits())
     if limits.thrust_min >= limits.thrust_max:
         raise DesignError(f"{source}: [limits] thrust_min = {limits.thrust_min:g} must be below "

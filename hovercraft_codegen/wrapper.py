@@ -6,14 +6,12 @@ call into C.
 
 from __future__ import annotations
 
-import importlib.machinery
-import importlib.util
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from .build import build_extension
+from .build import build_extension, load_extension
 from .codegen import VARIANTS
 
 __all__ = ["GeneratedController", "Reference", "load_generated", "DEFAULT_GENERATED"]
@@ -106,6 +104,14 @@ class GeneratedController:
         return out[:, 0], out[:, 1], status.astype(np.int32)
 
 
+    def step_rows(self, state: np.ndarray, y: np.ndarray, r: np.ndarray, out: np.ndarray,
+                  status: np.ndarray) -> None:
+        """Low-level batch step on packed rows (no checks beyond the C binding's): state
+        (N, 9) in place, y (N, 4) = (p, ψ, ω), r (N, 8) = (p_d, ṗ_d, p̈_d, p⃛_d), out (N, 2),
+        status (N,) as reals."""
+        self._c.step_batch(state, y, r, out, status)
+
+
 def load_generated(path: str | Path | None = None, *, precision: str = "double",
                    build_root: str | Path | None = None) -> GeneratedController:
     """Build the generated C in `path` (default: the project's generated/) if needed, load it."""
@@ -115,8 +121,4 @@ def load_generated(path: str | Path | None = None, *, precision: str = "double",
     generated = Path(path) if path is not None else DEFAULT_GENERATED
     library = build_extension(generated.resolve(), variant,
                               Path(build_root) if build_root is not None else None)
-    loader = importlib.machinery.ExtensionFileLoader(variant.module, str(library))
-    spec = importlib.util.spec_from_file_location(variant.module, str(library), loader=loader)
-    module = importlib.util.module_from_spec(spec)
-    loader.exec_module(module)
-    return GeneratedController(module, precision)
+    return GeneratedController(load_extension(library, variant.module), precision)

@@ -1,0 +1,82 @@
+"""The true plant (1)-(2) for simulation: RK4 over one control period with the command
+held (zero-order hold), generated through CasADi from the same SymPy model and compiled
+into a small CPython extension (a batch of N vehicles per call)."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .build import build_extension_from, load_extension
+from .casadi_bridge import to_casadi
+from .codegen import Variant, emit_casadi, template
+from .model import plant_rhs, symbols
+
+__all__ = ["PLANT_STATE", "stage_fractions", "plant_function", "Plant", "load_plant",
+           "PLANT_ROOT"]
+
+PLANT_STATE = ("p_x", "p_y", "v_x", "v_y", "psi", "omega")
+PLANT_ROOT = Path(__file__).resolve().parent.parent / "build" / "plant"
+_VARIANT = Variant("plant", "double", "d")
+
+
+def stage_fractions(substeps: int) -> np.ndarray:
+    """Where in the period RK4 evaluates the disturbance: j/(2M), j = 0..2M."""
+    return np.arange(2 * substeps + 1) / (2 * substeps)
+
+
+def _rate(state: ca.SX, u: ca.SX, theta: ca.SX, disturbance: ca.SX) -> ca.SX:
+    x = symbols()
+    env = {x.p[0]: state[0], x.p[1]: state[1], x.v[0]: state[2], x.v[1]: state[3],
+           x.psi: state[4], x.w: state[5], x.c: ca.cos(state[4]), x.s: ca.sin(state[4]),
+           x.T: u[0], x.tau: u[1], x.m: theta[0], x.J: theta[1],
+           x.f_v[0]: disturbance[0], x.f_v[1]: disturbance[1], x.f_w: disturbance[2]}
+    field = plant_rhs(x)
+    order = [x.p[0], x.p[1], x.v[0], x.v[1], x.psi, x.w]
+    return ca.vertcat(*(to_casadi(field[s], env) for s in order))
+
+
+def plant_function(substeps: int, period: float) -> ca.Function:
+    """x(t + h) from x(t), command u, (m, J) and the disturbance at the stage times."""
+    state, u, theta = ca.SX.sym("x", 6), ca.SX.sym("u", 2), ca.SX.sym("theta", 2)
+    d = ca.SX.sym("d", 3 * (2 * substeps + 1))
+    at = [d[3 * j:3 * j + 3] for j in range(2 * substeps + 1)]
+    h, x = period / substeps, state
+    for j in range(substeps):
+        k1 = _rate(x, u, theta, at[2 * j])
+        k2 = _rate(x + h / 2 * k1, u, theta, at[2 * j + 1])
+        k3 = _rate(x + h / 2 * k2, u, theta, at[2 * j + 1])
+        k4 = _rate(x + h * k3, u, theta, at[2 * j + 2])
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("plant_step", [state, u, theta, d], [x], ["x", "u", "theta", "d"], ["x_next"])
+
+
+class Plant:
+    """N true hovercraft advanced one control period per call."""
+
+    def __init__(self, module, substeps: int, period: float):
+        self._c = module
+        self.substeps = substeps
+        self.period = period
+
+    def step(self, x: np.ndarray, u: np.ndarray, theta: np.ndarray, d: np.ndarray) -> None:
+        """x (N, 6) in place; u (N, 2); theta (N, 2); d (N, 3(2M+1))."""
+        self._c.step_batch(x, u, theta, d)
+
+
+@cache
+def load_plant(substeps: int, period: float) -> Plant:
+    """Generate, compile (once per content) and load the plant for M substeps."""
+    function = plant_function(substeps, period)
+    source, header = emit_casadi([function], "plant_kernels", _VARIANT)
+    values = dict(stamp=f"/* simulation plant, RK4 with {substeps} substeps of {period:.17g}/"
+                        f"{substeps} s */", module="_plant", format="d", real="double",
+                  substeps=substeps, disturbance_width=3 * (2 * substeps + 1))
+    values["buffers"] = template("buffers.c").substitute(values)
+    files = {"plant_kernels.c": source, "plant_kernels.h": header,
+             "plant_python.c": template("plant_module.c").substitute(values)}
+    library = build_extension_from(files, "_plant", PLANT_ROOT)
+    return Plant(load_extension(library, "_plant"), substeps, period)

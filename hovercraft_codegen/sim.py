@@ -1,0 +1,275 @@
+"""Closed-loop simulation: the true plant integrated between ticks (RK4, command held),
+the generated controller called through the Python wrapper at the design's rate.
+
+`runs > 1` is a Monte Carlo over random initial conditions, disturbance phases and
+amplitudes and noise, all vehicles advanced together through the batch calls.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+
+from .backstepping import control_law as derived_law
+from .codegen import generate
+from .design import Design, DesignError, Scenario, load_design
+from .kernels import design_values
+from .model import symbols
+from .plant import load_plant, stage_fractions
+from .wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
+
+__all__ = ["SimulationResult", "simulate", "controller_for", "ERRORS", "disturbance",
+           "predicted_neighbourhood"]
+
+ERRORS = ("z1", "z2", "z3", "vtilde")
+MEASURED = [0, 1, 4, 5]  # p_x, p_y, ψ, ω in the plant state
+CACHE = Path(__file__).resolve().parent.parent / "build" / "designs"
+ROW_BUDGET = 4_000_000  # values of disturbance held in memory at once
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time series (single run) or error norms per run (Monte Carlo) and a summary."""
+
+    time: np.ndarray                 # (K+1,)
+    errors: dict[str, np.ndarray]    # name -> (K+1,) or (K+1, N)
+    summary: dict
+    state: np.ndarray | None = None       # (K+1, 6) true plant
+    estimate: np.ndarray | None = None    # (K+1, 9) observer
+    command: np.ndarray | None = None     # (K, 2) applied
+    status: np.ndarray | None = None      # (K,)
+    reference: np.ndarray | None = None   # (K+1, 10)
+    disturbance: np.ndarray | None = None  # (K+1, 3) at the ticks
+
+
+def controller_for(design: Design, generated: Path | None = None) -> GeneratedController:
+    """The generated controller of exactly this design: generated/ if it matches, else one
+    generated and built under build/designs/<digest>/."""
+    if generated is not None:
+        ctrl = load_generated(generated)
+    else:
+        ctrl = load_generated(DEFAULT_GENERATED) if (DEFAULT_GENERATED / "manifest.json").exists() \
+            else None
+    if ctrl is not None and ctrl.design_digest == design.digest:
+        return ctrl
+    target = CACHE / design.digest[:16] / "generated"
+    if not (target / "manifest.json").exists():
+        generate(design, target)
+    return load_generated(target)
+
+
+@cache
+def _error_function(values_key: tuple) -> callable:
+    """z1, z2, z3 of the controller's definitions, vectorised (lambdified once per design)."""
+    x, law = symbols(), derived_law()
+    values = dict(values_key)
+    args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, *x.pd[0], *x.pd[1], *x.pd[2]]
+    exprs = [*law.z1, *law.z2, law.z3]
+    return sp.lambdify(args, [e.subs(values) for e in exprs], modules="numpy")
+
+
+def _error_norms(design: Design, state: np.ndarray, estimate: np.ndarray,
+                 ref: np.ndarray) -> dict[str, np.ndarray]:
+    """‖z1‖, ‖z2‖, |z3|, ‖ṽ‖ from the true state and the estimates (leading dims kept)."""
+    f = _error_function(tuple(sorted(design_values(design).items(), key=str)))
+    psi = state[..., 4]
+    z = f(state[..., 0], state[..., 1], np.cos(psi), np.sin(psi), state[..., 5],
+          estimate[..., 2], estimate[..., 3], estimate[..., 4], estimate[..., 5],
+          *(ref[..., i] for i in range(6)))
+    z = [np.broadcast_to(v, psi.shape) for v in z]
+    vt = estimate[..., 2:4] - state[..., 2:4]
+    return {"z1": np.hypot(z[0], z[1]), "z2": np.hypot(z[2], z[3]), "z3": np.abs(z[4]),
+            "vtilde": np.hypot(vt[..., 0], vt[..., 1])}
+
+
+# --- disturbances ------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _DisturbanceDraw:
+    """Per-run randomness of a disturbance: amplitude scale, phases, frequencies."""
+
+    scale: np.ndarray   # (N, 1)
+    phase: np.ndarray   # (N, 3, K)
+    freq: np.ndarray    # (N, 3, K) rad/s
+
+
+RANDOM_COMPONENTS = 4
+
+
+def _draw(scenario: Scenario, runs: int, rng: np.random.Generator) -> _DisturbanceDraw:
+    k = RANDOM_COMPONENTS if scenario.disturbance == "random" else 1
+    if runs == 1:
+        phase = np.zeros((1, 3, k)) if k == 1 else rng.uniform(0, 2 * np.pi, (1, 3, k))
+        scale = np.ones((1, 1))
+    else:
+        phase = rng.uniform(0, 2 * np.pi, (runs, 3, k))
+        scale = rng.uniform(0.5, 1.0, (runs, 1))
+    freq = np.full((runs, 3, k), scenario.frequency)
+    if k > 1:
+        freq = rng.uniform(0.1, 1.0, (runs, 3, k)) * scenario.frequency
+    return _DisturbanceDraw(scale, phase, freq)
+
+
+def disturbance(scenario: Scenario, times: np.ndarray, draw: _DisturbanceDraw) -> np.ndarray:
+    """(f_v, f_ω) at `times` (N, ...) → (N, ..., 3); the derivative is bounded by
+    amplitude × frequency for every kind."""
+    amplitude = np.array([*scenario.fv, scenario.fomega])
+    bias = np.array([*scenario.fv_bias, scenario.fomega_bias])
+    shape = times.shape + (3,)
+    if scenario.disturbance == "none":
+        varying = np.zeros(shape)
+    elif scenario.disturbance == "constant":
+        varying = np.broadcast_to(amplitude, shape)
+    else:
+        extra = (1,) * (times.ndim - 1)
+        phase = draw.phase.reshape(draw.phase.shape[0], *extra, 3, -1)
+        freq = draw.freq.reshape(draw.freq.shape[0], *extra, 3, -1)
+        waves = np.sin(freq * times[..., None, None] + phase).mean(axis=-1)
+        varying = amplitude * waves
+    scale = draw.scale.reshape(draw.scale.shape[0], *(1,) * times.ndim)
+    return bias + scale * varying
+
+
+# --- the loop ----------------------------------------------------------------
+
+def _initial_state(design: Design, scenario: Scenario, pd0: np.ndarray, runs: int,
+                   rng: np.random.Generator) -> np.ndarray:
+    x = np.zeros((runs, 6))
+    x[:, 0:2] = pd0 + np.array(scenario.p_offset)
+    x[:, 2:4] = scenario.v0
+    x[:, 4] = scenario.psi0
+    x[:, 5] = scenario.omega0
+    if runs > 1:
+        x[:, 0:2] += rng.uniform(-0.5, 0.5, (runs, 2))
+        x[:, 2:4] += rng.uniform(-0.3, 0.3, (runs, 2))
+        x[:, 4] += rng.uniform(-np.pi, np.pi, runs)
+    return x
+
+
+def _progress(total: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="tick", unit_scale=True, leave=False)
+
+
+def _run(design: Design, scenario: Scenario, ctrl: GeneratedController, duration: float,
+         runs: int, seed: int, progress: bool, wrap_heading: bool) -> SimulationResult:
+    h, sim = ctrl.period, design.simulation
+    ticks = int(round(duration / h))
+    time = np.arange(ticks + 1) * h
+    rng = np.random.default_rng(seed)
+    plant = load_plant(sim.substeps, h)
+    reference = np.concatenate(ctrl.reference(time), axis=1).astype(float)  # (K+1, 10)
+    r = np.ascontiguousarray(reference[:, :8])
+    theta = np.tile([scenario.mass or design.vehicle.mass,
+                     scenario.inertia or design.vehicle.inertia], (runs, 1))
+    draw = _draw(scenario, runs, rng)
+    sigma = np.array([scenario.noise_p, scenario.noise_p, scenario.noise_psi, scenario.noise_omega])
+    x = _initial_state(design, scenario, reference[0, :2], runs, rng)
+    estimate = ctrl.init(x[:, 0:2], x[:, 4], x[:, 5]).astype(float)
+    history = [x.copy() for _ in range(scenario.delay + 1)]  # oldest first
+    states = np.empty((ticks + 1, runs, 6))
+    estimates = np.empty((ticks + 1, runs, 9))
+    commands = np.empty((ticks, runs, 2))
+    statuses = np.empty((ticks, runs))
+    states[0], estimates[0] = x, estimate
+    u, status, r_rows = np.empty((runs, 2)), np.empty(runs), np.empty((runs, 8))
+    frac = stage_fractions(sim.substeps) * h
+    chunk = max(1, ROW_BUDGET // (runs * frac.size * 3))
+    bar = _progress(ticks, progress)
+    for start in range(0, ticks, chunk):
+        stop = min(ticks, start + chunk)
+        times = np.broadcast_to(time[start:stop, None] + frac, (runs, stop - start, frac.size))
+        d = disturbance(scenario, times, draw).reshape(runs, stop - start, -1)
+        noise = rng.standard_normal((stop - start, runs, 4)) * sigma
+        for j, k in enumerate(range(start, stop)):
+            y = history[0][:, MEASURED] + noise[j]
+            if wrap_heading:  # a heading sensor reports [-π, π)
+                y[:, 2] = np.mod(y[:, 2] + np.pi, 2 * np.pi) - np.pi
+            r_rows[:] = r[k]
+            ctrl.step_rows(estimate, y, r_rows, u, status)
+            plant.step(x, u, theta, np.ascontiguousarray(d[:, j]))
+            history = [*history[1:], x.copy()] if scenario.delay else [x]
+            states[k + 1], estimates[k + 1], commands[k], statuses[k] = x, estimate, u, status
+        if bar is not None:
+            bar.update(stop - start)
+    if bar is not None:
+        bar.close()
+    errors = _error_norms(design, states, estimates, reference[:, None, :])
+    at_ticks = disturbance(scenario, np.broadcast_to(time, (runs, time.size)), draw)
+    summary = _summary(design, scenario, time, errors, commands, statuses, states, runs, seed)
+    if runs > 1:
+        return SimulationResult(time, errors, summary)
+    one = lambda a: a[:, 0]  # noqa: E731
+    return SimulationResult(time, {k: one(v) for k, v in errors.items()}, summary,
+                            one(states), one(estimates), one(commands), one(statuses),
+                            reference, at_ticks[0])
+
+
+def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
+             commands: np.ndarray, statuses: np.ndarray, states: np.ndarray, runs: int,
+             seed: int) -> dict:
+    steady_from = min(design.simulation.steady_from, time[-1] / 2)
+    window = time >= steady_from
+    summary: dict = {"scenario": scenario.name, "runs": runs, "duration_s": float(time[-1]),
+                     "rate_hz": 1 / (time[1] - time[0]), "steady_from_s": float(steady_from),
+                     "seed": seed}
+    for name, values in errors.items():
+        steady = values[window]                       # (W, N)
+        rmse = np.sqrt(np.mean(steady**2, axis=0))
+        sd = np.std(steady, axis=0)
+        summary[f"rmse_{name}"] = float(np.median(rmse)) if runs > 1 else float(rmse[0])
+        summary[f"sd_{name}"] = float(np.median(sd)) if runs > 1 else float(sd[0])
+        if runs > 1:
+            summary[f"rmse_{name}_percentiles"] = {
+                f"p{q}": float(np.percentile(rmse, q)) for q in (5, 25, 50, 75, 95)}
+            summary[f"rmse_{name}_runs"] = rmse.tolist()
+    flags = statuses.astype(int)
+    summary |= {
+        "peak_thrust": float(np.abs(commands[..., 0]).max()),
+        "peak_torque": float(np.abs(commands[..., 1]).max()),
+        "saturated_fraction": float(np.mean(flags & 3 != 0)),
+        "invalid_fraction": float(np.mean(flags & 4 != 0)),
+        "finite": bool(np.all(np.isfinite(states)) and all(np.all(np.isfinite(v)) for v in errors.values())),
+        "max_z1_steady": float(np.median(errors["z1"][window].max(axis=0))),
+        "z1_neighbourhood_predicted": predicted_neighbourhood(design),
+    }
+    return summary
+
+
+def predicted_neighbourhood(design: Design) -> float:
+    """With z2 = z3 = 0 and exact estimates, V̇1 = -k1‖z1‖² + z1ᵀRδ ≤ -‖z1‖(k1‖z1‖ - ‖δ‖):
+    ‖z1‖ settles in the ball of radius ‖δ‖ / k1."""
+    return float(np.hypot(*design.controller.delta) / design.controller.k1)
+
+
+def simulate(design: Design | str | Path, *, duration: float | None = None,
+             scenario: str = "nominal", runs: int = 1, seed: int | None = None,
+             generated: Path | None = None, progress: bool = False,
+             discretisation: str | None = None, wrap_heading: bool = True) -> SimulationResult:
+    """Fly the design's generated controller against the true plant.
+
+    design: a path or a loaded design; duration defaults to [simulation] duration;
+    discretisation overrides the design's observer scheme (generating that variant);
+    wrap_heading reports the measured ψ in [-π, π), as a real heading sensor does.
+    """
+    if not isinstance(design, Design):
+        design = load_design(design)
+    if discretisation is not None:
+        design = design.replace(loop={"discretisation": discretisation})
+    duration = design.simulation.duration if duration is None else duration
+    if not (isinstance(runs, int) and runs >= 1):
+        raise DesignError(f"runs = {runs!r}: must be a whole number ≥ 1")
+    if not (math.isfinite(duration) and duration > 0):
+        raise DesignError(f"duration = {duration!r}: must be a finite number > 0")
+    chosen = design.scenario(scenario)
+    seed = design.simulation.seed if seed is None else seed
+    ctrl = controller_for(design, generated)
+    return _run(design, chosen, ctrl, duration, runs, seed, progress, wrap_heading)
