@@ -17,7 +17,7 @@ import sympy as sp
 from .backstepping import error_coordinates, lyapunov_analysis
 from .model import is_zero, on_unit_circle, symbols
 
-__all__ = ["CrossTerm", "cross_terms", "Thetas", "derived_thetas", "NORMS", "EPS",
+__all__ = ["CrossTerm", "cross_terms", "Thetas", "derived_thetas", "NORMS", "EPS", "feasible_eps",
            "LAMBDA_V", "LAMBDA_W", "FV_BAR", "FW_BAR", "Conditions", "conditions"]
 
 EPS = sp.Symbol("epsilon", positive=True)
@@ -150,13 +150,34 @@ def _coefficient_function():
     params = [x.k1, x.k2, x.k3, x.delta[0], x.delta[1], x.sigma_v, x.sigma_w, x.zeta_v,
               x.zeta_w, LAMBDA_V, LAMBDA_W, FV_BAR, FW_BAR]
     assert [str(p) for p in params] == list(PARAMETERS)
-    return sp.lambdify(params, sp.Matrix(rows), modules="numpy")
+    return sp.lambdify(params, rows, modules="numpy")
+
+
+def _table(values: dict[str, np.ndarray | float]) -> np.ndarray:
+    """The coefficient table (6, 3) or, for arrays of parameters, (6, 3, n)."""
+    raw = _coefficient_function()(*(values[name] for name in PARAMETERS))
+    shape = np.broadcast_shapes(*(np.shape(values[name]) for name in PARAMETERS))
+    return np.array([[np.broadcast_to(np.asarray(v, float), shape) for v in row] for row in raw])
 
 
 def theta_coefficients(values: dict[str, float]) -> tuple[np.ndarray, float]:
     """(α_i, β_i, γ_i) for i = 1..5, with ϑ_i(ε) = α_i - β_i ε - γ_i/ε, and γ with ϑ = γ/ε."""
-    table = np.asarray(_coefficient_function()(*(values[name] for name in PARAMETERS)), float)
+    table = _table(values)
     return table[:5], float(table[5, 2])
+
+
+def feasible_eps(values: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """For arrays of parameters: the interval of ε making every ϑ_i > 0, as (low, high)
+    with low ≥ high where there is none (the vectorised `positive_interval`)."""
+    alpha, beta, gamma = _table(values)[:5].transpose(1, 0, 2)   # each (5, n)
+    disc = alpha**2 - 4 * beta * gamma
+    ok = (disc > 0) & (alpha > 0)
+    root = np.sqrt(np.where(ok, disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        low = np.where(beta > 0, (alpha - root) / (2 * beta), gamma / alpha)
+        high = np.where(beta > 0, (alpha + root) / (2 * beta), np.inf)
+    low = np.where(ok | (beta == 0) & (alpha > 0), low, np.inf).max(axis=0)
+    return low, np.where(ok | (beta == 0) & (alpha > 0), high, -np.inf).min(axis=0)
 
 
 def positive_interval(alpha: float, beta: float, gamma: float) -> tuple[float, float] | None:

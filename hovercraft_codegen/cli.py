@@ -64,6 +64,47 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0 if s["finite"] else 1
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .compare import best_scheme, render_markdown, sampling_table
+
+    design = load_design(args.design)
+    rows = sampling_table(design, duration=args.duration)
+    text = render_markdown(rows) + (f"\n\nlowest ‖ṽ‖ at {design.loop.rate_hz:g} Hz: "
+                                    f"{best_scheme(rows, design.loop.rate_hz)}\n")
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text)
+    print(text, end="")
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from .tune import cluster, search
+    from .tunereport import write_tuned
+
+    design = load_design(args.design)
+    fix = tuple(f for f in (args.fix or "").split(",") if f)
+    try:
+        with cluster(args.scheduler, args.workers) as client, \
+                tqdm(total=args.budget, unit="candidate", disable=not sys.stderr.isatty()) as bar:
+            result = search(design, budget=args.budget, fix=fix, seed=args.seed, client=client,
+                            progress=bar.update)
+    except OSError as error:  # an unreachable --scheduler
+        raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
+    written = write_tuned(design, result, Path(args.out), args.seed, args.budget)
+    w = result.winner
+    print(f"{len(result.candidates)} candidates ({result.executor}); winner: certified bound "
+          f"{w.bound:.4g}, gains " + ", ".join(f"{k} {v:.4g}" for k, v in w.gains.items()))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def _positive_float(text: str) -> float:
     value = float(text)
     if not (value > 0 and value != float("inf")):
@@ -99,11 +140,26 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     simulate.add_argument("--out", default="out/simulation")
     simulate.add_argument("--progress", action="store_true", help="always show a progress bar")
     simulate.set_defaults(run=commands["simulate"])
+    compare = sub.add_parser("compare", help="sampling cost: discretisations vs continuous time")
+    compare.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
+    compare.add_argument("--duration", type=_positive_float, default=200.0)
+    compare.add_argument("--out", help="also write the markdown table here")
+    compare.set_defaults(run=commands["compare"])
+    tune = sub.add_parser("tune", help="search certified gains that work at the loop rate")
+    tune.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
+    tune.add_argument("--fix", help="comma-separated gains to hold, e.g. k1,zeta_v")
+    tune.add_argument("--budget", type=_positive_int, default=200, help="candidates to evaluate")
+    tune.add_argument("--seed", type=int, default=0)
+    tune.add_argument("--out", default="tuned.toml")
+    tune.add_argument("--scheduler", help="address of a running Dask scheduler")
+    tune.add_argument("--workers", type=int, default=2, help="local Dask workers (0: serial)")
+    tune.set_defaults(run=commands["tune"])
     return parser
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "verify": _verify, "generate": _generate, "simulate": _simulate}
+    "verify": _verify, "generate": _generate, "simulate": _simulate, "compare": _compare,
+    "tune": _tune}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

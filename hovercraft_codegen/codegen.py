@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 import shutil
 import tempfile
@@ -180,15 +181,20 @@ def generate(design: Design, out_dir: str | Path) -> GeneratedFiles:
     out = Path(out_dir).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    retired = out.parent / f".{out.name}.old-{staging.name.rsplit('-', 1)[-1]}"
     try:
+        umask = os.umask(0o022)
+        os.umask(umask)
+        staging.chmod(0o777 & ~umask)  # mkdtemp's 0700 would make generated/ private
         for name, text in files.items():
             (staging / name).write_text(text, encoding="utf-8")
-        retired = out.parent / f".{out.name}.old-{staging.name.rsplit('-', 1)[-1]}"
         if out.exists():
             out.rename(retired)
         staging.rename(out)
-        shutil.rmtree(retired, ignore_errors=True)
     except BaseException:
+        if retired.exists() and not out.exists():
+            retired.rename(out)  # the swap failed half way: put the previous folder back
         shutil.rmtree(staging, ignore_errors=True)
         raise
+    shutil.rmtree(retired, ignore_errors=True)
     return GeneratedFiles(out, tuple(sorted(files)), json.loads(files["manifest.json"]))

@@ -29,6 +29,7 @@ __all__ = [
     "Design",
     "load_design",
     "parse_design",
+    "dump_design",
     "DISCRETISATIONS",
 ]
 
@@ -315,6 +316,39 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
         raise DesignError(f"{source}: [limits] thrust_min = {limits.thrust_min:g} must be below "
                           f"thrust_max = {limits.thrust_max:g}")
     return Design(**sections, source=source)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, float):
+        return "inf" if value == math.inf else "-inf" if value == -math.inf else repr(value)
+    return repr(value)
+
+
+def _toml_table(header: str, obj: Any, skip: tuple[str, ...] = ()) -> list[str]:
+    lines = [f"[{header}]"]
+    defaults = {f.name: f.default for f in dataclasses.fields(obj)}
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        optional = field.default is not dataclasses.MISSING
+        if field.name in skip or value is None or (optional and value == defaults[field.name]):
+            continue
+        lines.append(f"{field.name} = {_toml_value(value)}")
+    return lines + [""]
+
+
+def dump_design(design: Design, comment: str = "") -> str:
+    """TOML text that :func:`parse_design` reads back into an equal design."""
+    lines = [f"# {line}" for line in comment.splitlines()] + ([""] if comment else [])
+    for name in SCHEMA:
+        if name != "scenario" and hasattr(design, name):
+            lines += _toml_table(name, getattr(design, name))
+    for scenario in design.scenarios:
+        lines += _toml_table(f"scenario.{scenario.name}", scenario, skip=("name",))
+    return "\n".join(lines)
 
 
 def load_design(path: str | Path) -> Design:

@@ -107,22 +107,30 @@ def _nilpotent_exponential(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.n
     return Phi, Gamma
 
 
+@cache
+def _numeric(name: str):
+    """A derived matrix as a compiled function of the design's numbers (GAIN_ORDER)."""
+    x = symbols()
+    order = [x.sigma_v, x.sigma_w, x.zeta_v, x.zeta_w, x.m, x.J]
+    form = observer_form()
+    matrix = {"A": form.A, "B": form.B, "L": form.L, "H": form.H,
+              "drift_v": error_dynamics("v", 2).drift[::2, ::2],
+              "drift_omega": error_dynamics("omega", 2).drift}[name]
+    function = sp.lambdify(order, matrix, modules="numpy")
+    return lambda values: np.array(function(*(values[s] for s in order)), dtype=float)
+
+
 def _continuous_poles(design: Design) -> dict[str, np.ndarray]:
     """σ eig(C) of each channel, from the derived error dynamics."""
-    x, values = symbols(), gain_values(design)
-    poles = {}
-    for name, dim in (("v", 2), ("omega", 1)):
-        drift = np.array(error_dynamics(name, 2).drift.subs(values), dtype=float)
-        poles[name] = np.linalg.eigvals(drift[::dim, ::dim])
-    return poles
+    values = gain_values(design)
+    return {name: np.linalg.eigvals(_numeric(f"drift_{name}")(values)) for name in ("v", "omega")}
 
 
 def discretise(design: Design, scheme: str | None = None) -> DiscreteObserver:
     """The sampled observer of the design at its loop rate (scheme from the design by default)."""
     scheme = scheme or design.loop.discretisation
-    form, values, h = observer_form(), gain_values(design), design.loop.period
-    A, B = (np.array(m.subs(values), dtype=float) for m in (form.A, form.B))
-    L_c, H = (np.array(m.subs(values), dtype=float) for m in (form.L, form.H))
+    values, h = gain_values(design), design.loop.period
+    A, B, L_c, H = (_numeric(name)(values) for name in ("A", "B", "L", "H"))
     if scheme == "euler":
         return DiscreteObserver(scheme, h, np.eye(9) + h * A, h * B, h * L_c, H)
     if scheme != "exact":

@@ -18,7 +18,7 @@ from .design import Design
 from .discretise import DiscreteObserver, discretise, gain_values, observer_form, state_symbols
 from .model import REFERENCE_ORDER, symbols
 
-__all__ = ["Kernels", "build_kernels", "reference_expressions", "direct_control_law",
+__all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS", "reference_expressions", "direct_control_law",
            "wrap_angle", "design_values"]
 
 MEASUREMENT = ("p_x", "p_y", "psi", "omega")
@@ -64,10 +64,14 @@ def _environment(y: ca.SX, xhat: ca.SX, r: ca.SX) -> dict[sp.Symbol, ca.SX]:
     return env
 
 
+def _rounded(matrix: np.ndarray) -> np.ndarray:
+    """To 12 significant digits, so that the emitted text does not depend on the last bits
+    of the linear algebra library."""
+    return np.vectorize(lambda v: float(f"{v:.12g}"))(matrix)
+
+
 def _constant(matrix: np.ndarray) -> ca.DM:
-    """A numeric matrix for the generated code, to 12 significant digits, so that the emitted
-    text does not depend on the last bits of the linear algebra library."""
-    return ca.DM(np.vectorize(lambda v: float(f"{v:.12g}"))(matrix))
+    return ca.DM(_rounded(matrix))
 
 
 def _clamp(value: ca.SX, low: float, high: float) -> ca.SX:
@@ -78,25 +82,37 @@ def _clamp(value: ca.SX, low: float, high: float) -> ca.SX:
     return value
 
 
-def build_kernels(design: Design) -> Kernels:
-    """Convert the derived law and the sampled observer of `design` to CasADi."""
-    x, law, values = symbols(), derived_law(), design_values(design)
-    y, xhat, r, t = ca.SX.sym("y", 4), ca.SX.sym("xhat", 9), ca.SX.sym("r", 8), ca.SX.sym("t")
-    env = _environment(y, xhat, r)
+def _step_graph(design: Design, y: ca.SX, xhat: ca.SX, r: ca.SX, gains: dict[sp.Symbol, ca.SX],
+                L: ca.SX | ca.DM) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(command, applied command, next estimate) of one tick; `gains` maps the symbols
+    left free (the rest take the design's values), L is the observer's injection gain."""
+    x, law = symbols(), derived_law()
+    values = {k: v for k, v in design_values(design).items() if k not in gains}
+    env = _environment(y, xhat, r) | gains
     command = ca.vertcat(*(to_casadi(e.subs(values), env) for e in (law.T, law.tau)))
     limits = design.limits
     applied = ca.vertcat(_clamp(command[0], limits.thrust_min, limits.thrust_max),
                          _clamp(command[1], -limits.torque_max, limits.torque_max))
     obs = discretise(design)
-    form = observer_form()
     env_applied = env | {x.T: applied[0], x.tau: applied[1]}
-    w = ca.vertcat(*(to_casadi(e.subs(values), env_applied) for e in form.w))
+    w = ca.vertcat(*(to_casadi(e.subs(values), env_applied) for e in observer_form().w))
     innovation = ca.vertcat(y[0] - xhat[0], y[1] - xhat[1], wrap_angle(y[2] - xhat[6]))
     nxt = ca.mtimes(_constant(obs.Phi), xhat) + ca.mtimes(_constant(obs.Gamma), w) \
-        + ca.mtimes(_constant(obs.L), innovation)
-    nxt = ca.vertcat(nxt[:6], wrap_angle(nxt[6]), nxt[7:])
+        + ca.mtimes(L, innovation)
+    return command, applied, ca.vertcat(nxt[:6], wrap_angle(nxt[6]), nxt[7:])
+
+
+def _symbols_in() -> tuple[ca.SX, ca.SX, ca.SX]:
+    return ca.SX.sym("y", 4), ca.SX.sym("xhat", 9), ca.SX.sym("r", 8)
+
+
+def build_kernels(design: Design) -> Kernels:
+    """Convert the derived law and the sampled observer of `design` to CasADi."""
+    y, xhat, r = _symbols_in()
+    obs = discretise(design)
+    command, applied, nxt = _step_graph(design, y, xhat, r, {}, _constant(obs.L))
+    t, t_sym = ca.SX.sym("t"), sp.Symbol("t", real=True)
     ref_exprs = [e for m in reference_expressions(design) for e in m]
-    t_sym = sp.Symbol("t", real=True)
     ref = ca.vertcat(*(to_casadi(e, {t_sym: t}) for e in ref_exprs))
     names = dict(input_names=["y", "xhat", "r"])
     first = ca.vertcat(y[0], y[1], 0, 0, 0, 0, wrap_angle(y[2]), y[3], 0)
@@ -108,6 +124,28 @@ def build_kernels(design: Design) -> Kernels:
         reference=ca.Function("reference", [t], [ref], ["t"], ["r"]),
         observer=obs,
     )
+
+
+TUNING_PARAMETERS = 3 + 27  # k1, k2, k3, then L (9×3) row by row
+
+
+def tuning_step(design: Design) -> ca.Function:
+    """The step kernel with k1, k2, k3 and the observer gain L as inputs, so that many
+    candidate gains run through one function; δ, vehicle, rate and limits are the design's."""
+    x = symbols()
+    y, xhat, r = _symbols_in()
+    params = ca.SX.sym("params", TUNING_PARAMETERS)
+    gains = {x.k1: params[0], x.k2: params[1], x.k3: params[2]}
+    L = ca.vertcat(*(ca.horzcat(*(params[3 + 3 * i + j] for j in range(3))) for i in range(9)))
+    command, applied, nxt = _step_graph(design, y, xhat, r, gains, L)
+    return ca.Function("tuning_step", [y, xhat, r, params], [command, applied, nxt],
+                       ["y", "xhat", "r", "params"], ["u", "u_applied", "xhat_next"])
+
+
+def tuning_parameters(design: Design) -> np.ndarray:
+    """The `tuning_step` parameters of a design."""
+    c = design.controller
+    return np.concatenate([[c.k1, c.k2, c.k3], _rounded(discretise(design).L).ravel()])
 
 
 def direct_control_law(design: Design) -> ca.Function:

@@ -170,8 +170,32 @@ class LyapunovMatrix:
 def lyapunov_matrix(name: str, zeta: float) -> LyapunovMatrix:
     """Q_v (6×6) or Q_ω (3×3) for the observer of Theorem 2 at ζ."""
     ch = channel(name)
-    C = np.array(scalar_matrix(name, 2).subs(ch.zeta, zeta), dtype=float)
+    C = np.array(_compiled(name)(zeta), dtype=float)
     C_full = np.kron(C, np.eye(ch.dim))
-    Q = np.array(lyapunov_closed_form().subs(symbols().zeta_w, zeta), dtype=float)
+    Q = _closed_form(np.array(zeta, dtype=float))
     return LyapunovMatrix(np.kron(Q, np.eye(ch.dim)), lyapunov_numeric(C_full),
                           np.linalg.eigvals(C_full))
+
+
+@cache
+def _compiled(name: str):
+    """The derived C(ζ) of a channel as a compiled function."""
+    return sp.lambdify(channel(name).zeta, scalar_matrix(name, 2), modules="numpy")
+
+
+@cache
+def _closed_form_function():
+    return sp.lambdify(symbols().zeta_w, lyapunov_closed_form().tolist(), modules="numpy")
+
+
+def _closed_form(zeta: np.ndarray) -> np.ndarray:
+    """Q(ζ) from the closed form: (3, 3), or (n, 3, 3) for an array of ζ."""
+    entries = _closed_form_function()(zeta)
+    Q = np.array([[np.broadcast_to(np.asarray(v, float), zeta.shape) for v in row]
+                  for row in entries])
+    return np.moveaxis(Q, (0, 1), (-2, -1))
+
+
+def lambda_max_closed_form(zeta: np.ndarray) -> np.ndarray:
+    """λ_max(Q(ζ)) for an array of ζ, from the closed form."""
+    return np.linalg.eigvalsh(_closed_form(np.asarray(zeta, float)))[..., -1]

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import sympy as sp
@@ -18,12 +19,12 @@ import sympy as sp
 from .backstepping import control_law as derived_law
 from .codegen import generate
 from .design import Design, DesignError, Scenario, load_design
-from .kernels import design_values
 from .model import symbols
 from .plant import load_plant, stage_fractions
 from .wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
 
-__all__ = ["SimulationResult", "simulate", "controller_for", "ERRORS", "disturbance",
+__all__ = ["SimulationResult", "simulate", "run", "controller_for", "ERRORS", "disturbance",
+           "BatchController", "ERROR_GAINS", "error_gains",
            "predicted_neighbourhood"]
 
 ERRORS = ("z1", "z2", "z3", "vtilde")
@@ -41,8 +42,8 @@ class SimulationResult:
     summary: dict
     state: np.ndarray | None = None       # (K+1, 6) true plant
     estimate: np.ndarray | None = None    # (K+1, 9) observer
-    command: np.ndarray | None = None     # (K, 2) applied
-    status: np.ndarray | None = None      # (K,)
+    command: np.ndarray | None = None     # (K, 2) applied, (K, N, 2) for N runs
+    status: np.ndarray | None = None      # (K,) or (K, N)
     reference: np.ndarray | None = None   # (K+1, 10)
     disturbance: np.ndarray | None = None  # (K+1, 3) at the ticks
 
@@ -63,24 +64,35 @@ def controller_for(design: Design, generated: Path | None = None) -> GeneratedCo
     return load_generated(target)
 
 
+ERROR_GAINS = ("k1", "k2", "delta_1", "delta_2")
+
+
 @cache
-def _error_function(values_key: tuple) -> callable:
-    """z1, z2, z3 of the controller's definitions, vectorised (lambdified once per design)."""
+def _error_function() -> callable:
+    """z1, z2, z3 of the controller's definitions, vectorised, gains as arguments."""
     x, law = symbols(), derived_law()
-    values = dict(values_key)
-    args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, *x.pd[0], *x.pd[1], *x.pd[2]]
+    gains = [x.k1, x.k2, x.delta[0], x.delta[1]]
+    args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, *x.pd[0], *x.pd[1], *x.pd[2], *gains]
     exprs = [*law.z1, *law.z2, law.z3]
-    return sp.lambdify(args, [e.subs(values) for e in exprs], modules="numpy")
+    if set().union(*(e.free_symbols for e in exprs)) - set(args):
+        raise ValueError("the tracking errors depend on more than the state and the gains")
+    return sp.lambdify(args, exprs, modules="numpy")
 
 
-def _error_norms(design: Design, state: np.ndarray, estimate: np.ndarray,
+def error_gains(design: Design) -> np.ndarray:
+    """The gains the tracking errors depend on, in ERROR_GAINS order."""
+    c = design.controller
+    return np.array([c.k1, c.k2, *c.delta])
+
+
+def _error_norms(gains: np.ndarray, state: np.ndarray, estimate: np.ndarray,
                  ref: np.ndarray) -> dict[str, np.ndarray]:
-    """‖z1‖, ‖z2‖, |z3|, ‖ṽ‖ from the true state and the estimates (leading dims kept)."""
-    f = _error_function(tuple(sorted(design_values(design).items(), key=str)))
+    """‖z1‖, ‖z2‖, |z3|, ‖ṽ‖ from the true state and the estimates (leading dims kept);
+    gains (4,) or (N, 4) for the runs along the last leading dimension."""
     psi = state[..., 4]
-    z = f(state[..., 0], state[..., 1], np.cos(psi), np.sin(psi), state[..., 5],
-          estimate[..., 2], estimate[..., 3], estimate[..., 4], estimate[..., 5],
-          *(ref[..., i] for i in range(6)))
+    z = _error_function()(state[..., 0], state[..., 1], np.cos(psi), np.sin(psi), state[..., 5],
+                          estimate[..., 2], estimate[..., 3], estimate[..., 4], estimate[..., 5],
+                          *(ref[..., i] for i in range(6)), *np.moveaxis(gains, -1, 0))
     z = [np.broadcast_to(v, psi.shape) for v in z]
     vt = estimate[..., 2:4] - state[..., 2:4]
     return {"z1": np.hypot(z[0], z[1]), "z2": np.hypot(z[2], z[3]), "z3": np.abs(z[4]),
@@ -137,14 +149,14 @@ def disturbance(scenario: Scenario, times: np.ndarray, draw: _DisturbanceDraw) -
 
 # --- the loop ----------------------------------------------------------------
 
-def _initial_state(design: Design, scenario: Scenario, pd0: np.ndarray, runs: int,
-                   rng: np.random.Generator) -> np.ndarray:
+def _initial_state(scenario: Scenario, pd0: np.ndarray, runs: int, rng: np.random.Generator,
+                   randomize: bool) -> np.ndarray:
     x = np.zeros((runs, 6))
     x[:, 0:2] = pd0 + np.array(scenario.p_offset)
     x[:, 2:4] = scenario.v0
     x[:, 4] = scenario.psi0
     x[:, 5] = scenario.omega0
-    if runs > 1:
+    if randomize:
         x[:, 0:2] += rng.uniform(-0.5, 0.5, (runs, 2))
         x[:, 2:4] += rng.uniform(-0.3, 0.3, (runs, 2))
         x[:, 4] += rng.uniform(-np.pi, np.pi, runs)
@@ -159,8 +171,22 @@ def _progress(total: int, enabled: bool):
     return tqdm(total=total, unit="tick", unit_scale=True, leave=False)
 
 
-def _run(design: Design, scenario: Scenario, ctrl: GeneratedController, duration: float,
-         runs: int, seed: int, progress: bool, wrap_heading: bool) -> SimulationResult:
+class BatchController(Protocol):
+    """What the loop needs of a controller (the generated one, or many candidates)."""
+
+    period: float
+
+    def reference(self, t) -> tuple: ...
+    def init(self, p, psi, omega) -> np.ndarray: ...
+    def step_rows(self, state, y, r, out, status) -> None: ...
+
+
+def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: float,
+        runs: int, seed: int, *, progress: bool = False, wrap_heading: bool = True,
+        randomize: bool | None = None, gains: np.ndarray | None = None) -> SimulationResult:
+    """The simulation loop for `runs` vehicles. randomize (default: runs > 1) draws initial
+    conditions, disturbance phases and amplitudes per run; otherwise every run starts alike
+    and sees the same disturbance and noise. gains: (runs, 4) ERROR_GAINS per run."""
     h, sim = ctrl.period, design.simulation
     ticks = int(round(duration / h))
     time = np.arange(ticks + 1) * h
@@ -170,9 +196,10 @@ def _run(design: Design, scenario: Scenario, ctrl: GeneratedController, duration
     r = np.ascontiguousarray(reference[:, :8])
     theta = np.tile([scenario.mass or design.vehicle.mass,
                      scenario.inertia or design.vehicle.inertia], (runs, 1))
-    draw = _draw(scenario, runs, rng)
+    randomize = runs > 1 if randomize is None else randomize
+    draw = _draw(scenario, runs if randomize else 1, rng)
     sigma = np.array([scenario.noise_p, scenario.noise_p, scenario.noise_psi, scenario.noise_omega])
-    x = _initial_state(design, scenario, reference[0, :2], runs, rng)
+    x = _initial_state(scenario, reference[0, :2], runs, rng, randomize)
     estimate = ctrl.init(x[:, 0:2], x[:, 4], x[:, 5]).astype(float)
     history = [x.copy() for _ in range(scenario.delay + 1)]  # oldest first
     states = np.empty((ticks + 1, runs, 6))
@@ -187,8 +214,9 @@ def _run(design: Design, scenario: Scenario, ctrl: GeneratedController, duration
     for start in range(0, ticks, chunk):
         stop = min(ticks, start + chunk)
         times = np.broadcast_to(time[start:stop, None] + frac, (runs, stop - start, frac.size))
-        d = disturbance(scenario, times, draw).reshape(runs, stop - start, -1)
-        noise = rng.standard_normal((stop - start, runs, 4)) * sigma
+        d = np.broadcast_to(disturbance(scenario, times[: draw.scale.shape[0]], draw),
+                            (runs, stop - start, frac.size, 3)).reshape(runs, stop - start, -1)
+        noise = rng.standard_normal((stop - start, runs if randomize else 1, 4)) * sigma
         for j, k in enumerate(range(start, stop)):
             y = history[0][:, MEASURED] + noise[j]
             if wrap_heading:  # a heading sensor reports [-π, π)
@@ -202,11 +230,12 @@ def _run(design: Design, scenario: Scenario, ctrl: GeneratedController, duration
             bar.update(stop - start)
     if bar is not None:
         bar.close()
-    errors = _error_norms(design, states, estimates, reference[:, None, :])
-    at_ticks = disturbance(scenario, np.broadcast_to(time, (runs, time.size)), draw)
+    gains = error_gains(design) if gains is None else gains
+    errors = _error_norms(gains, states, estimates, reference[:, None, :])
+    at_ticks = disturbance(scenario, time[None, :], draw)
     summary = _summary(design, scenario, time, errors, commands, statuses, states, runs, seed)
     if runs > 1:
-        return SimulationResult(time, errors, summary)
+        return SimulationResult(time, errors, summary, command=commands, status=statuses)
     one = lambda a: a[:, 0]  # noqa: E731
     return SimulationResult(time, {k: one(v) for k, v in errors.items()}, summary,
                             one(states), one(estimates), one(commands), one(statuses),
@@ -227,10 +256,10 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
         sd = np.std(steady, axis=0)
         summary[f"rmse_{name}"] = float(np.median(rmse)) if runs > 1 else float(rmse[0])
         summary[f"sd_{name}"] = float(np.median(sd)) if runs > 1 else float(sd[0])
+        summary[f"rmse_{name}_runs"] = rmse.tolist()
         if runs > 1:
             summary[f"rmse_{name}_percentiles"] = {
                 f"p{q}": float(np.percentile(rmse, q)) for q in (5, 25, 50, 75, 95)}
-            summary[f"rmse_{name}_runs"] = rmse.tolist()
     flags = statuses.astype(int)
     summary |= {
         "peak_thrust": float(np.abs(commands[..., 0]).max()),
@@ -272,4 +301,5 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
     chosen = design.scenario(scenario)
     seed = design.simulation.seed if seed is None else seed
     ctrl = controller_for(design, generated)
-    return _run(design, chosen, ctrl, duration, runs, seed, progress, wrap_heading)
+    return run(design, chosen, ctrl, duration, runs, seed, progress=progress,
+               wrap_heading=wrap_heading)

@@ -91,8 +91,12 @@ class GeneratedController:
 
     def step(self, state: np.ndarray, p, psi, omega, pd, pd1, pd2, pd3):
         """One tick: (T, τ, status) applied; `state` (9,) or (N, 9) is updated in place."""
-        if state.dtype != self.dtype or not state.flags.c_contiguous:
+        if (not isinstance(state, np.ndarray) or state.dtype != self.dtype
+                or not state.flags.c_contiguous):
             raise TypeError(f"state must be a C-contiguous {self.dtype} array from init()")
+        if state.ndim not in (1, 2) or state.shape[-1] != STATE_SIZE:
+            raise ValueError(f"state must have shape ({STATE_SIZE},) or (N, {STATE_SIZE}), "
+                             f"found {state.shape}")
         n = 1 if state.ndim == 1 else state.shape[0]
         y = _pack(n, self.dtype, (p, 2), (psi, 1), (omega, 1))
         r = _pack(n, self.dtype, (pd, 2), (pd1, 2), (pd2, 2), (pd3, 2))

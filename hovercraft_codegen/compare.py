@@ -1,0 +1,67 @@
+"""What sampling costs: each observer discretisation at the design's rate against the
+continuous-time limit (the same law and exact observer at a high rate), in closed loop."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .design import Design
+from .discretise import discretise
+from .sim import simulate
+
+__all__ = ["SamplingRow", "sampling_table", "best_scheme", "render_markdown", "CONTINUOUS_RATES"]
+
+CONTINUOUS_RATES = (1000.0, 2000.0)  # Hz: the limit, and a check that it has converged
+
+
+@dataclass(frozen=True)
+class SamplingRow:
+    label: str
+    rate_hz: float
+    scheme: str
+    scenario: str
+    spectral_radius: float
+    rmse_vtilde: float
+    rmse_z1: float
+
+
+def _row(design: Design, label: str, rate: float, scheme: str, scenario: str,
+         duration: float) -> SamplingRow:
+    variant = design.replace(loop={"rate_hz": rate, "discretisation": scheme})
+    s = simulate(variant, duration=duration, scenario=scenario).summary
+    return SamplingRow(label, rate, scheme, scenario, discretise(variant).spectral_radius,
+                       s["rmse_vtilde"], s["rmse_z1"])
+
+
+NOISE_FREE = ("nominal", "constant", "offset")  # white noise per sample has no continuous limit
+
+
+def sampling_table(design: Design, scenarios: tuple[str, ...] = NOISE_FREE,
+                   duration: float = 200.0) -> list[SamplingRow]:
+    """One row per (configuration, scenario); the first rows are the continuous-time limit."""
+    rows = []
+    for scenario in scenarios:
+        for rate in CONTINUOUS_RATES:
+            rows.append(_row(design, f"continuous limit ({rate:g} Hz)", rate, "exact", scenario,
+                             duration))
+        for scheme in ("exact", "euler"):
+            rows.append(_row(design, f"{design.loop.rate_hz:g} Hz, {scheme}",
+                             design.loop.rate_hz, scheme, scenario, duration))
+    return rows
+
+
+def best_scheme(rows: list[SamplingRow], rate_hz: float) -> str:
+    """The scheme with the smaller ‖ṽ‖ RMSE summed over the scenarios at the design rate."""
+    totals: dict[str, float] = {}
+    for row in rows:
+        if row.rate_hz == rate_hz:
+            totals[row.scheme] = totals.get(row.scheme, 0.0) + row.rmse_vtilde
+    return min(totals, key=totals.__getitem__)
+
+
+def render_markdown(rows: list[SamplingRow]) -> str:
+    lines = ["| scenario | loop | spectral radius | RMSE ‖ṽ‖ (m/s) | RMSE ‖z1‖ (m) |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {r.scenario} | {r.label} | {r.spectral_radius:.6f} | {r.rmse_vtilde:.5f} | "
+              f"{r.rmse_z1:.5f} |" for r in rows]
+    return "\n".join(lines)

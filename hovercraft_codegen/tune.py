@@ -1,0 +1,299 @@
+"""Certified gain tuning: search k1, k2, k3, σ_v, σ_ω, ζ_v, ζ_ω for gains that carry
+Theorem 3's certificate (the re-derived conditions), have a stable sampled observer, and
+stay within the actuator limits in closed-loop simulation.
+
+Candidates are flown many at once: the CasADi step kernel with the gains as inputs, mapped
+over the candidates, in the simulation loop of :mod:`sim`. Evaluation runs in chunks,
+on a Dask cluster when the `distributed` extra is installed, else serially.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+from scipy.stats import qmc
+
+from .certificate import feasible_eps
+from .design import Design, DesignError
+from .discretise import discretise
+from .kernels import build_kernels, tuning_parameters, tuning_step
+from .observer import lambda_max_closed_form
+from .sim import error_gains, run
+from .verify import certify
+
+__all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
+           "candidate_design", "pareto_front", "TuneResult", "cluster"]
+
+SEARCHED = ("k1", "k2", "k3", "sigma_v", "sigma_omega", "zeta_v", "zeta_omega")
+BOUNDS = {"k1": (0.2, 10.0), "k2": (0.2, 20.0), "k3": (0.5, 200.0), "sigma_v": (5.0, 150.0),
+          "sigma_omega": (5.0, 150.0), "zeta_v": (0.02, 8.5), "zeta_omega": (0.02, 8.5)}
+SECTION = {"k1": "controller", "k2": "controller", "k3": "controller", "sigma_v": "observer",
+           "sigma_omega": "observer", "zeta_v": "observer", "zeta_omega": "observer"}
+SIM_DURATION = 40.0  # s per scenario in the loop
+SCENARIOS = ("nominal", "experiment")
+
+
+def candidate_design(design: Design, gains: dict[str, float]) -> Design:
+    """The design with some of SEARCHED replaced."""
+    sections: dict[str, dict[str, float]] = {}
+    for name, value in gains.items():
+        sections.setdefault(SECTION[name], {})[name] = float(value)
+    return design.replace(**sections)
+
+
+def current_gains(design: Design) -> dict[str, float]:
+    return {n: float(getattr(getattr(design, SECTION[n]), n)) for n in SEARCHED}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    gains: dict[str, float]
+    feasible: bool                 # some ε makes every ϑ_i > 0
+    bound: float | None            # smallest certified ultimate bound on ‖z‖ over ε
+    lambda_max_qv: float
+    lambda_max_qw: float
+    spectral_radius: float
+    simulated: dict[str, dict[str, float]]  # scenario -> rmse_z1, rmse_vtilde, peaks, ...
+
+    @property
+    def stable(self) -> bool:
+        return self.spectral_radius < 1.0
+
+    @property
+    def within_limits(self) -> bool:
+        return bool(self.simulated) and all(s["steady_saturation"] == 0 and s["finite"]
+                                            for s in self.simulated.values())
+
+    @property
+    def eligible(self) -> bool:
+        return self.feasible and self.stable and self.within_limits
+
+
+class CandidateBatch:
+    """Many candidate gains advanced together by the mapped CasADi step kernel."""
+
+    def __init__(self, design: Design, params: np.ndarray):
+        self.period = design.loop.period
+        kernels = build_kernels(design)
+        self._init, self._reference = kernels.init, kernels.reference
+        self._step = _mapped_step(design, params.shape[0])
+        self._params = ca.DM(params.T)
+
+    def reference(self, t):
+        out = np.array(self._reference.map(len(t))(np.asarray(t)[None, :])).T
+        return tuple(out[:, 2 * k:2 * k + 2] for k in range(5))
+
+    def init(self, p, psi, omega) -> np.ndarray:
+        y = np.column_stack([p, psi, omega])
+        return np.array(self._init.map(len(y))(y.T)).T
+
+    def step_rows(self, state, y, r, out, status) -> None:
+        u, applied, nxt = self._step(y.T, state.T, r.T, self._params)
+        u, applied = np.array(u).T, np.array(applied).T
+        state[:] = np.array(nxt).T
+        out[:] = applied
+        status[:] = (u[:, 0] != applied[:, 0]) * 1 + (u[:, 1] != applied[:, 1]) * 2
+
+
+@cache
+def _mapped_step(design: Design, n: int) -> ca.Function:
+    return tuning_step(design).map(n)
+
+
+def _simulate(design: Design, rows: list[Design]) -> list[dict[str, dict[str, float]]]:
+    """Fly every candidate design in each scenario, all candidates in one batch."""
+    params = np.array([tuning_parameters(d) for d in rows])
+    gains = np.array([error_gains(d) for d in rows])
+    results: list[dict] = [{} for _ in rows]
+    steady_from = SIM_DURATION / 2
+    timing = design.replace(simulation={"steady_from": steady_from})
+    for name in SCENARIOS:
+        ctrl = CandidateBatch(design, params)
+        res = run(timing, design.scenario(name), ctrl, SIM_DURATION, len(rows),
+                  design.simulation.seed, randomize=False, gains=gains)
+        late = res.time[:-1] >= steady_from
+        n = len(rows)
+        command, status = res.command.reshape(-1, n, 2), res.status.reshape(-1, n)
+        z1 = res.errors["z1"].reshape(-1, n)
+        for i, out in enumerate(results):
+            out[name] = {
+                "rmse_z1": float(res.summary["rmse_z1_runs"][i]),
+                "rmse_vtilde": float(res.summary["rmse_vtilde_runs"][i]),
+                "peak_thrust": float(np.abs(command[:, i, 0]).max()),
+                "peak_torque": float(np.abs(command[:, i, 1]).max()),
+                "steady_saturation": float(np.mean(status[late, i] != 0)),
+                "finite": bool(np.isfinite(z1[:, i]).all()),
+            }
+    return results
+
+
+def evaluate(design: Design, gains_list: list[dict[str, float]]) -> list[Candidate]:
+    """Certificate, discrete stability and (for the certified, stable ones) simulation."""
+    rows = [candidate_design(design, g) for g in gains_list]
+    certs = [certify(d) for d in rows]
+    radii = [discretise(d).spectral_radius for d in rows]
+    fly = [i for i, (c, r) in enumerate(zip(certs, radii)) if c.conditions.feasible and r < 1]
+    flown = dict(zip(fly, _simulate(design, [rows[i] for i in fly]))) if fly else {}
+    return [Candidate(gains=dict(g), feasible=c.conditions.feasible,
+                      bound=c.conditions.best_ultimate_bound, lambda_max_qv=c.q_v.lambda_max,
+                      lambda_max_qw=c.q_w.lambda_max, spectral_radius=r,
+                      simulated=flown.get(i, {}))
+            for i, (g, c, r) in enumerate(zip(gains_list, certs, radii))]
+
+
+# --- search ------------------------------------------------------------------
+
+def _sample(free: list[str], n: int, seed: int) -> list[dict[str, float]]:
+    """Log-uniform Latin hypercube over the box of the free gains."""
+    unit = qmc.LatinHypercube(d=len(free), seed=seed).random(n)
+    low = np.log([BOUNDS[f][0] for f in free])
+    high = np.log([BOUNDS[f][1] for f in free])
+    return [dict(zip(free, np.exp(low + row * (high - low)))) for row in unit]
+
+
+SCREEN = 20000  # points of the cheap, vectorised certificate screen
+
+
+def _screened(design: Design, free: list[str], n: int, seed: int) -> list[dict[str, float]]:
+    """n points of a large Latin hypercube that pass the certificate screen (ϑ_i > 0 for
+    some ε, vectorised over the points), topped up with unscreened points if too few pass."""
+    base = current_gains(design)
+    pool = [{**base, **p} for p in _sample(free, SCREEN, seed)]
+    values = {name: np.array([p[name] for p in pool]) for name in SEARCHED}
+    low, high = feasible_eps(screen_values(design, values))
+    passing = [p for p, ok in zip(pool, low < high) if ok]
+    rng = np.random.default_rng(seed)
+    chosen = [passing[i] for i in rng.permutation(len(passing))[:n]]
+    return chosen + pool[len(pool) - (n - len(chosen)):] if len(chosen) < n else chosen
+
+
+def screen_values(design: Design, gains: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Theorem 3's parameters for arrays of candidate gains."""
+    c, d = design.controller, design.disturbance_bounds
+    return {**gains, "delta_1": c.delta[0], "delta_2": c.delta[1],
+            "lambda_max_Qv": lambda_max_closed_form(gains["zeta_v"]),
+            "lambda_max_Qomega": lambda_max_closed_form(gains["zeta_omega"]),
+            "fbar_v": d.fv_dot, "fbar_omega": d.fomega_dot}
+
+
+def _perturb(best: list[Candidate], free: list[str], n: int, seed: int,
+             spread: float) -> list[dict[str, float]]:
+    """Log-normal steps around the best candidates, clipped to the box."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        parent = best[k % len(best)].gains
+        point = {}
+        for name in free:
+            low, high = BOUNDS[name]
+            point[name] = float(np.clip(parent[name] * math.exp(spread * rng.standard_normal()),
+                                        low, high))
+        out.append({**parent, **point})
+    return out
+
+
+def _rank(c: Candidate) -> tuple[float, float]:
+    worst = max(s["rmse_z1"] for s in c.simulated.values())
+    return (c.bound, worst)
+
+
+def pareto_front(candidates: list[Candidate]) -> list[Candidate]:
+    """Eligible candidates not dominated in (certified bound, nominal RMSE ‖z1‖)."""
+    pts = sorted((c for c in candidates if c.eligible),
+                 key=lambda c: (c.bound, c.simulated["nominal"]["rmse_z1"]))
+    front, best_rmse = [], math.inf
+    for c in pts:
+        if c.simulated["nominal"]["rmse_z1"] < best_rmse:
+            front.append(c)
+            best_rmse = c.simulated["nominal"]["rmse_z1"]
+    return front
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    candidates: list[Candidate]
+    winner: Candidate | None
+    free: list[str]
+    executor: str
+
+
+def _chunks(items: list, size: int) -> list[list]:
+    return [items[i:i + size] for i in range(0, len(items), size)]
+
+
+def _evaluate_all(design: Design, points: list[dict[str, float]], client,
+                  progress) -> list[Candidate]:
+    chunks = _chunks(points, max(1, math.ceil(len(points) / (4 if client else 1) / 2)))
+    if client is None:
+        out = []
+        for chunk in chunks:
+            out += evaluate(design, chunk)
+            progress(len(chunk))
+        return out
+    from distributed import as_completed
+
+    futures = {client.submit(evaluate, design, chunk, pure=False): i
+               for i, chunk in enumerate(chunks)}
+    results: dict[int, list[Candidate]] = {}
+    for future in as_completed(futures):
+        results[futures[future]] = future.result()
+        progress(len(results[futures[future]]))
+    return [c for i in sorted(results) for c in results[i]]
+
+
+def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed: int = 0,
+           client=None, progress=lambda n: None) -> TuneResult:
+    """Deterministic for a seed: a Latin hypercube, then two rounds of refinement around the
+    best eligible candidates; the winner has the smallest certified bound."""
+    unknown = [f for f in fix if f not in SEARCHED]
+    if unknown:
+        raise DesignError(f"--fix {','.join(unknown)}: not a searched gain; "
+                          f"choose from {', '.join(SEARCHED)}")
+    if budget < 4:
+        raise DesignError(f"--budget = {budget}: must be at least 4")
+    free = [g for g in SEARCHED if g not in fix]
+    base = current_gains(design)
+    first = budget // 2
+    points = _screened(design, free, first, seed) if free else [base]
+    candidates = _evaluate_all(design, points, client, progress)
+    for round_, spread in enumerate((0.3, 0.1)):
+        n = (budget - first) // 2 if round_ == 0 else budget - len(candidates)
+        best = sorted((c for c in candidates if c.eligible), key=_rank)[:5]
+        if not free or not best or n <= 0:
+            break
+        candidates += _evaluate_all(design, _perturb(best, free, n, seed + 1 + round_, spread),
+                                    client, progress)
+    eligible = sorted((c for c in candidates if c.eligible), key=_rank)
+    executor = "serial" if client is None else f"dask {client.scheduler.address}"
+    return TuneResult(candidates, eligible[0] if eligible else None, free, executor)
+
+
+@contextmanager
+def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
+    """A Dask client: to `scheduler` if given, else an in-process local cluster of `workers`
+    processes; None (serial) for workers = 0 or without the `distributed` extra."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        print("tune: the optional 'distributed' extra is not installed "
+              "(pip install 'hovercraft_codegen[distributed]'); evaluating serially",
+              file=sys.stderr)
+        yield None
+        return
+    if scheduler is None and workers == 0:
+        yield None
+        return
+    if scheduler is not None:
+        with Client(scheduler, timeout="10s") as client:
+            yield client
+        return
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as local, Client(local) as client:
+        yield client

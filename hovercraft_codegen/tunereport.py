@@ -1,0 +1,114 @@
+"""The outcome of `tune`: the re-checked winner as a design file, a markdown report with the
+paper's gains and the tuned gains side by side, and the Pareto front as PNG."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from pathlib import Path
+
+from .codegen import render
+from .design import Design, DesignError, dump_design
+from .discretise import discretise
+from .sim import simulate
+from .tune import TuneResult, candidate_design, pareto_front
+from .verify import certify, verify
+
+__all__ = ["write_tuned", "side_by_side"]
+
+REPORT_DURATION = 200.0  # s of simulated flight per design in the comparison
+
+
+def recheck(design: Design) -> None:
+    """The same checks as `verify` (exit 0) and `generate` (a stable sampled observer)."""
+    report = verify(design)
+    if not report["passed"]:
+        failed = ", ".join(c["name"] for c in report["checks"] if not c["passed"])
+        raise DesignError(f"the tuned design fails re-verification: {failed}")
+    render(design)
+
+
+def _column(design: Design) -> dict[str, str]:
+    cert = certify(design)
+    bound = cert.conditions.best_ultimate_bound
+    nominal = simulate(design, duration=REPORT_DURATION).summary
+    disturbed = simulate(design, duration=REPORT_DURATION, scenario="experiment").summary
+    c, o = design.controller, design.observer
+    return {
+        "gains k1, k2, k3": f"{c.k1:.4g}, {c.k2:.4g}, {c.k3:.4g}",
+        "σ_v, σ_ω, ζ_v, ζ_ω": f"{o.sigma_v:.4g}, {o.sigma_omega:.4g}, {o.zeta_v:.4g}, "
+                             f"{o.zeta_omega:.4g}",
+        "certified bound on ‖z‖": "no certificate" if bound is None else f"{bound:.4g}",
+        "λ_max(Q_v)": f"{cert.q_v.lambda_max:.4g}",
+        "λ_max(Q_ω)": f"{cert.q_w.lambda_max:.4g}",
+        "RMSE ‖z1‖ nominal / experiment (m)": f"{nominal['rmse_z1']:.4f} / "
+                                             f"{disturbed['rmse_z1']:.4f}",
+        "RMSE ‖ṽ‖ nominal / experiment (m/s)": f"{nominal['rmse_vtilde']:.5f} / "
+                                              f"{disturbed['rmse_vtilde']:.5f}",
+        "peak \\|T\\| (N)": f"{max(nominal['peak_thrust'], disturbed['peak_thrust']):.3f}",
+        "peak \\|τ\\| (N m)": f"{max(nominal['peak_torque'], disturbed['peak_torque']):.4f}",
+        "discrete spectral radius": f"{discretise(design).spectral_radius:.6f}",
+    }
+
+
+def side_by_side(original: Design, tuned: Design) -> list[str]:
+    """Markdown table: the original (paper's) gains against the tuned gains, simulated with
+    the generated C of each."""
+    left, right = _column(original), _column(tuned)
+    lines = ["| | original gains | tuned gains |", "|---|---|---|"]
+    return lines + [f"| {key} | {left[key]} | {right[key]} |" for key in left]
+
+
+def _pareto_plot(result: TuneResult, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    eligible = [c for c in result.candidates if c.eligible]
+    front = pareto_front(result.candidates)
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    ax.scatter([c.bound for c in eligible], [c.simulated["nominal"]["rmse_z1"] for c in eligible],
+               s=12, alpha=0.5, label="certified, stable, within limits")
+    ax.plot([c.bound for c in front], [c.simulated["nominal"]["rmse_z1"] for c in front], "r.-",
+            label="Pareto front")
+    if result.winner is not None:
+        ax.plot(result.winner.bound, result.winner.simulated["nominal"]["rmse_z1"], "k*", ms=12,
+                label="chosen (smallest bound)")
+    ax.set(xscale="log", xlabel="certified ultimate bound on ‖z‖",
+           ylabel="simulated RMSE ‖z1‖, nominal (m)", title="Certificate vs performance")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_tuned(design: Design, result: TuneResult, out: Path, seed: int, budget: int) -> list[Path]:
+    """Re-check the winner, then write tuned.toml, its report and the Pareto plot."""
+    if result.winner is None:
+        raise DesignError(f"no candidate of {len(result.candidates)} is certified, stable and "
+                          "within the limits; raise --budget or free more gains")
+    tuned = candidate_design(design, result.winner.gains)
+    with contextlib.redirect_stdout(io.StringIO()):
+        recheck(tuned)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    header = (f"Tuned by hovercraft-codegen tune from {design.source} (seed {seed}, budget "
+              f"{budget}, free: {', '.join(result.free)}).\nCertified ultimate bound on ‖z‖: "
+              f"{result.winner.bound:.6g}.")
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(dump_design(tuned, header), encoding="utf-8")
+    tmp.replace(out)
+    plot = out.with_name(out.stem + "_pareto.png")
+    _pareto_plot(result, plot)
+    counts = (sum(c.feasible for c in result.candidates), sum(c.stable for c in result.candidates),
+              sum(c.eligible for c in result.candidates))
+    lines = [f"# Tuning of `{design.source}`", "",
+             f"{len(result.candidates)} candidates evaluated ({result.executor}): {counts[0]} "
+             f"certified, {counts[1]} with a stable sampled observer, {counts[2]} also within "
+             f"the actuator limits in simulation. Winner re-checked with `verify` (exit 0) and "
+             f"accepted by `generate`.", "",
+             *side_by_side(design, tuned), "",
+             f"![Pareto front]({plot.name})", ""]
+    report = out.with_name(out.stem + "_report.md")
+    report.write_text("\n".join(lines))
+    return [out, report, plot]
