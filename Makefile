@@ -43,8 +43,7 @@ build: generate toolchain
 	arm-none-eabi-size build/c/hovercraft_f32.o build/c/hovercraft_f32_kernels.o
 
 simulate-demo: $(STAMP)
-	@if $(CLI) simulate --help >/dev/null 2>&1; then \
-	  $(CLI) simulate $(DESIGN) --duration 60 --out out/demo; fi
+	$(CLI) simulate $(DESIGN) --scenario experiment --duration 120 --out out/demo
 
 test: $(STAMP) toolchain
 	$(BIN)/python -m pytest -q

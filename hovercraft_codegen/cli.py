@@ -49,19 +49,26 @@ def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .sim import simulate
-    from .simreport import write_outputs
+    from .simreport import write_outputs, write_scenario_table
 
     design = load_design(args.design)
+    names = [s.name for s in design.scenarios] if args.scenario == "all" else [args.scenario]
     long_run = args.runs * (args.duration or design.simulation.duration) > 600
-    result = simulate(design, duration=args.duration, scenario=args.scenario, runs=args.runs,
-                      seed=args.seed, progress=long_run and sys.stderr.isatty() or args.progress)
-    written = write_outputs(result, design, Path(args.out))
-    s = result.summary
-    print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady state "
-          f"from {s['steady_from_s']:g} s: RMSE ‖z1‖ {s['rmse_z1']:.4f} m, ‖z2‖ {s['rmse_z2']:.4f} "
-          f"m/s, |z3| {s['rmse_z3']:.4f} rad/s, ‖ṽ‖ {s['rmse_vtilde']:.4f} m/s")
-    print(f"wrote {', '.join(written)} to {args.out}")
-    return 0 if s["finite"] else 1
+    results = []
+    for name in names:
+        out = Path(args.out) / name if len(names) > 1 else Path(args.out)
+        result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
+                          seed=args.seed, progress=long_run and sys.stderr.isatty() or args.progress)
+        written = write_outputs(result, design, out)
+        s = result.summary
+        print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady "
+              f"state from {s['steady_from_s']:g} s: RMSE ‖z1‖ {s['rmse_z1']:.4f} m, ‖z2‖ "
+              f"{s['rmse_z2']:.4f} m/s, |z3| {s['rmse_z3']:.4f} rad/s, ‖ṽ‖ {s['rmse_vtilde']:.4f} m/s")
+        print(f"wrote {', '.join(written)} to {out}")
+        results.append(result)
+    if len(names) > 1:
+        print(f"wrote {write_scenario_table(results, design, Path(args.out))}")
+    return 0 if all(r.summary["finite"] for r in results) else 1
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -134,7 +141,7 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     simulate = sub.add_parser("simulate", help="closed-loop simulation with the generated C")
     simulate.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
     simulate.add_argument("--duration", type=_positive_float, help="seconds (default: design)")
-    simulate.add_argument("--scenario", default="nominal")
+    simulate.add_argument("--scenario", default="nominal", help="a scenario name, or all")
     simulate.add_argument("--runs", type=_positive_int, default=1, help="Monte Carlo runs")
     simulate.add_argument("--seed", type=int)
     simulate.add_argument("--out", default="out/simulation")

@@ -200,14 +200,13 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
     draw = _draw(scenario, runs if randomize else 1, rng)
     sigma = np.array([scenario.noise_p, scenario.noise_p, scenario.noise_psi, scenario.noise_omega])
     x = _initial_state(scenario, reference[0, :2], runs, rng, randomize)
-    estimate = ctrl.init(x[:, 0:2], x[:, 4], x[:, 5]).astype(float)
-    history = [x.copy() for _ in range(scenario.delay + 1)]  # oldest first
     states = np.empty((ticks + 1, runs, 6))
     estimates = np.empty((ticks + 1, runs, 9))
     commands = np.empty((ticks, runs, 2))
     statuses = np.empty((ticks, runs))
-    states[0], estimates[0] = x, estimate
-    u, status, r_rows = np.empty((runs, 2)), np.empty(runs), np.empty((runs, 8))
+    states[0] = x
+    estimates[0] = ctrl.init(x[:, 0:2], x[:, 4], x[:, 5])
+    y, r_rows = np.empty((runs, 4)), np.empty((runs, 8))
     frac = stage_fractions(sim.substeps) * h
     chunk = max(1, ROW_BUDGET // (runs * frac.size * 3))
     bar = _progress(ticks, progress)
@@ -218,14 +217,21 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
                             (runs, stop - start, frac.size, 3)).reshape(runs, stop - start, -1)
         noise = rng.standard_normal((stop - start, runs if randomize else 1, 4)) * sigma
         for j, k in enumerate(range(start, stop)):
-            y = history[0][:, MEASURED] + noise[j]
+            np.take(states[max(k - scenario.delay, 0)], MEASURED, axis=1, out=y)
+            y += noise[j]
             if wrap_heading:  # a heading sensor reports [-π, π)
-                y[:, 2] = np.mod(y[:, 2] + np.pi, 2 * np.pi) - np.pi
-            r_rows[:] = r[k]
-            ctrl.step_rows(estimate, y, r_rows, u, status)
-            plant.step(x, u, theta, np.ascontiguousarray(d[:, j]))
-            history = [*history[1:], x.copy()] if scenario.delay else [x]
-            states[k + 1], estimates[k + 1], commands[k], statuses[k] = x, estimate, u, status
+                heading = y[:, 2]
+                heading += np.pi
+                np.remainder(heading, 2 * np.pi, out=heading)
+                heading -= np.pi
+            if runs == 1:
+                r_rows = r[k:k + 1]
+            else:
+                r_rows[:] = r[k]
+            estimates[k + 1] = estimates[k]
+            ctrl.step_rows(estimates[k + 1], y, r_rows, commands[k], statuses[k])
+            states[k + 1] = states[k]
+            plant.step(states[k + 1], commands[k], theta, np.ascontiguousarray(d[:, j]))
         if bar is not None:
             bar.update(stop - start)
     if bar is not None:

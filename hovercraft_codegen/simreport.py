@@ -12,7 +12,7 @@ from . import paper
 from .design import Design
 from .sim import ERRORS, SimulationResult
 
-__all__ = ["write_outputs"]
+__all__ = ["write_outputs", "write_scenario_table"]
 
 LABELS = {"z1": "‖z1‖ (m)", "z2": "‖z2‖ (m/s)", "z3": "|z3| (rad/s)", "vtilde": "‖ṽ‖ (m/s)"}
 
@@ -142,3 +142,22 @@ def write_outputs(result: SimulationResult, design: Design, out: Path) -> list[s
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "report.md").write_text(_report(result, design, figures))
     return ["timeseries.npz", "summary.json", "report.md", *figures]
+
+
+def write_scenario_table(results: list[SimulationResult], design: Design, out: Path) -> Path:
+    """Table 2 for every scenario: simulated RMSE / SD next to the experiment's values."""
+    head = "| scenario | " + " | ".join(f"{_cell(LABELS[n])} RMSE / SD" for n in ERRORS) + " |"
+    lines = [f"# Steady-state errors per scenario (`{design.source}`)", "", head,
+             "|---|" + "---|" * len(ERRORS)]
+    for r in results:
+        s = r.summary
+        lines.append(f"| {s['scenario']} | " + " | ".join(
+            f"{s[f'rmse_{n}']:.4f} / {s[f'sd_{n}']:.4f}" for n in ERRORS) + " |")
+    lines.append("| paper, experiment (Table 2) | " + " | ".join(
+        f"{paper.TABLE_2[n][0]} / {paper.TABLE_2[n][1]}" for n in ERRORS) + " |")
+    s = results[0].summary
+    lines += ["", f"Analysis: ‖z1‖ ≤ ‖δ‖/k1 = {s['z1_neighbourhood_predicted']:.4f} m once z2, z3 "
+              "and the estimation errors vanish. Each scenario's figures are in its folder.", ""]
+    path = out / "scenarios.md"
+    path.write_text("\n".join(lines))
+    return path

@@ -81,7 +81,7 @@ class CandidateBatch:
 
     def __init__(self, design: Design, params: np.ndarray):
         self.period = design.loop.period
-        kernels = build_kernels(design)
+        kernels = _kernels(design)
         self._init, self._reference = kernels.init, kernels.reference
         self._step = _mapped_step(design, params.shape[0])
         self._params = ca.DM(params.T)
@@ -103,8 +103,18 @@ class CandidateBatch:
 
 
 @cache
+def _kernels(design: Design):
+    return build_kernels(design)
+
+
+@cache
+def _tuning_step(design: Design) -> ca.Function:
+    return tuning_step(design)
+
+
+@cache
 def _mapped_step(design: Design, n: int) -> ca.Function:
-    return tuning_step(design).map(n)
+    return _tuning_step(design).map(n)
 
 
 def _simulate(design: Design, rows: list[Design]) -> list[dict[str, dict[str, float]]]:
@@ -155,7 +165,7 @@ def _sample(free: list[str], n: int, seed: int) -> list[dict[str, float]]:
     unit = qmc.LatinHypercube(d=len(free), seed=seed).random(n)
     low = np.log([BOUNDS[f][0] for f in free])
     high = np.log([BOUNDS[f][1] for f in free])
-    return [dict(zip(free, np.exp(low + row * (high - low)))) for row in unit]
+    return [dict(zip(free, map(float, np.exp(low + row * (high - low))))) for row in unit]
 
 
 SCREEN = 20000  # points of the cheap, vectorised certificate screen
@@ -230,7 +240,8 @@ def _chunks(items: list, size: int) -> list[list]:
 
 def _evaluate_all(design: Design, points: list[dict[str, float]], client,
                   progress) -> list[Candidate]:
-    chunks = _chunks(points, max(1, math.ceil(len(points) / (4 if client else 1) / 2)))
+    workers = len(client.scheduler_info()["workers"]) if client is not None else 1
+    chunks = _chunks(points, max(1, math.ceil(len(points) / (2 * workers))))
     if client is None:
         out = []
         for chunk in chunks:
@@ -259,17 +270,19 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
     if budget < 4:
         raise DesignError(f"--budget = {budget}: must be at least 4")
     free = [g for g in SEARCHED if g not in fix]
-    base = current_gains(design)
-    first = budget // 2
-    points = _screened(design, free, first, seed) if free else [base]
-    candidates = _evaluate_all(design, points, client, progress)
+    if not free:
+        candidates = _evaluate_all(design, [current_gains(design)], client, progress)
+    else:
+        candidates = _evaluate_all(design, _screened(design, free, budget // 2, seed), client,
+                                   progress)
     for round_, spread in enumerate((0.3, 0.1)):
-        n = (budget - first) // 2 if round_ == 0 else budget - len(candidates)
-        best = sorted((c for c in candidates if c.eligible), key=_rank)[:5]
-        if not free or not best or n <= 0:
+        n = (budget - budget // 2) // 2 if round_ == 0 else budget - len(candidates)
+        if not free or n <= 0:
             break
-        candidates += _evaluate_all(design, _perturb(best, free, n, seed + 1 + round_, spread),
-                                    client, progress)
+        best = sorted((c for c in candidates if c.eligible), key=_rank)[:5]
+        points = (_perturb(best, free, n, seed + 1 + round_, spread) if best else
+                  _screened(design, free, n, seed + 1 + round_))  # nothing yet: explore anew
+        candidates += _evaluate_all(design, points, client, progress)
     eligible = sorted((c for c in candidates if c.eligible), key=_rank)
     executor = "serial" if client is None else f"dask {client.scheduler.address}"
     return TuneResult(candidates, eligible[0] if eligible else None, free, executor)

@@ -1,0 +1,101 @@
+"""Certified gain tuning."""
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from hovercraft_codegen.certificate import feasible_eps
+from hovercraft_codegen.cli import main
+from hovercraft_codegen.design import DesignError, load_design, parse_design
+from hovercraft_codegen.sim import error_gains, run, simulate
+from hovercraft_codegen.tune import (SEARCHED, CandidateBatch, cluster, pareto_front, search,
+                                     screen_values)
+from hovercraft_codegen.kernels import tuning_parameters
+from hovercraft_codegen.verify import certify
+
+BUDGET = 16
+
+
+@pytest.fixture(scope="module")
+def serial(design):
+    return search(design, budget=BUDGET, seed=1)
+
+
+def test_screen_agrees_with_the_exact_conditions(design):
+    rng = np.random.default_rng(0)
+    gains = {"k1": rng.uniform(0.2, 5, 40), "k2": rng.uniform(0.2, 10, 40),
+             "k3": rng.uniform(0.5, 100, 40), "sigma_v": rng.uniform(5, 100, 40),
+             "sigma_omega": rng.uniform(5, 100, 40), "zeta_v": rng.uniform(0.05, 5, 40),
+             "zeta_omega": rng.uniform(0.05, 5, 40)}
+    low, high = feasible_eps(screen_values(design, gains))
+    for i in range(40):
+        one = design.replace(controller={k: gains[k][i] for k in ("k1", "k2", "k3")},
+                             observer={k: gains[k][i] for k in SEARCHED[3:]})
+        assert certify(one).conditions.feasible == bool(low[i] < high[i])
+
+
+def test_candidate_batch_flies_like_the_generated_c(design):
+    ctrl = CandidateBatch(design, np.array([tuning_parameters(design)] * 2))
+    batch = run(design, design.scenario("constant"), ctrl, 10.0, 2, 1, randomize=False,
+                gains=np.array([error_gains(design)] * 2))
+    single = simulate(design, duration=10.0, scenario="constant")
+    assert np.allclose(batch.errors["z1"][:, 0], single.errors["z1"], atol=1e-8)
+    assert np.allclose(batch.errors["z1"][:, 1], single.errors["z1"], atol=1e-8)
+
+
+def test_search_is_deterministic_and_certified(design, serial):
+    again = search(design, budget=BUDGET, seed=1)
+    assert [c.gains for c in again.candidates] == [c.gains for c in serial.candidates]
+    assert len(serial.candidates) == BUDGET
+    w = serial.winner
+    assert w is not None and w.eligible and w.bound > 0
+    assert all(w.bound <= c.bound for c in serial.candidates if c.eligible)
+    front = pareto_front(serial.candidates)
+    assert front and all(c.eligible for c in front)
+
+
+def test_fixed_gains_are_held(design):
+    result = search(design, budget=8, seed=1, fix=("k1", "zeta_v"))
+    assert all(c.gains["k1"] == 2.0 and c.gains["zeta_v"] == 0.01 for c in result.candidates)
+    with pytest.raises(DesignError, match="--fix k9"):
+        search(design, budget=8, fix=("k9",))
+
+
+def test_dask_local_cluster_gives_the_serial_result(design, serial):
+    with cluster(workers=2) as client:
+        assert client is not None
+        parallel = search(design, budget=BUDGET, seed=1, client=client)
+    assert [c.gains for c in parallel.candidates] == [c.gains for c in serial.candidates]
+    assert parallel.winner.gains == serial.winner.gains
+    assert parallel.executor.startswith("dask")
+
+
+def test_without_the_extra_it_runs_serially(monkeypatch, capsys):
+    import builtins
+
+    real = builtins.__import__
+
+    def no_distributed(name, *args, **kwargs):
+        if name == "distributed":
+            raise ImportError(name)
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_distributed)
+    with cluster(workers=2) as client:
+        assert client is None
+    assert "not installed" in capsys.readouterr().err
+
+
+def test_cli_writes_a_design_that_verify_passes(tmp_path, capsys):
+    out = tmp_path / "tuned.toml"
+    assert main(["tune", "--budget", str(BUDGET), "--seed", "1", "--workers", "0",
+                 "--out", str(out)]) == 0
+    tuned = parse_design(tomllib.loads(out.read_text()), str(out))
+    assert main(["verify", str(out)]) == 0
+    assert main(["generate", str(out), "--out", str(tmp_path / "gen")]) == 0
+    report = (tmp_path / "tuned_report.md").read_text()
+    assert "no certificate" in report and "certified bound" in report
+    assert (tmp_path / "tuned_pareto.png").stat().st_size > 0
+    assert tuned.controller.delta == load_design("design/hovercraft.toml").controller.delta
+    assert main(["tune", "--fix", "nope", "--out", str(tmp_path / "x.toml")]) == 2
