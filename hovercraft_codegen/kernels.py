@@ -71,14 +71,21 @@ def _rounded(matrix: np.ndarray) -> np.ndarray:
 
 
 def _constant(matrix: np.ndarray) -> ca.DM:
-    return ca.DM(_rounded(matrix))
+    return ca.sparsify(ca.DM(_rounded(matrix)))
+
+
+def _compact(expr: sp.Expr) -> sp.Expr:
+    """Factor the heading and the yaw rate out of the expanded law (fewer operations)."""
+    x = symbols()
+    return sp.collect(sp.expand(expr), [x.c, x.s, x.w])
 
 
 def _clamp(value: ca.SX, low: float, high: float) -> ca.SX:
+    """Saturation by comparisons (compiled to selects; fmin/fmax would be library calls)."""
     if np.isfinite(high):
-        value = ca.fmin(value, high)
+        value = ca.if_else(value > high, high, value)
     if np.isfinite(low):
-        value = ca.fmax(value, low)
+        value = ca.if_else(value < low, low, value)
     return value
 
 
@@ -89,7 +96,7 @@ def _step_graph(design: Design, y: ca.SX, xhat: ca.SX, r: ca.SX, gains: dict[sp.
     x, law = symbols(), derived_law()
     values = {k: v for k, v in design_values(design).items() if k not in gains}
     env = _environment(y, xhat, r) | gains
-    command = ca.vertcat(*(to_casadi(e.subs(values), env) for e in (law.T, law.tau)))
+    command = ca.vertcat(*(to_casadi(_compact(e.subs(values)), env) for e in (law.T, law.tau)))
     limits = design.limits
     applied = ca.vertcat(_clamp(command[0], limits.thrust_min, limits.thrust_max),
                          _clamp(command[1], -limits.torque_max, limits.torque_max))
@@ -99,7 +106,9 @@ def _step_graph(design: Design, y: ca.SX, xhat: ca.SX, r: ca.SX, gains: dict[sp.
     innovation = ca.vertcat(y[0] - xhat[0], y[1] - xhat[1], wrap_angle(y[2] - xhat[6]))
     nxt = ca.mtimes(_constant(obs.Phi), xhat) + ca.mtimes(_constant(obs.Gamma), w) \
         + ca.mtimes(L, innovation)
-    return command, applied, ca.vertcat(nxt[:6], wrap_angle(nxt[6]), nxt[7:])
+    nxt = ca.vertcat(nxt[:6], wrap_angle(nxt[6]), nxt[7:])
+    shared = ca.cse(ca.vertcat(command, applied, nxt))  # one elimination over all outputs
+    return shared[0:2], shared[2:4], shared[4:13]
 
 
 def _symbols_in() -> tuple[ca.SX, ca.SX, ca.SX]:

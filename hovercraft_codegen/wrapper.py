@@ -64,11 +64,9 @@ class GeneratedController:
         if _is_scalar(psi):
             return self._c.control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
         n = len(psi)
-        y = _pack(n, self.dtype, (p, 2), (psi, 1), (omega, 1))
-        xhat = _pack(n, self.dtype, (0.0, 2), (v_hat, 2), (fv_hat, 2), (0.0, 2), (fomega_hat, 1))
-        r = _pack(n, self.dtype, (pd, 2), (pd1, 2), (pd2, 2), (pd3, 2))
         out = np.empty((n, 2), self.dtype)
-        self._c.control_law_batch(y, xhat, r, out)
+        columns = (p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
+        self._c.control_law_columns(out, *(np.ascontiguousarray(c, self.dtype) for c in columns))
         return out[:, 0], out[:, 1]
 
     def reference(self, t) -> Reference:

@@ -126,7 +126,95 @@ static PyObject *py_reference_batch(PyObject *self, PyObject *const *args, Py_ss
     return run_batch(args, nargs, widths, writable, 2, reference_body);
 }
 
+/* Columns: each argument holds one row (broadcast to all N) or N rows of its width. */
+typedef struct {
+    const real *data;
+    Py_ssize_t stride;
+} column;
+
+static int open_column(PyObject *obj, Py_buffer *view, Py_ssize_t rows, Py_ssize_t width,
+                       column *col) {
+    Py_ssize_t count = -1;
+    if (open_buffer(obj, view, &count, 1, 0)) {
+        return -1;
+    }
+    if (count != width && count != rows * width) {
+        PyBuffer_Release(view);
+        PyErr_Format(PyExc_ValueError, "expected %zd or %zd x %zd values, found %zd", width,
+                     rows, width, count);
+        return -1;
+    }
+    col->data = view->buf;
+    col->stride = count == width ? 0 : width;
+    return 0;
+}
+
+static const Py_ssize_t column_widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};
+#define COLUMNS 10
+
+/* control_law_columns(out[N,2], p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3) */
+static PyObject *py_control_law_columns(PyObject *self, PyObject *const *args,
+                                        Py_ssize_t nargs) {
+    Py_buffer out, views[COLUMNS];
+    column c[COLUMNS];
+    Py_ssize_t rows = -1, i, k;
+    (void)self;
+    if (nargs != 1 + COLUMNS) {
+        PyErr_SetString(PyExc_TypeError, "control_law_columns takes out and 10 columns");
+        return NULL;
+    }
+    if (open_buffer(args[0], &out, &rows, 2, 1)) {
+        return NULL;
+    }
+    for (k = 0; k < COLUMNS; ++k) {
+        if (open_column(args[1 + k], &views[k], rows, column_widths[k], &c[k])) {
+            while (k-- > 0) {
+                PyBuffer_Release(&views[k]);
+            }
+            PyBuffer_Release(&out);
+            return NULL;
+        }
+    }
+    Py_BEGIN_ALLOW_THREADS
+    for (i = 0; i < rows; ++i) {
+        ${prefix}_measurement y;
+        ${prefix}_observer obs = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0};
+        ${prefix}_reference ref;
+        ${prefix}_command cmd;
+        const real *p = c[0].data + i * c[0].stride, *v = c[3].data + i * c[3].stride;
+        const real *f = c[4].data + i * c[4].stride, *r0 = c[6].data + i * c[6].stride;
+        const real *r1 = c[7].data + i * c[7].stride, *r2 = c[8].data + i * c[8].stride;
+        const real *r3 = c[9].data + i * c[9].stride;
+        y.p[0] = p[0];
+        y.p[1] = p[1];
+        y.psi = c[1].data[i * c[1].stride];
+        y.omega = c[2].data[i * c[2].stride];
+        obs.v_hat[0] = v[0];
+        obs.v_hat[1] = v[1];
+        obs.fv_hat[0] = f[0];
+        obs.fv_hat[1] = f[1];
+        obs.fomega_hat = c[5].data[i * c[5].stride];
+        for (k = 0; k < 2; ++k) {
+            ref.pd[k] = r0[k];
+            ref.pd1[k] = r1[k];
+            ref.pd2[k] = r2[k];
+            ref.pd3[k] = r3[k];
+        }
+        ${prefix}_control_law(&y, &obs, &ref, &cmd);
+        ((real *)out.buf)[2 * i] = cmd.thrust;
+        ((real *)out.buf)[2 * i + 1] = cmd.torque;
+    }
+    Py_END_ALLOW_THREADS
+    for (k = 0; k < COLUMNS; ++k) {
+        PyBuffer_Release(&views[k]);
+    }
+    PyBuffer_Release(&out);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
+    {"control_law_columns", (PyCFunction)(void (*)(void))py_control_law_columns, METH_FASTCALL,
+     "control_law over N rows given as separate (broadcastable) columns, into out[N,2]."},
     {"control_law", (PyCFunction)(void (*)(void))py_control_law, METH_FASTCALL,
      "The continuous-time control law, unsaturated: (T, tau)."},
     {"step", (PyCFunction)(void (*)(void))py_step, METH_FASTCALL,

@@ -1,0 +1,261 @@
+"""Benchmarks of the generated controller, measured side by side in one run (`make bench`).
+
+Every timing is the best of several repeats (the minimum is the least disturbed by other
+load on the machine; the median is printed beside where it is cheap to get). Sections are
+functions returning rows (name, value, unit, target, passed); `main()` prints them as one
+table, so another section (e.g. simulation) is one more entry in SECTIONS.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import timeit
+from collections.abc import Callable
+
+from bench_sim import simulation_rows
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+GENERATED = ROOT / "generated"
+DESIGN = ROOT / "design" / "hovercraft.toml"
+BENCH_C = Path(__file__).resolve().parent / "c" / "bench_step.c"
+
+C_STEPS = 1_000_000   # per timing, in C
+C_REPEATS = 21
+REPEATS = 7           # Python timings
+BATCH = 100_000
+
+Row = tuple[str, float, str, str | None, bool | None]
+
+
+def best_of(statement: Callable[[], object], number: int, repeats: int = REPEATS) -> float:
+    """Seconds per call: the best of `repeats` timings of `number` calls (after a warm-up)."""
+    statement()
+    return min(timeit.repeat(statement, number=number, repeat=repeats)) / number
+
+
+def row(name: str, value: float, unit: str, target: str | None = None,
+        passed: bool | None = None) -> Row:
+    return (name, value, unit, target, passed)
+
+
+# --- the C timings ----------------------------------------------------------------------
+
+def c_timings(generated: Path = GENERATED, steps: int = C_STEPS,
+              repeats: int = C_REPEATS) -> dict[str, tuple[float, float]]:
+    """{function: (best, median) ns per call} from benchmarks/c/bench_step.c at -O2."""
+    with tempfile.TemporaryDirectory() as scratch:
+        binary = Path(scratch) / "bench_step"
+        sources = [generated / "hovercraft.c", generated / "hovercraft_kernels.c"]
+        subprocess.run(["gcc", "-std=c99", "-O2", f"-I{generated}", str(BENCH_C),
+                        *map(str, sources), "-lm", "-o", str(binary)], check=True)
+        out = subprocess.run([str(binary), str(steps), str(repeats)], check=True,
+                             capture_output=True, text=True).stdout
+    timings = {}
+    for line in out.splitlines():
+        _, name, best, median, *_ = line.split()
+        timings[name] = (float(best), float(median))
+    return timings
+
+
+# --- inputs -----------------------------------------------------------------------------
+
+def sample_inputs(n: int, seed: int = 1) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return dict(p=rng.uniform(-3, 3, (n, 2)), psi=rng.uniform(-4, 4, n),
+                omega=rng.uniform(-3, 3, n), v_hat=rng.uniform(-2, 2, (n, 2)),
+                fv_hat=rng.uniform(-1, 1, (n, 2)), fomega_hat=rng.uniform(-1, 1, n),
+                **{k: rng.uniform(-2, 2, (n, 2)) for k in ("pd", "pd1", "pd2", "pd3")})
+
+
+FIELDS = ("p", "psi", "omega", "v_hat", "fv_hat", "fomega_hat", "pd", "pd1", "pd2", "pd3")
+
+
+def scalar_arguments(inputs: dict[str, np.ndarray], i: int = 0) -> list[object]:
+    """The wrapper's scalar call arguments as plain Python floats and tuples."""
+    return [float(inputs[k][i]) if inputs[k].ndim == 1 else tuple(map(float, inputs[k][i]))
+            for k in FIELDS]
+
+
+def sympy_functions(design):
+    """The SymPy law lambdified for the math module (scalar) and numpy (batch)."""
+    import sympy as sp
+
+    from hovercraft_codegen.backstepping import control_law
+    from hovercraft_codegen.kernels import design_values
+    from hovercraft_codegen.model import symbols
+
+    x, law = symbols(), control_law()
+    values = design_values(design)
+    args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, x.f_w_hat,
+            *(e for k in range(4) for e in x.pd[k])]
+    exprs = [law.T.subs(values), law.tau.subs(values)]
+    return sp.lambdify(args, exprs, "math"), sp.lambdify(args, exprs, "numpy")
+
+
+def lambdify_columns(inputs: dict[str, np.ndarray], i: int | None = None) -> list:
+    """Arguments of the lambdified law, of one sample (Python floats) or of all (arrays);
+    c = cos ψ and s = sin ψ are computed here, by the caller of the law."""
+    if i is not None:
+        inputs = {k: v[i] for k, v in inputs.items()}
+    cos, sin = (math.cos, math.sin) if i is not None else (np.cos, np.sin)
+    psi = inputs["psi"]
+    cols = [*inputs["p"].T, cos(psi), sin(psi), inputs["omega"], *inputs["v_hat"].T,
+            *inputs["fv_hat"].T, inputs["fomega_hat"]]
+    cols += [c for k in ("pd", "pd1", "pd2", "pd3") for c in inputs[k].T]
+    return [float(c) for c in cols] if i is not None else cols
+
+
+# --- the code generation section --------------------------------------------------------
+
+def cold_generation(build_both: bool = True) -> tuple[float, float]:
+    """(generate s, compile s): `hovercraft-codegen generate --out TMP` in a subprocess, then
+    both extension variants built into a fresh build root."""
+    from hovercraft_codegen.build import build_extension
+    from hovercraft_codegen.codegen import VARIANTS
+
+    cli = Path(sys.executable).with_name("hovercraft-codegen")
+    command = [str(cli)] if cli.exists() else [sys.executable, "-m", "hovercraft_codegen.cli"]
+    with tempfile.TemporaryDirectory() as scratch:
+        out, build_root = Path(scratch) / "generated", Path(scratch) / "build"
+        start = time.perf_counter()
+        subprocess.run([*command, "generate", str(DESIGN), "--out", str(out)], check=True,
+                       capture_output=True, cwd=ROOT)
+        generated = time.perf_counter()
+        for variant in VARIANTS if build_both else VARIANTS[:1]:
+            build_extension(out, variant, build_root)
+        built = time.perf_counter()
+    return generated - start, built - generated
+
+
+def codegen_rows() -> list[Row]:
+    """The generated C against the Python-side alternatives, and cold generation."""
+    from hovercraft_codegen.design import load_design
+    from hovercraft_codegen.kernels import build_kernels
+    from hovercraft_codegen.wrapper import load_generated
+
+    design = load_design(DESIGN)
+    rows: list[Row] = []
+
+    c = c_timings()
+    step_best, step_median = c["step"]
+    rows.append(row(f"C hovercraft_step (-O2; median {step_median:.1f})", step_best, "ns",
+                    "≤ 50 ns", step_best <= 50))
+    law_best, law_median = c["control_law"]
+    rows.append(row(f"C hovercraft_control_law (-O2; median {law_median:.1f})", law_best, "ns"))
+
+    controller = load_generated(precision="double")
+    inputs = sample_inputs(BATCH)
+    args = scalar_arguments(inputs)
+    wrapper_s = best_of(lambda: controller.control_law(*args), number=20_000)
+    rows.append(row("wrapper control_law, one call", wrapper_s * 1e6, "µs", "≤ 2 µs",
+                    wrapper_s <= 2e-6))
+
+    batch_args = [inputs[k] for k in FIELDS]
+    batch_s = best_of(lambda: controller.control_law(*batch_args), number=1, repeats=15) / BATCH
+    rows.append(row(f"wrapper control_law, batch of {BATCH:,}", batch_s * 1e9, "ns/sample",
+                    "≤ 100 ns", batch_s <= 100e-9))
+    packed = controller._c, np.zeros((BATCH, 4)), np.zeros((BATCH, 9)), np.zeros((BATCH, 8))
+    packed[1][:] = np.column_stack([inputs["p"], inputs["psi"], inputs["omega"]])
+    packed[2][:, 2:6] = np.column_stack([inputs["v_hat"], inputs["fv_hat"]])
+    packed[2][:, 8] = inputs["fomega_hat"]
+    packed[3][:] = np.column_stack([inputs[k] for k in ("pd", "pd1", "pd2", "pd3")])
+    out = np.empty((BATCH, 2))
+    binding_s = best_of(lambda: packed[0].control_law_batch(*packed[1:], out), number=1,
+                        repeats=15) / BATCH
+    rows.append(row("  of which the C binding on packed rows", binding_s * 1e9, "ns/sample"))
+    state = controller.init(inputs["p"], inputs["psi"], inputs["omega"])
+    ref = [inputs[k] for k in ("pd", "pd1", "pd2", "pd3")]
+    step_s = best_of(lambda: controller.step(state, inputs["p"], inputs["psi"], inputs["omega"],
+                                             *ref), number=1, repeats=15) / BATCH
+    rows.append(row(f"wrapper step, batch of {BATCH:,}", step_s * 1e9, "ns/sample"))
+
+    kernel = build_kernels(design).control_law
+    y = np.array([*inputs["p"][0], inputs["psi"][0], inputs["omega"][0]])
+    xhat = np.array([0, 0, *inputs["v_hat"][0], *inputs["fv_hat"][0], 0, 0,
+                     inputs["fomega_hat"][0]], dtype=float)
+    r = np.concatenate([inputs[k][0] for k in ("pd", "pd1", "pd2", "pd3")])
+    casadi_s = best_of(lambda: kernel(y, xhat, r), number=2_000)
+    rows.append(row("CasADi Function call (numpy arrays)", casadi_s * 1e6, "µs"))
+    import casadi as ca
+
+    dm = [ca.DM(v) for v in (y, xhat, r)]
+    casadi_dm_s = best_of(lambda: kernel(*dm), number=2_000)
+    rows.append(row("CasADi Function call (casadi.DM inputs)", casadi_dm_s * 1e6, "µs"))
+
+    scalar_law, numpy_law = sympy_functions(design)
+    scalar_cols = lambdify_columns(inputs, 0)
+    sympy_s = best_of(lambda: scalar_law(*scalar_cols), number=5_000)
+    rows.append(row("SymPy lambdify (math), one call", sympy_s * 1e6, "µs"))
+    sympy_batch_s = best_of(lambda: numpy_law(*lambdify_columns(inputs)), number=1,
+                            repeats=5) / BATCH
+    rows.append(row(f"SymPy lambdify (numpy), batch of {BATCH:,}", sympy_batch_s * 1e9,
+                    "ns/sample"))
+
+    ratio = casadi_s / wrapper_s
+    rows.append(row("ratio CasADi call / wrapper call", ratio, "×", "≥ 10×", ratio >= 10))
+    rows.append(row("ratio CasADi call (DM) / wrapper call", casadi_dm_s / wrapper_s, "×"))
+    rows.append(row("ratio lambdify(math) call / wrapper call", sympy_s / wrapper_s, "×"))
+    rows.append(row("ratio lambdify(numpy) batch / wrapper batch", sympy_batch_s / batch_s, "×"))
+    rows.append(row("ratio wrapper call / C control_law", wrapper_s * 1e9 / law_best, "×"))
+
+    generate_s, compile_s = cold_generation()
+    total = generate_s + compile_s
+    rows.append(row(f"cold generate ({generate_s:.1f} s) + build 2 extensions "
+                    f"({compile_s:.1f} s)", total, "s", "≤ 20 s", total <= 20))
+    return rows
+
+
+SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
+                                                 "simulation and tuning": simulation_rows}
+
+
+# --- output -----------------------------------------------------------------------------
+
+def _value(value: float) -> str:
+    if value >= 100:
+        return f"{value:,.0f}"
+    return f"{value:.3g}" if value < 10 else f"{value:.1f}"
+
+
+def format_table(sections: dict[str, list[Row]]) -> str:
+    width = max(len(r[0]) for rows in sections.values() for r in rows) + 2
+    lines = []
+    for title, rows in sections.items():
+        lines.append(f"== {title} " + "=" * max(0, width + 36 - len(title)))
+        lines.append(f"{'measurement':<{width}}{'value':>10} {'unit':<10}{'target':<10}result")
+        for name, value, unit, target, passed in rows:
+            verdict = "" if passed is None else ("PASS" if passed else "FAIL")
+            lines.append(f"{name:<{width}}{_value(value):>10} {unit:<10}{target or '':<10}"
+                         f"{verdict}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--section", choices=list(SECTIONS), action="append",
+                        help="only these sections (default: all)")
+    parser.add_argument("--strict", action="store_true",
+                        help="exit 1 when a target is missed (default: report only)")
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+    results = {name: SECTIONS[name]() for name in (args.section or SECTIONS)}
+    print(format_table(results))
+    verdicts = [r[4] for rows in results.values() for r in rows if r[4] is not None]
+    print(f"{sum(verdicts)} of {len(verdicts)} targets met; timings are the best of "
+          f"{C_REPEATS} (C, {C_STEPS:,} calls each) or {REPEATS}+ (Python) repeats on "
+          f"{os.cpu_count()} cores; {time.perf_counter() - start:.0f} s in all")
+    return 1 if args.strict and not all(verdicts) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

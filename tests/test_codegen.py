@@ -1,0 +1,314 @@
+"""Code generation: golden files, determinism, refusal of unstable designs, atomic output,
+stamps and manifest, and the SymPy → CasADi translation of the law."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hovercraft_codegen.codegen import generate, render
+from hovercraft_codegen.design import DesignError, load_design
+from hovercraft_codegen.discretise import discretise
+from hovercraft_codegen.kernels import build_kernels, direct_control_law
+from tests.conftest import DESIGN_PATH, ROOT
+
+GENERATED = ROOT / "generated"
+HASH_SEEDS = ("0", "12345")
+
+
+def cli_command(*args: str) -> list[str]:
+    """`hovercraft-codegen ARGS` through the installed console script of this venv."""
+    script = Path(sys.executable).with_name("hovercraft-codegen")
+    if script.exists():
+        return [str(script), *args]
+    return [sys.executable, "-m", "hovercraft_codegen.cli", *args]
+
+
+def unstable_design_text(text: str) -> str:
+    """The default design with a huge σ_v and the Euler observer (unstable at 45 Hz)."""
+    out, n_sigma = re.subn(r"(?m)^sigma_v\s*=\s*[^#\n]*", "sigma_v = 2000.0 ", text)
+    out, n_scheme = re.subn(r'(?m)^discretisation\s*=\s*"[a-z]+"', 'discretisation = "euler"', out)
+    assert n_sigma == 1 and n_scheme == 1, "design file layout changed"
+    return out
+
+
+def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
+    """Every file under `folder` with its bytes and modification time."""
+    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def leftovers(parent: Path, name: str) -> list[str]:
+    """Staging or retired folders that generate() left next to `parent / name`."""
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith(f".{name}."))
+
+
+def previous_output(parent: Path) -> Path:
+    out = parent / "out"
+    out.mkdir()
+    (out / "hovercraft.c").write_text("/* previous contents */\n")
+    (out / "keep.txt").write_text("not generated\n")
+    return out
+
+
+@pytest.fixture(scope="module")
+def rendered(design) -> dict[str, str]:
+    return render(design)
+
+
+@pytest.fixture(scope="module")
+def cli_runs(tmp_path_factory, design):
+    """The CLI in subprocesses, run concurrently: `generate` under two hash seeds, and
+    `generate` of an unstable design over an existing output folder."""
+    root = tmp_path_factory.mktemp("cli")
+    bad = root / "unstable.toml"
+    bad.write_text(unstable_design_text(DESIGN_PATH.read_text()))
+    previous = previous_output(root)
+    before = snapshot(previous)
+    jobs = {}
+    for seed in HASH_SEEDS:
+        env = os.environ | {"PYTHONHASHSEED": seed}
+        jobs[seed] = subprocess.Popen(
+            cli_command("generate", str(DESIGN_PATH), "--out", str(root / f"seed{seed}")),
+            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    jobs["unstable"] = subprocess.Popen(
+        cli_command("generate", str(bad), "--out", str(previous)), cwd=ROOT,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    results = {}
+    for key, job in jobs.items():
+        out, err = job.communicate(timeout=300)
+        results[key] = subprocess.CompletedProcess(job.args, job.returncode, out, err)
+    return dict(root=root, results=results, previous=previous, before=before)
+
+
+# --- (a) golden files ---------------------------------------------------------------
+
+def golden_differences(folder: Path, rendered: dict[str, str]) -> list[str]:
+    """What differs between `folder` and the generator's output, byte for byte."""
+    on_disk = {p.name for p in folder.iterdir()}
+    problems = [f"extra file {n}" for n in sorted(on_disk - set(rendered))]
+    problems += [f"missing file {n}" for n in sorted(set(rendered) - on_disk)]
+    problems += [f"{n} differs" for n in sorted(on_disk & set(rendered))
+                 if (folder / n).read_bytes() != rendered[n].encode("utf-8")]
+    return problems
+
+
+def test_generated_folder_matches_the_generator(rendered):
+    """generated/ is exactly what the generator renders from design/hovercraft.toml:
+    an edited, missing or extra file fails here (regenerate with `make generate`)."""
+    assert golden_differences(GENERATED, rendered) == []
+
+
+@pytest.mark.parametrize("edit", ["byte", "extra", "missing"])
+def test_golden_comparison_catches_edits(rendered, tmp_path, edit):
+    copy = tmp_path / "generated"
+    copy.mkdir()
+    for name in rendered:
+        (copy / name).write_bytes((GENERATED / name).read_bytes())
+    assert golden_differences(copy, rendered) == []
+    if edit == "byte":
+        data = bytearray((copy / "hovercraft_kernels.c").read_bytes())
+        data[len(data) // 2] ^= 0x01
+        (copy / "hovercraft_kernels.c").write_bytes(bytes(data))
+    elif edit == "extra":
+        (copy / "notes.txt").write_text("hand-made\n")
+    else:
+        (copy / "hovercraft.h").unlink()
+    assert len(golden_differences(copy, rendered)) == 1
+
+
+def test_render_uses_the_design_file(rendered):
+    assert rendered == render(load_design(DESIGN_PATH))
+
+
+# --- (b) determinism across processes --------------------------------------------
+
+def test_generate_is_deterministic_across_hash_seeds(cli_runs):
+    folders = []
+    for seed in HASH_SEEDS:
+        result = cli_runs["results"][seed]
+        assert result.returncode == 0, result.stderr
+        assert result.stderr == ""
+        assert "wrote" in result.stdout
+        folders.append(snapshot(cli_runs["root"] / f"seed{seed}"))
+    contents = [{name: data for name, (data, _) in folder.items()} for folder in folders]
+    assert contents[0] == contents[1]
+    checked_in = {p.name: p.read_bytes() for p in GENERATED.iterdir()}
+    assert contents[0] == checked_in
+
+
+# --- (c) refusal of an unstable discrete observer and atomic output ----------------
+
+@pytest.fixture(scope="module")
+def unstable(design):
+    bad = design.replace(observer={"sigma_v": 2000.0}, loop={"discretisation": "euler"})
+    assert not discretise(bad).stable and discretise(bad).spectral_radius > 1
+    assert discretise(bad, "exact").stable  # the exact scheme maps the poles inside
+    return bad
+
+
+def test_unstable_observer_is_refused(unstable, tmp_path):
+    previous = previous_output(tmp_path)
+    before = snapshot(previous)
+    with pytest.raises(DesignError) as info:
+        generate(unstable, previous)
+    message = str(info.value)
+    assert "\n" not in message and "unstable" in message and "spectral radius" in message
+    assert snapshot(previous) == before
+    assert leftovers(tmp_path, "out") == []
+    with pytest.raises(DesignError):
+        generate(unstable, tmp_path / "fresh")
+    assert not (tmp_path / "fresh").exists() and leftovers(tmp_path, "fresh") == []
+
+
+def test_cli_refuses_with_exit_code_2_and_one_line(cli_runs):
+    result = cli_runs["results"]["unstable"]
+    assert result.returncode == 2
+    assert result.stdout == ""
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hovercraft-codegen: "), result.stderr
+    assert "unstable" in lines[0] and "Traceback" not in result.stderr
+    assert snapshot(cli_runs["previous"]) == cli_runs["before"]
+    assert leftovers(cli_runs["root"], "out") == []
+
+
+def test_generate_replaces_the_folder(design, rendered, tmp_path):
+    previous = previous_output(tmp_path)
+    result = generate(design, previous)
+    assert result.directory == previous.resolve()
+    assert sorted(p.name for p in previous.iterdir()) == sorted(rendered)  # keep.txt is gone
+    assert all((previous / n).read_text(encoding="utf-8") == t for n, t in rendered.items())
+    assert result.manifest == json.loads(rendered["manifest.json"])
+    assert leftovers(tmp_path, "out") == []
+
+
+def test_generated_folder_is_readable_like_any_other(design, tmp_path):
+    """Not the private 0700 mode of a temporary directory: the umask decides."""
+    mask = os.umask(0o022)
+    try:
+        generate(design, tmp_path / "out")
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "out").stat().st_mode & 0o777 == 0o755
+
+
+def _failing_after(count: int, original):
+    """Path.write_text that fails after `count` writes into a staging folder of generate()."""
+    calls = {"n": 0}
+
+    def method(self, *args, **kwargs):
+        if self.parent.name.startswith(".out.new-"):
+            calls["n"] += 1
+            if calls["n"] > count:
+                raise OSError(28, "No space left on device (simulated)")
+        return original(self, *args, **kwargs)
+
+    method.calls = calls
+    return method
+
+
+def test_failure_while_writing_keeps_the_previous_folder(design, tmp_path, monkeypatch):
+    previous = previous_output(tmp_path)
+    before = snapshot(previous)
+    failing = _failing_after(3, Path.write_text)
+    monkeypatch.setattr(Path, "write_text", failing)
+    with pytest.raises(OSError, match="simulated"):
+        generate(design, previous)
+    monkeypatch.undo()
+    assert failing.calls["n"] == 4  # three files written, the fourth failed
+    assert snapshot(previous) == before
+    assert leftovers(tmp_path, "out") == []
+
+
+def test_failure_while_swapping_keeps_the_previous_folder(design, tmp_path, monkeypatch):
+    """The swap is two renames (old folder away, new folder in); a failure of the second
+    must put the old folder back."""
+    previous = previous_output(tmp_path)
+    before = snapshot(previous)
+    original = Path.rename
+
+    def rename(self, target):
+        if self.name.startswith(".out.new-"):
+            raise OSError(5, "Input/output error (simulated)")
+        return original(self, target)
+
+    monkeypatch.setattr(Path, "rename", rename)
+    with pytest.raises(OSError, match="simulated"):
+        generate(design, previous)
+    monkeypatch.undo()
+    assert snapshot(previous) == before
+    assert leftovers(tmp_path, "out") == []
+
+
+def test_interrupt_while_writing_cleans_up(design, tmp_path, monkeypatch):
+    original = Path.write_text
+
+    def interrupted(self, *args, **kwargs):
+        if self.parent.name.startswith(".out.new-"):
+            raise KeyboardInterrupt
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "write_text", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        generate(design, tmp_path / "out")
+    monkeypatch.undo()
+    assert not (tmp_path / "out").exists() and leftovers(tmp_path, "out") == []
+
+
+# --- (d) stamps and manifest ---------------------------------------------------------
+
+def test_every_c_file_is_stamped(design, rendered):
+    sources = [name for name in rendered if name.endswith((".c", ".h"))]
+    assert len(sources) >= 10
+    for name in sources:
+        head = "\n".join(rendered[name].splitlines()[:3])
+        assert "DO NOT EDIT" in head, name
+        assert f"design sha256 {design.digest}" in head, name
+
+
+def test_manifest(design, rendered):
+    manifest = json.loads(rendered["manifest.json"])
+    assert manifest["design_digest"] == design.digest
+    assert manifest["discretisation"] == design.loop.discretisation
+    assert manifest["rate_hz"] == design.loop.rate_hz
+    radius = manifest["spectral_radius"]
+    assert set(radius) == {"euler", "exact"}
+    for scheme in ("euler", "exact"):
+        assert radius[scheme] == pytest.approx(discretise(design, scheme).spectral_radius,
+                                               abs=1e-9)
+        assert 0 < radius[scheme] < 1
+    expected = {name for name in rendered if name != "manifest.json"}
+    assert set(manifest["files"]) == expected
+    for name, digest in manifest["files"].items():
+        assert hashlib.sha256(rendered[name].encode()).hexdigest() == digest, name
+    assert set(manifest["instructions"]) == {"init", "control_law", "step", "reference"}
+
+
+# --- (e) the SymPy → CasADi law against CasADi's own derivation --------------------
+
+def random_inputs(rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
+    """(y, x̂, r) columns over the ranges of the wrapper tests."""
+    u = lambda low, high, rows: rng.uniform(low, high, (rows, n))  # noqa: E731
+    y = np.vstack([u(-3, 3, 2), u(-4, 4, 1), u(-3, 3, 1)])
+    xhat = np.vstack([u(-3, 3, 2), u(-2, 2, 2), u(-1, 1, 2), u(-4, 4, 1), u(-3, 3, 1),
+                      u(-1, 1, 1)])
+    r = u(-2, 2, 8)
+    return y, xhat, r
+
+
+def test_translated_law_equals_direct_casadi_derivation(design):
+    n = 4000
+    y, xhat, r = random_inputs(np.random.default_rng(7), n)
+    translated = np.array(build_kernels(design).control_law.map(n)(y, xhat, r))
+    direct = np.array(direct_control_law(design).map(n)(y, xhat, r))
+    error = np.abs(translated - direct) / np.maximum(np.abs(direct), 1.0)
+    assert error.max() <= 1e-12, error.max(axis=1)
+    assert np.ptp(direct, axis=1).min() > 0.1  # the points exercise the law
