@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Callable, Mapping
-from functools import reduce
 
 import casadi as ca
 import sympy as sp
@@ -39,9 +38,9 @@ def to_casadi(expr: sp.Expr, env: Mapping[sp.Symbol, ca.SX]) -> ca.SX:
         elif node is sp.pi:
             out = ca.SX(ca.pi)
         elif node.is_Add:
-            out = reduce(operator.add, map(walk, node.args))
+            out = _balanced(operator.add, [walk(a) for a in node.args])
         elif node.is_Mul:
-            out = reduce(operator.mul, map(walk, node.args))
+            out = _balanced(operator.mul, [walk(a) for a in node.args])
         elif node.is_Pow:
             out = _power(walk(node.base), node.exp, walk)
         elif type(node) in _FUNCTIONS:
@@ -52,6 +51,15 @@ def to_casadi(expr: sp.Expr, env: Mapping[sp.Symbol, ca.SX]) -> ca.SX:
         return out
 
     return walk(sp.sympify(expr))
+
+
+def _balanced(op: Callable, items: list[ca.SX]) -> ca.SX:
+    """Combine as a balanced tree: the same value, log₂(n) instead of n dependent steps
+    (compilers may not reassociate floating-point sums themselves)."""
+    if len(items) == 1:
+        return items[0]
+    middle = len(items) // 2
+    return op(_balanced(op, items[:middle]), _balanced(op, items[middle:]))
 
 
 def _power(base: ca.SX, exponent: sp.Expr, walk: Callable) -> ca.SX:
