@@ -12,7 +12,7 @@ import numpy as np
 import sympy as sp
 
 from . import paper
-from .backstepping import control_law, error_coordinates, lyapunov_analysis, nominal, closed_loop_field
+from .backstepping import control_law, error_coordinates, lyapunov_analysis, closed_loop_field
 from .certificate import EPS, FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W, NORMS, derived_thetas
 from .model import U2, is_zero, symbols, time_derivative
 from .observer import (LAMBDA, channel, error_dynamics, lyapunov_closed_form, lyapunov_numeric,

@@ -18,8 +18,8 @@ from .design import Design
 from .discretise import DiscreteObserver, discretise, gain_values, observer_form, state_symbols
 from .model import REFERENCE_ORDER, symbols
 
-__all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS", "reference_expressions", "direct_control_law",
-           "wrap_angle", "design_values"]
+__all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
+           "reference_expressions", "direct_control_law", "wrap_angle", "design_values"]
 
 MEASUREMENT = ("p_x", "p_y", "psi", "omega")
 

@@ -14,7 +14,7 @@ import numpy as np
 import sympy as sp
 
 from . import paper
-from .model import Symbols, is_zero, observer_rhs, plant_rhs, symbols, time_derivative
+from .model import is_zero, observer_rhs, plant_rhs, symbols, time_derivative
 
 __all__ = ["Channel", "ErrorDynamics", "channel", "error_dynamics", "lyapunov_closed_form",
            "lyapunov_numeric", "routh_hurwitz_interval", "LAMBDA", "ramp_equilibrium_norm"]

@@ -89,3 +89,14 @@ def test_cli_usage_error_exits_2(capsys):
     with pytest.raises(SystemExit) as info:
         main(["verify", "--eps", "x"])
     assert info.value.code == 2
+
+
+@pytest.mark.parametrize("command", ["verify", "generate", "simulate", "tune", "compare"])
+def test_every_command_refuses_a_bad_design_with_exit_2(command, design_text, tmp_path, capsys):
+    path = write(tmp_path, design_text.replace("k2 = 1.0", "k2 = -1.0"))
+    out = tmp_path / "out"
+    extra = ["--out", str(out)] if command in ("generate", "simulate", "tune") else []
+    assert main([command, str(path), *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "[controller] k2 = -1.0" in err and "Traceback" not in err
+    assert not out.exists()
