@@ -89,8 +89,8 @@ def _clamp(value: ca.SX, low: float, high: float) -> ca.SX:
     return value
 
 
-def _step_graph(design: Design, y: ca.SX, xhat: ca.SX, r: ca.SX, gains: dict[sp.Symbol, ca.SX],
-                L: ca.SX | ca.DM) -> tuple[ca.SX, ca.SX, ca.SX]:
+def _step_graph(design: Design, obs: DiscreteObserver, y: ca.SX, xhat: ca.SX, r: ca.SX,
+                gains: dict[sp.Symbol, ca.SX], L: ca.SX | ca.DM) -> tuple[ca.SX, ca.SX, ca.SX]:
     """(command, applied command, next estimate) of one tick; `gains` maps the symbols
     left free (the rest take the design's values), L is the observer's injection gain."""
     x, law = symbols(), derived_law()
@@ -100,7 +100,6 @@ def _step_graph(design: Design, y: ca.SX, xhat: ca.SX, r: ca.SX, gains: dict[sp.
     limits = design.limits
     applied = ca.vertcat(_clamp(command[0], limits.thrust_min, limits.thrust_max),
                          _clamp(command[1], -limits.torque_max, limits.torque_max))
-    obs = discretise(design)
     env_applied = env | {x.T: applied[0], x.tau: applied[1]}
     w = ca.vertcat(*(to_casadi(e.subs(values), env_applied) for e in observer_form().w))
     innovation = ca.vertcat(y[0] - xhat[0], y[1] - xhat[1], wrap_angle(y[2] - xhat[6]))
@@ -119,7 +118,7 @@ def build_kernels(design: Design) -> Kernels:
     """Convert the derived law and the sampled observer of `design` to CasADi."""
     y, xhat, r = _symbols_in()
     obs = discretise(design)
-    command, applied, nxt = _step_graph(design, y, xhat, r, {}, _constant(obs.L))
+    command, applied, nxt = _step_graph(design, obs, y, xhat, r, {}, _constant(obs.L))
     t, t_sym = ca.SX.sym("t"), sp.Symbol("t", real=True)
     ref_exprs = [e for m in reference_expressions(design) for e in m]
     ref = ca.vertcat(*(to_casadi(e, {t_sym: t}) for e in ref_exprs))
@@ -146,7 +145,7 @@ def tuning_step(design: Design) -> ca.Function:
     params = ca.SX.sym("params", TUNING_PARAMETERS)
     gains = {x.k1: params[0], x.k2: params[1], x.k3: params[2]}
     L = ca.vertcat(*(ca.horzcat(*(params[3 + 3 * i + j] for j in range(3))) for i in range(9)))
-    command, applied, nxt = _step_graph(design, y, xhat, r, gains, L)
+    command, applied, nxt = _step_graph(design, discretise(design), y, xhat, r, gains, L)
     return ca.Function("tuning_step", [y, xhat, r, params], [command, applied, nxt],
                        ["y", "xhat", "r", "params"], ["u", "u_applied", "xhat_next"])
 
