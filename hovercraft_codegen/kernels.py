@@ -25,8 +25,8 @@ MEASUREMENT = ("p_x", "p_y", "psi", "omega")
 
 
 def wrap_angle(angle: ca.SX) -> ca.SX:
-    """The representative of `angle` in [-π, π)."""
-    return angle - 2 * ca.pi * ca.floor((angle + ca.pi) / (2 * ca.pi))
+    """The representative of `angle` in [-π, π) (a product by 1/2π, not a division)."""
+    return angle - 2 * ca.pi * ca.floor((angle + ca.pi) * (0.5 / ca.pi))
 
 
 def design_values(design: Design) -> dict[sp.Symbol, float]:
