@@ -31,6 +31,7 @@ ERRORS = ("z1", "z2", "z3", "vtilde")
 MEASURED = [0, 1, 4, 5]  # p_x, p_y, ψ, ω in the plant state
 CACHE = Path(__file__).resolve().parent.parent / "build" / "designs"
 ROW_BUDGET = 4_000_000  # values of disturbance held in memory at once
+MEMORY_LIMIT = 8 * 2**30  # bytes of recorded time series
 
 
 @dataclass(frozen=True)
@@ -304,6 +305,11 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
         raise DesignError(f"runs = {runs!r}: must be a whole number ≥ 1")
     if not (math.isfinite(duration) and duration > 0):
         raise DesignError(f"duration = {duration!r}: must be a finite number > 0")
+    needed = (duration * design.loop.rate_hz + 1) * runs * 8 * (6 + 9 + 3 + 4)
+    if needed > MEMORY_LIMIT:
+        raise DesignError(f"{runs} run(s) of {duration:g} s would hold {needed / 2**30:.1f} GiB of "
+                          f"time series (limit {MEMORY_LIMIT / 2**30:.0f} GiB); shorten the "
+                          "duration or use fewer runs")
     chosen = design.scenario(scenario)
     seed = design.simulation.seed if seed is None else seed
     ctrl = controller_for(design, generated)

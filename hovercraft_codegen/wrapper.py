@@ -72,6 +72,8 @@ class GeneratedController:
     def reference(self, t) -> Reference:
         """The design's reference at t (s)."""
         times = np.atleast_1d(np.asarray(t, dtype=self.dtype))
+        if not np.all(np.isfinite(times)):
+            raise ValueError("reference: t must be finite")
         out = np.empty((times.size, 10), self.dtype)
         self._c.reference_batch(np.ascontiguousarray(times), out)
         parts = [out[:, 2 * k:2 * k + 2] for k in range(5)]

@@ -124,3 +124,8 @@ def test_cli_writes_outputs(tmp_path, capsys):
     assert main(["simulate", "--duration", "5", "--runs", "3", "--out", str(tmp_path / "mc")]) == 0
     assert (tmp_path / "mc" / "mc_histogram.png").exists()
     assert main(["simulate", "--scenario", "nope", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_an_oversized_run_is_refused_before_allocating(design):
+    with pytest.raises(DesignError, match="GiB"):
+        simulate(design, duration=1e9)

@@ -411,3 +411,10 @@ def test_bad_arguments_raise(any_ctrl, call):
     with pytest.raises((ValueError, TypeError)) as info:
         call(any_ctrl)
     assert str(info.value)
+
+
+def test_reference_refuses_a_non_finite_time():
+    from hovercraft_codegen import load_generated
+
+    with pytest.raises(ValueError, match="finite"):
+        load_generated().reference(float("nan"))
