@@ -26,6 +26,14 @@ extern "C" {
 #define casadi_real double
 #endif
 
+/* floor(x): beyond 2^52 every double is integral, and a non-finite x is returned as it is */
+static casadi_real hovercraft_floor(casadi_real x) {
+  casadi_real t;
+  if (!(fabs(x) < 4503599627370496.0)) return x;
+  t = (casadi_real)(long long)x;
+  return t > x ? t - 1 : t;
+}
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -77,7 +85,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a4=3.1415926535897931e+00;
   a4=(a1+a4);
   a3=(a3*a4);
-  a3=floor(a3);
+  a3=hovercraft_floor(a3);
   a2=(a2*a3);
   a1=(a1-a2);
   if (res[0]!=0) res[0][6]=a1;
@@ -609,14 +617,14 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=3.1415926535897931e+00;
   a02=(a01+a13);
   a02=(a10*a02);
-  a02=floor(a02);
+  a02=hovercraft_floor(a02);
   a02=(a17*a02);
   a01=(a01-a02);
   a23=(a23*a01);
   a06=(a06+a23);
   a13=(a06+a13);
   a10=(a10*a13);
-  a10=floor(a10);
+  a10=hovercraft_floor(a10);
   a17=(a17*a10);
   a06=(a06-a17);
   if (res[2]!=0) res[2][6]=a06;

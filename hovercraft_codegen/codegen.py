@@ -113,7 +113,25 @@ def _normalise(text: str, variant: Variant) -> str:
     if variant.single:
         text = re.sub(r"\b(" + "|".join(MATH) + r")\(", r"\1f(", text)
         text = re.sub(r"(?<![\w.])(\d+\.\d*(?:e[+-]?\d+)?|\d+e[+-]?\d+)(?![\w.])", r"\1F", text)
-    return text
+    return _inline_floor(text, variant)
+
+
+def _inline_floor(text: str, variant: Variant) -> str:
+    """Replace the libm floor by an inline one: x86-64 before SSE4.1 and the Cortex-M4 have
+    no rounding instruction, and the call was a sixth of the step's time."""
+    call = "floorf(" if variant.single else "floor("
+    anchor = f"#define casadi_real {variant.real}\n#endif\n"
+    if call not in text or anchor not in text:
+        return text
+    integral, cast, fabs = (("8388608.0F", "long", "fabsf") if variant.single else
+                            ("4503599627370496.0", "long long", "fabs"))
+    helper = (f"\n/* floor(x): beyond 2^{23 if variant.single else 52} every {variant.real} is "
+              "integral, and a non-finite x is returned as it is */\n"
+              f"static casadi_real {variant.prefix}_floor(casadi_real x) {{\n"
+              f"  casadi_real t;\n  if (!({fabs}(x) < {integral})) return x;\n"
+              f"  t = (casadi_real)({cast})x;\n  return t > x ? t - 1 : t;\n}}\n")
+    text = text.replace(call, f"{variant.prefix}_floor(")
+    return text.replace(anchor, anchor + helper, 1)
 
 
 def _literal(value: float, variant: Variant) -> str:
