@@ -182,6 +182,50 @@ class BatchController(Protocol):
     def step_rows(self, state, y, r, out, status) -> None: ...
 
 
+@dataclass
+class _Flight:
+    """The recorded time series of N vehicles, filled tick by tick."""
+
+    states: np.ndarray     # (K+1, N, 6)
+    estimates: np.ndarray  # (K+1, N, 9)
+    commands: np.ndarray   # (K, N, 2)
+    statuses: np.ndarray   # (K, N)
+
+    @classmethod
+    def empty(cls, ticks: int, runs: int) -> "_Flight":
+        return cls(np.empty((ticks + 1, runs, 6)), np.empty((ticks + 1, runs, 9)),
+                   np.empty((ticks, runs, 2)), np.empty((ticks, runs)))
+
+
+def _measure(state: np.ndarray, noise: np.ndarray, y: np.ndarray, wrap_heading: bool) -> None:
+    """y ← (p, ψ, ω) of the state plus noise; ψ reported in [-π, π) like a heading sensor."""
+    np.take(state, MEASURED, axis=1, out=y)
+    y += noise
+    if wrap_heading:
+        heading = y[:, 2]
+        heading += np.pi
+        np.remainder(heading, 2 * np.pi, out=heading)
+        heading -= np.pi
+
+
+def _fly(ctrl: BatchController, plant, flight: _Flight, ticks: range, r: np.ndarray,
+         theta: np.ndarray, d: np.ndarray, noise: np.ndarray, delay: int,
+         wrap_heading: bool) -> None:
+    """Advance every vehicle over `ticks`: measure, one controller tick, the plant held."""
+    runs = flight.states.shape[1]
+    y, r_rows = np.empty((runs, 4)), np.empty((runs, 8))
+    for j, k in enumerate(ticks):
+        _measure(flight.states[max(k - delay, 0)], noise[j], y, wrap_heading)
+        if runs == 1:
+            r_rows = r[k:k + 1]
+        else:
+            r_rows[:] = r[k]
+        flight.estimates[k + 1] = flight.estimates[k]
+        ctrl.step_rows(flight.estimates[k + 1], y, r_rows, flight.commands[k], flight.statuses[k])
+        flight.states[k + 1] = flight.states[k]
+        plant.step(flight.states[k + 1], flight.commands[k], theta, np.ascontiguousarray(d[:, j]))
+
+
 def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: float,
         runs: int, seed: int, *, progress: bool = False, wrap_heading: bool = True,
         randomize: bool | None = None, gains: np.ndarray | None = None) -> SimulationResult:
@@ -200,14 +244,9 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
     randomize = runs > 1 if randomize is None else randomize
     draw = _draw(scenario, runs if randomize else 1, rng)
     sigma = np.array([scenario.noise_p, scenario.noise_p, scenario.noise_psi, scenario.noise_omega])
-    x = _initial_state(scenario, reference[0, :2], runs, rng, randomize)
-    states = np.empty((ticks + 1, runs, 6))
-    estimates = np.empty((ticks + 1, runs, 9))
-    commands = np.empty((ticks, runs, 2))
-    statuses = np.empty((ticks, runs))
-    states[0] = x
-    estimates[0] = ctrl.init(x[:, 0:2], x[:, 4], x[:, 5])
-    y, r_rows = np.empty((runs, 4)), np.empty((runs, 8))
+    flight = _Flight.empty(ticks, runs)
+    flight.states[0] = x = _initial_state(scenario, reference[0, :2], runs, rng, randomize)
+    flight.estimates[0] = ctrl.init(x[:, 0:2], x[:, 4], x[:, 5])
     frac = stage_fractions(sim.substeps) * h
     chunk = max(1, ROW_BUDGET // (runs * frac.size * 3))
     bar = _progress(ticks, progress)
@@ -217,36 +256,24 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
         d = np.broadcast_to(disturbance(scenario, times[: draw.scale.shape[0]], draw),
                             (runs, stop - start, frac.size, 3)).reshape(runs, stop - start, -1)
         noise = rng.standard_normal((stop - start, runs if randomize else 1, 4)) * sigma
-        for j, k in enumerate(range(start, stop)):
-            np.take(states[max(k - scenario.delay, 0)], MEASURED, axis=1, out=y)
-            y += noise[j]
-            if wrap_heading:  # a heading sensor reports [-π, π)
-                heading = y[:, 2]
-                heading += np.pi
-                np.remainder(heading, 2 * np.pi, out=heading)
-                heading -= np.pi
-            if runs == 1:
-                r_rows = r[k:k + 1]
-            else:
-                r_rows[:] = r[k]
-            estimates[k + 1] = estimates[k]
-            ctrl.step_rows(estimates[k + 1], y, r_rows, commands[k], statuses[k])
-            states[k + 1] = states[k]
-            plant.step(states[k + 1], commands[k], theta, np.ascontiguousarray(d[:, j]))
+        _fly(ctrl, plant, flight, range(start, stop), r, theta, d, noise, scenario.delay,
+             wrap_heading)
         if bar is not None:
             bar.update(stop - start)
     if bar is not None:
         bar.close()
     gains = error_gains(design) if gains is None else gains
-    errors = _error_norms(gains, states, estimates, reference[:, None, :])
-    at_ticks = disturbance(scenario, time[None, :], draw)
-    summary = _summary(design, scenario, time, errors, commands, statuses, states, runs, seed)
+    errors = _error_norms(gains, flight.states, flight.estimates, reference[:, None, :])
+    summary = _summary(design, scenario, time, errors, flight.commands, flight.statuses,
+                       flight.states, runs, seed)
     if runs > 1:
-        return SimulationResult(time, errors, summary, command=commands, status=statuses)
+        return SimulationResult(time, errors, summary, command=flight.commands,
+                                status=flight.statuses)
     one = lambda a: a[:, 0]  # noqa: E731
     return SimulationResult(time, {k: one(v) for k, v in errors.items()}, summary,
-                            one(states), one(estimates), one(commands), one(statuses),
-                            reference, at_ticks[0])
+                            one(flight.states), one(flight.estimates), one(flight.commands),
+                            one(flight.statuses), reference,
+                            disturbance(scenario, time[None, :], draw)[0])
 
 
 def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
