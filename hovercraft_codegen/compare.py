@@ -1,17 +1,21 @@
 """What sampling costs: each observer discretisation at the design's rate against the
-continuous-time limit (the same law and exact observer at a high rate), in closed loop."""
+continuous-time loop (a variable-step ODE solution), and the same law and exact observer at
+high rates to show the sampled loop converging to it, all in closed loop."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
+from .continuous import continuous_errors
 from .design import Design
 from .discretise import discretise
-from .sim import simulate
+from .sim import simulate, steady_window
 
 __all__ = ["SamplingRow", "sampling_table", "best_scheme", "render_markdown", "CONTINUOUS_RATES"]
 
-CONTINUOUS_RATES = (1000.0, 2000.0)  # Hz: the limit, and a check that it has converged
+CONTINUOUS_RATES = (1000.0, 2000.0)  # Hz: sampled loops that should approach continuous time
 
 
 @dataclass(frozen=True)
@@ -33,6 +37,15 @@ def _row(design: Design, label: str, rate: float, scheme: str, scenario: str,
                        s["rmse_vtilde"], s["rmse_z1"])
 
 
+def _continuous_row(design: Design, scenario: str, duration: float) -> SamplingRow:
+    errors = continuous_errors(design, scenario, duration)
+    time = np.arange(len(errors["z1"])) / design.loop.rate_hz
+    window = steady_window(design, time)[1]
+    rmse = {k: float(np.sqrt(np.mean(v[window] ** 2))) for k, v in errors.items()}
+    return SamplingRow("continuous time (DOP853)", float("inf"), "continuous", scenario, 0.0,
+                       rmse["vtilde"], rmse["z1"])
+
+
 NOISE_FREE = ("nominal", "constant", "offset")  # white noise per sample has no continuous limit
 
 
@@ -41,9 +54,9 @@ def sampling_table(design: Design, scenarios: tuple[str, ...] = NOISE_FREE,
     """One row per (configuration, scenario); the first rows are the continuous-time limit."""
     rows = []
     for scenario in scenarios:
+        rows.append(_continuous_row(design, scenario, duration))
         for rate in CONTINUOUS_RATES:
-            rows.append(_row(design, f"continuous limit ({rate:g} Hz)", rate, "exact", scenario,
-                             duration))
+            rows.append(_row(design, f"{rate:g} Hz, exact", rate, "exact", scenario, duration))
         for scheme in ("exact", "euler"):
             rows.append(_row(design, f"{design.loop.rate_hz:g} Hz, {scheme}",
                              design.loop.rate_hz, scheme, scenario, duration))
@@ -60,8 +73,9 @@ def best_scheme(rows: list[SamplingRow], rate_hz: float) -> str:
 
 
 def render_markdown(rows: list[SamplingRow]) -> str:
-    lines = ["| scenario | loop | spectral radius | RMSE ‖ṽ‖ (m/s) | RMSE ‖z1‖ (m) |",
+    lines = ["| scenario | loop | discrete spectral radius | RMSE ‖ṽ‖ (m/s) | RMSE ‖z1‖ (m) |",
              "|---|---|---|---|---|"]
-    lines += [f"| {r.scenario} | {r.label} | {r.spectral_radius:.6f} | {r.rmse_vtilde:.5f} | "
-              f"{r.rmse_z1:.5f} |" for r in rows]
+    lines += [f"| {r.scenario} | {r.label} | "
+              f"{'—' if r.scheme == 'continuous' else f'{r.spectral_radius:.6f}'} | "
+              f"{r.rmse_vtilde:.5f} | {r.rmse_z1:.5f} |" for r in rows]
     return "\n".join(lines)

@@ -24,7 +24,7 @@ from .plant import load_plant, stage_fractions
 from .wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
 
 __all__ = ["SimulationResult", "simulate", "run", "controller_for", "ERRORS", "disturbance",
-           "BatchController", "ERROR_GAINS", "error_gains",
+           "BatchController", "ERROR_GAINS", "error_gains", "steady_window",
            "predicted_neighbourhood"]
 
 ERRORS = ("z1", "z2", "z3", "vtilde")
@@ -279,8 +279,7 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
 def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
              commands: np.ndarray, statuses: np.ndarray, states: np.ndarray, runs: int,
              seed: int) -> dict:
-    steady_from = min(design.simulation.steady_from, time[-1] / 2)
-    window = time >= steady_from
+    steady_from, window = steady_window(design, time)
     summary: dict = {"scenario": scenario.name, "runs": runs, "duration_s": float(time[-1]),
                      "rate_hz": 1 / (time[1] - time[0]), "steady_from_s": float(steady_from),
                      "seed": seed}
@@ -305,6 +304,13 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
         "z1_neighbourhood_predicted": predicted_neighbourhood(design),
     }
     return summary
+
+
+def steady_window(design: Design, time: np.ndarray) -> tuple[float, np.ndarray]:
+    """Where the statistics start ([simulation] steady_from, at most half the run), and the
+    mask of the ticks from there on."""
+    steady_from = min(design.simulation.steady_from, time[-1] / 2)
+    return steady_from, time >= steady_from
 
 
 def predicted_neighbourhood(design: Design) -> float:

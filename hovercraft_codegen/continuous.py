@@ -1,0 +1,64 @@
+"""The continuous-time closed loop: true plant (1)-(2), continuous observers (6)-(7) and the
+continuous law (11), (14) from the generated C, saturated like the sampled loop, integrated
+by a variable-step ODE solver (DOP853). The reference for what sampling costs."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+from .design import Design
+from .discretise import state_symbols
+from .kernels import design_values, reference_expressions
+from .model import observer_rhs, plant_rhs, symbols
+from .sim import _draw, _error_norms, _initial_state, controller_for, disturbance, error_gains
+
+__all__ = ["continuous_errors"]
+
+
+@cache
+def _field(values_key: tuple):
+    """d/dt of (plant state, observer state) as a compiled function of (state, T, τ, f)."""
+    x, values = symbols(), dict(values_key)
+    field = plant_rhs(x) | observer_rhs(x, a=3, b=3, zeta_v=x.zeta_v, zeta_w=x.zeta_w)
+    plant = [*x.p, *x.v, x.psi, x.w]
+    order = plant + state_symbols()
+    trig = {x.c: sp.cos(x.psi), x.s: sp.sin(x.psi)}
+    rates = [field[s].subs(trig).subs(values) for s in order]
+    args = [*order, x.T, x.tau, *x.f_v, x.f_w]
+    return sp.lambdify(args, rates, modules="math")
+
+
+def _reference(design: Design):
+    t = sp.Symbol("t", real=True)
+    return sp.lambdify(t, [e for m in reference_expressions(design) for e in m], modules="math")
+
+
+def continuous_errors(design: Design, scenario_name: str, duration: float) -> dict[str, np.ndarray]:
+    """Error norms of the continuous-time loop on the design's tick grid."""
+    scenario = design.scenario(scenario_name)
+    values = design_values(design) | {symbols().m: scenario.mass or design.vehicle.mass,
+                                      symbols().J: scenario.inertia or design.vehicle.inertia}
+    field, reference = _field(tuple(sorted(values.items(), key=str))), _reference(design)
+    law, limits = controller_for(design).control_law, design.limits
+    draw = _draw(scenario, 1, np.random.default_rng(design.simulation.seed))
+
+    def rhs(t: float, z: np.ndarray) -> list[float]:
+        r = reference(t)
+        T, tau = law((z[0], z[1]), z[4], z[5], (z[8], z[9]), (z[10], z[11]), z[14],
+                     r[0:2], r[2:4], r[4:6], r[6:8])
+        T = min(max(T, limits.thrust_min), limits.thrust_max)
+        tau = min(max(tau, -limits.torque_max), limits.torque_max)
+        f = disturbance(scenario, np.array([[t]]), draw)[0, 0]
+        return field(*z, T, tau, *f)
+
+    x0 = _initial_state(scenario, np.array(reference(0.0)[0:2]), 1, None, False)[0]
+    z0 = np.concatenate([x0, [x0[0], x0[1], 0, 0, 0, 0, x0[4], x0[5], 0]])
+    grid = np.arange(int(round(duration * design.loop.rate_hz)) + 1) / design.loop.rate_hz
+    z = solve_ivp(rhs, (0.0, grid[-1]), z0, method="DOP853", t_eval=grid, rtol=1e-9,
+                  atol=1e-9).y.T
+    ref = np.array([reference(t) for t in grid])
+    return _error_norms(error_gains(design), z[:, None, :6], z[:, None, 6:], ref[:, None, :])
