@@ -192,11 +192,21 @@ def _manifest(design: Design, kernels: Kernels, files: dict[str, str]) -> dict:
     }
 
 
+def _check_replaceable(out: Path) -> None:
+    """Only a missing or empty folder, or one that `generate` wrote, may be replaced."""
+    if out.exists() and not out.is_dir():
+        raise DesignError(f"--out {out}: is a file, not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / "manifest.json").exists():
+        raise DesignError(f"--out {out}: not empty and not written by generate (no "
+                          "manifest.json); refusing to replace it")
+
+
 def generate(design: Design, out_dir: str | Path) -> GeneratedFiles:
     """Render everything, then replace `out_dir` in one step: on any failure the previous
     contents stay as they were."""
-    files = render(design)
     out = Path(out_dir).resolve()
+    _check_replaceable(out)
+    files = render(design)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
     retired = out.parent / f".{out.name}.old-{staging.name.rsplit('-', 1)[-1]}"

@@ -52,8 +52,10 @@ def leftovers(parent: Path, name: str) -> list[str]:
 
 
 def previous_output(parent: Path) -> Path:
+    """A folder an earlier `generate` wrote (it has a manifest), with one stray file."""
     out = parent / "out"
     out.mkdir()
+    (out / "manifest.json").write_text("{}\n")
     (out / "hovercraft.c").write_text("/* previous contents */\n")
     (out / "keep.txt").write_text("not generated\n")
     return out
@@ -312,3 +314,17 @@ def test_translated_law_equals_direct_casadi_derivation(design):
     error = np.abs(translated - direct) / np.maximum(np.abs(direct), 1.0)
     assert error.max() <= 1e-12, error.max(axis=1)
     assert np.ptp(direct, axis=1).min() > 0.1  # the points exercise the law
+
+
+def test_generate_refuses_to_replace_what_it_did_not_write(tmp_path):
+    from hovercraft_codegen.cli import main
+
+    precious = tmp_path / "project"
+    precious.mkdir()
+    (precious / "notes.txt").write_text("keep me")
+    assert main(["generate", "--out", str(precious)]) == 2
+    assert (precious / "notes.txt").read_text() == "keep me"
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("x")
+    assert main(["generate", "--out", str(a_file)]) == 2
+    assert a_file.read_text() == "x"
