@@ -21,9 +21,6 @@ from .model import REFERENCE_ORDER, symbols
 __all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
            "reference_expressions", "direct_control_law", "wrap_angle", "design_values"]
 
-MEASUREMENT = ("p_x", "p_y", "psi", "omega")
-
-
 def wrap_angle(angle: ca.SX) -> ca.SX:
     """The representative of `angle` in [-π, π) (a product by 1/2π, not a division)."""
     return angle - 2 * ca.pi * ca.floor((angle + ca.pi) * (0.5 / ca.pi))

@@ -12,8 +12,6 @@ from .model import Symbols
 __all__ = ["EXPERIMENT", "TABLE_2", "matrix_A", "matrix_B", "matrix_C", "eigenvalues_A", "real_parts_C",
            "omega_1", "omega_2", "thetas", "theta_constant"]
 
-I2 = sp.eye(2)
-O2 = sp.zeros(2)
 
 
 def _blocks(rows: list[list[sp.Expr]], dim: int) -> sp.Matrix:

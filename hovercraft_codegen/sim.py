@@ -7,6 +7,7 @@ amplitudes and noise, all vehicles advanced together through the batch calls.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from functools import cache
@@ -49,18 +50,22 @@ class SimulationResult:
     disturbance: np.ndarray | None = None  # (K+1, 3) at the ticks
 
 
+def _generated_digest(folder: Path) -> str | None:
+    manifest = folder / "manifest.json"
+    return json.loads(manifest.read_text())["design_digest"] if manifest.exists() else None
+
+
 def controller_for(design: Design, generated: Path | None = None) -> GeneratedController:
-    """The generated controller of exactly this design: generated/ if it matches, else one
-    generated and built under build/designs/<digest>/."""
+    """The generated controller of exactly this design: `generated` (default generated/) if
+    it matches, else one generated and built under build/designs/<digest>/."""
     if generated is not None:
         ctrl = load_generated(generated)
-    else:
-        ctrl = load_generated(DEFAULT_GENERATED) if (DEFAULT_GENERATED / "manifest.json").exists() \
-            else None
-    if ctrl is not None and ctrl.design_digest == design.digest:
-        return ctrl
+        if ctrl.design_digest == design.digest:
+            return ctrl
+    elif _generated_digest(DEFAULT_GENERATED) == design.digest:  # no build for a mismatch
+        return load_generated(DEFAULT_GENERATED)
     target = CACHE / design.digest[:16] / "generated"
-    if not (target / "manifest.json").exists():
+    if _generated_digest(target) != design.digest:
         generate(design, target)
     return load_generated(target)
 
