@@ -104,9 +104,8 @@ class GeneratedController:
             return self._c.step(state, y, r)
         out = np.empty((n, 2), self.dtype)
         status = np.empty(n, self.dtype)
-        self._c.step_batch(state, y, r, out, status)
+        self.step_rows(state, y, r, out, status)
         return out[:, 0], out[:, 1], status.astype(np.int32)
-
 
     def step_rows(self, state: np.ndarray, y: np.ndarray, r: np.ndarray, out: np.ndarray,
                   status: np.ndarray) -> None:
