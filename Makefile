@@ -37,10 +37,8 @@ generate: $(STAMP)
 build: generate toolchain
 	mkdir -p build/c
 	gcc $(STRICT) -c generated/hovercraft.c -o build/c/hovercraft.o
-	gcc $(STRICT) -c generated/hovercraft_kernels.c -o build/c/hovercraft_kernels.o
 	$(ARM_CC) $(STRICT) $(CORTEX_M4) -fstack-usage -c generated/hovercraft_f32.c -o build/c/hovercraft_f32.o
-	$(ARM_CC) $(STRICT) $(CORTEX_M4) -fstack-usage -c generated/hovercraft_f32_kernels.c -o build/c/hovercraft_f32_kernels.o
-	arm-none-eabi-size build/c/hovercraft_f32.o build/c/hovercraft_f32_kernels.o
+	arm-none-eabi-size build/c/hovercraft_f32.o
 
 simulate-demo: $(STAMP)
 	$(CLI) simulate $(DESIGN) --scenario experiment --duration 120 --out out/demo

@@ -54,7 +54,7 @@ def c_timings(generated: Path = GENERATED, steps: int = C_STEPS,
     """{function: (best, median) ns per call} from benchmarks/c/bench_step.c at -O2."""
     with tempfile.TemporaryDirectory() as scratch:
         binary = Path(scratch) / "bench_step"
-        sources = [generated / "hovercraft.c", generated / "hovercraft_kernels.c"]
+        sources = [generated / "hovercraft.c"]
         subprocess.run(["gcc", "-std=c99", "-O2", f"-I{generated}", str(BENCH_C),
                         *map(str, sources), "-lm", "-o", str(binary)], check=True)
         out = subprocess.run([str(binary), str(steps), str(repeats)], check=True,

@@ -27,8 +27,9 @@ class BuildError(RuntimeError):
 
 
 def c_sources(generated: Path, variant: Variant) -> list[Path]:
-    """The controller's C sources of one variant (without the Python binding)."""
-    return [generated / f"{variant.prefix}.c", generated / f"{variant.prefix}_kernels.c"]
+    """The controller's C sources of one variant (without the Python binding): one file,
+    kernels and API together."""
+    return [generated / f"{variant.prefix}.c"]
 
 
 def _run(command: Sequence[str]) -> None:

@@ -3,12 +3,16 @@ Python binding, a manifest, and an atomic write of the whole `generated/` folder
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import itertools
+import operator
 import json
 import os
 import re
 import shutil
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -66,10 +70,125 @@ def _functions(kernels: Kernels) -> list[ca.Function]:
     return [kernels.init, kernels.control_law, kernels.step, kernels.reference]
 
 
-def _renamed(function: ca.Function, name: str) -> ca.Function:
-    inputs = function.sx_in()
-    return ca.Function(name, inputs, function.call(inputs), function.name_in(),
-                       function.name_out())
+# The C structs behind the kernels' vector arguments: (field, length) in storage order.
+_OBSERVER_FIELDS = (("p_hat", 2), ("v_hat", 2), ("fv_hat", 2), ("psi_hat", 1), ("omega_hat", 1),
+                    ("fomega_hat", 1))
+STRUCT_FIELDS: dict[str, tuple[tuple[str, int], ...]] = {
+    "y": (("p", 2), ("psi", 1), ("omega", 1)),
+    "xhat": _OBSERVER_FIELDS,
+    "xhat_next": _OBSERVER_FIELDS,
+    "r": (("pd", 2), ("pd1", 2), ("pd2", 2), ("pd3", 2)),
+}
+# The C variable of the API functions each kernel argument is bound to.
+_BINDINGS = {"y": "y", "xhat": "observer", "xhat_next": "next", "r": "ref", "u": "u",
+             "u_applied": "applied", "t": "&t", "derivatives": "derivatives"}
+
+
+def _fields(name: str, length: int) -> tuple[tuple[str, int], ...]:
+    """The struct fields behind kernel argument `name`, or the argument itself."""
+    return STRUCT_FIELDS.get(name, ((name, length),))
+
+
+def _field_name(name: str, field: str) -> str:
+    return name if field == name else f"{name}_{field}"
+
+
+def _for_c(function: ca.Function, name: str) -> ca.Function:
+    """`function` renamed, each struct-shaped argument split into the struct's fields: the
+    API then hands the kernel pointers into its structs instead of copies of them."""
+    inputs, names_in, whole = [], [], []
+    for arg, symbol in zip(function.name_in(), function.sx_in()):
+        names = [(_field_name(arg, f), n) for f, n in _fields(arg, symbol.numel())]
+        fields = [ca.SX.sym(field, n) for field, n in names]
+        inputs += fields
+        names_in += [field for field, _ in names]
+        whole.append(ca.vertcat(*fields))
+    outputs, names_out = [], []
+    for out, value in zip(function.name_out(), function.call(whole)):
+        fields = _fields(out, value.numel())
+        outputs += ca.vertsplit(value, [0, *itertools.accumulate(n for _, n in fields)])
+        names_out += [_field_name(out, f) for f, _ in fields]
+    return ca.Function(name, inputs, outputs, names_in, names_out)
+
+
+def _pointers(names: list[str], lengths: list[int]) -> list[str]:
+    """The C pointer each field of the arguments `names` is bound to."""
+    pointers = []
+    for name, length in zip(names, lengths):
+        variable = _BINDINGS[name]
+        for field, n in _fields(name, length):
+            if name not in STRUCT_FIELDS:
+                pointers.append(variable)
+            else:
+                pointers.append(f"{'' if n > 1 else '&'}{variable}->{field}")
+    return pointers
+
+
+def kernel_call(function: ca.Function, prefix: str) -> str:
+    """The C statements with which the API calls the kernel of `function` (split by
+    `_for_c`): its arguments pointed at the API's structs and arrays, then the call."""
+    ins = _pointers(function.name_in(), [function.numel_in(i) for i in range(function.n_in())])
+    outs = _pointers(function.name_out(),
+                     [function.numel_out(i) for i in range(function.n_out())])
+    lines = [f"const real *arg[{len(ins)}];", f"real *res[{len(outs)}];"]
+    lines += [f"arg[{i}] = {p};" for i, p in enumerate(ins)]
+    lines += [f"res[{i}] = {p};" for i, p in enumerate(outs)]
+    lines.append(f"{prefix}_kernel_{function.name()}(arg, res, NULL, NULL, 0);")
+    return "\n".join(f"    {line}" for line in lines)
+
+
+def _elements(name: str) -> list[str]:
+    """C lvalues of the struct bound to kernel argument `name`, element by element."""
+    variable = _BINDINGS[name]
+    return [f"{variable}->{field}" + (f"[{i}]" if n > 1 else "")
+            for field, n in STRUCT_FIELDS[name] for i in range(n)]
+
+
+def finite_test(elements: list[str]) -> str:
+    """A C expression true when every one of `elements` is finite."""
+    return " &&\n           ".join(f"isfinite({e})" for e in elements)
+
+
+# Operations whose result is non-finite whenever one of the listed arguments is:
+# ∞ - ∞ = ∞ · 0 = sin ∞ = NaN, and the inline floor returns a non-finite argument as it is.
+# Division carries its numerator only (x / ∞ = 0); comparisons, selections, fmin/fmax and
+# every other operation count as possibly dropping a non-finite argument.
+_CARRIED_ARGUMENTS = {ca.OP_ASSIGN: (0,), ca.OP_NEG: (0,), ca.OP_ADD: (0, 1), ca.OP_SUB: (0, 1),
+                      ca.OP_MUL: (0, 1), ca.OP_DIV: (0,), ca.OP_SQ: (0,), ca.OP_TWICE: (0,),
+                      ca.OP_SIN: (0,), ca.OP_COS: (0,), ca.OP_FLOOR: (0,)}
+
+
+def uncarried_inputs(function: ca.Function, outputs: Sequence[str]) -> list[tuple[str, int]]:
+    """The input elements (name, index) of `function` that reach none of `outputs` through
+    operations carrying NaN and ±∞: only for those can a non-finite input go unnoticed when
+    just the outputs are checked."""
+    offsets = [0, *itertools.accumulate(function.numel_in(i) for i in range(function.n_in()))]
+    checked = {function.index_out(name) for name in outputs}
+    carries: dict[int, int] = {}  # work variable → bit set of the input elements it carries
+    reached = 0
+    for k in range(function.n_instructions()):
+        op, args = function.instruction_id(k), function.instruction_input(k)
+        out = function.instruction_output(k)
+        if op == ca.OP_INPUT:
+            carries[out[0]] = 1 << (offsets[args[0]] + args[1])
+        elif op == ca.OP_OUTPUT:
+            reached |= carries.get(args[0], 0) if out[0] in checked else 0
+        else:
+            carries[out[0]] = functools.reduce(
+                operator.or_, (carries.get(args[i], 0) for i in _CARRIED_ARGUMENTS.get(op, ())), 0)
+    return [(function.name_in(i), j) for i in range(function.n_in())
+            for j in range(function.numel_in(i)) if not reached >> (offsets[i] + j) & 1]
+
+
+def step_input_check(step: ca.Function, prefix: str) -> str:
+    """The C test of the step's inputs that its checked outputs may not reveal (none for the
+    paper's law: every input reaches the command or the next estimate)."""
+    elements = [_elements(name)[index] for name, index in
+                uncarried_inputs(step, ("u", "xhat_next"))]
+    if not elements:
+        return ""
+    return (f"    if (!({finite_test(elements)})) {{\n        safe_command(command);\n"
+            f"        return {prefix.upper()}_INVALID_INPUT;\n    }}\n")
 
 
 def emit_casadi(functions: list[ca.Function], name: str, variant: Variant) -> tuple[str, str]:
@@ -88,10 +207,41 @@ def emit_casadi(functions: list[ca.Function], name: str, variant: Variant) -> tu
     return _normalise(source, variant), _normalise(header, variant)
 
 
-def _casadi_sources(kernels: Kernels, variant: Variant) -> tuple[str, str]:
-    """The design's kernels, named after the variant."""
-    functions = [_renamed(f, f"{variant.prefix}_kernel_{f.name()}") for f in _functions(kernels)]
-    return emit_casadi(functions, f"{variant.prefix}_kernels", variant)
+def _casadi_kernels(kernels: Kernels, variant: Variant) -> str:
+    """The design's kernels through CasADi's code generator, for inclusion in the API's
+    translation unit: static entry points, so the compiler inlines them into the API."""
+    functions = [_for_c(f, f"{variant.prefix}_kernel_{f.name()}") for f in _functions(kernels)]
+    source, _ = emit_casadi(functions, f"{variant.prefix}_kernels", variant)
+    source = _without_metadata(source)
+    return _sub(r"^int (\w+_kernel_\w+\(const casadi_real\*\* arg, )", r"static int \1", source)
+
+
+_METADATA = re.compile(
+    r"^[^\n]*\b\w+_(?:checkout|release|incref|decref|n_in|n_out|default_in|name_in|name_out|"
+    r"sparsity_in|sparsity_out|work|work_bytes|casadi_version|casadi_int_size|casadi_real_size)"
+    r"\([^\n]*\{", re.MULTILINE)
+
+
+def _without_metadata(source: str) -> str:
+    """Drop CasADi's introspection functions and sparsity patterns: they serve callers of
+    its own calling convention, and the API is the only caller of these kernels."""
+    kept, start = [], 0
+    while (match := _METADATA.search(source, start)) is not None:
+        kept.append(source[start:match.start()])
+        start = _block_end(source, match.end() - 1)
+    text = "".join(kept) + source[start:]
+    text = _sub(r"^static const casadi_int casadi_s\d+\[\d+\] = \{[^}\n]*\};\n", "", text)
+    return _sub(r"^#define casadi_s\d+ CASADI_PREFIX\(s\d+\)\n", "", text)
+
+
+def _block_end(text: str, opening: int) -> int:
+    """The index just past the line that closes the brace at `opening`."""
+    depth = 0
+    for index in range(opening, len(text)):
+        depth += {"{": 1, "}": -1}.get(text[index], 0)
+        if depth == 0:
+            return text.index("\n", index) + 1
+    raise RuntimeError("CasADi output changed: unbalanced braces")
 
 
 def _sub(pattern: str, replacement: str, text: str, *, required: bool = True) -> str:
@@ -158,7 +308,6 @@ def render(design: Design) -> dict[str, str]:
     stamp = _stamp(design, kernels)
     files: dict[str, str] = {}
     for variant in VARIANTS:
-        source, header = _casadi_sources(kernels, variant)
         values = dict(
             stamp=stamp, prefix=variant.prefix, PREFIX=variant.prefix.upper(), real=variant.real,
             guard=f"{variant.prefix.upper()}_H", rate_hz=f"{design.loop.rate_hz:g}",
@@ -167,10 +316,13 @@ def render(design: Design) -> dict[str, str]:
             thrust_max=_literal(design.limits.thrust_max, variant),
             torque_max=_literal(design.limits.torque_max, variant),
             zero="0.0F" if variant.single else "0.0", module=variant.module,
-            format=variant.buffer_format, digest=design.digest)
+            format=variant.buffer_format, digest=design.digest,
+            kernels=_casadi_kernels(kernels, variant),
+            measurement_finite=finite_test(_elements("y")),
+            observer_finite=finite_test(_elements("xhat")),
+            step_input_check=step_input_check(kernels.step, variant.prefix),
+            **{f"{f.name()}_call": kernel_call(f, variant.prefix) for f in _functions(kernels)})
         values["buffers"] = template("buffers.c").substitute(values)
-        files[f"{variant.prefix}_kernels.c"] = f"{stamp}\n{source}"
-        files[f"{variant.prefix}_kernels.h"] = f"{stamp}\n{header}"
         files[f"{variant.prefix}.h"] = template("api.h").substitute(values)
         files[f"{variant.prefix}.c"] = template("api.c").substitute(values)
         files[f"{variant.prefix}_python.c"] = template("python_module.c").substitute(values)

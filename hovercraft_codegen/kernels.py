@@ -1,7 +1,8 @@
 """Numeric stage: the design's control law, sampled observer and reference as CasADi Functions.
 
-Inputs are flat vectors whose layout the C header names:
-y = (p_x, p_y, ψ, ω), x̂ = OBSERVER_STATE, r = (p_d, ṗ_d, p̈_d, p⃛_d), r4 adds p_d⁽⁴⁾.
+Arguments are flat vectors, split into the C header's struct fields at code generation:
+y = (p_x, p_y, ψ, ω), x̂ = OBSERVER_STATE, r = (p_d, ṗ_d, p̈_d, p⃛_d); the reference's
+derivatives add p_d⁽⁴⁾.
 """
 
 from __future__ import annotations
@@ -72,9 +73,41 @@ def _constant(matrix: np.ndarray) -> ca.DM:
 
 
 def _compact(expr: sp.Expr) -> sp.Expr:
-    """Factor the heading and the yaw rate out of the expanded law (fewer operations)."""
+    """The expanded law nested in the heading and the yaw rate, with terms of equal
+    coefficients sharing one product: fewer operations, the same value."""
     x = symbols()
-    return sp.collect(sp.expand(expr), [x.c, x.s, x.w])
+    return _nested(sp.expand(expr), [x.c, x.s, x.w])
+
+
+def _nested(expr: sp.Expr, variables: list[sp.Symbol]) -> sp.Expr:
+    """expr = Σ_k m_k · q_k, the m_k monomials of the first variable, each q_k nested in
+    the remaining ones."""
+    if not variables:
+        return _shared_coefficients(expr)
+    head, *rest = variables
+    parts = sp.collect(expr, head, evaluate=False)
+    return sp.Add(*(_nested(q, rest) if m == 1 else sp.Mul(m, _nested(q, rest), evaluate=False)
+                    for m, q in sorted(parts.items(), key=lambda item: sp.default_sort_key(item[0]))),
+                  evaluate=False)
+
+
+def _shared_coefficients(expr: sp.Expr) -> sp.Expr:
+    """1.5 a + 1.5 b - 1.5 c + 0.5 d → 1.5 (a + b - c) + 0.5 d, each such sum in one sign
+    (c - a - b and a + b - c are the same node), so that sums recurring across the law's
+    components are computed once."""
+    groups: dict[sp.Expr, list[sp.Expr]] = {}
+    for term in sp.Add.make_args(expr):
+        groups.setdefault(abs(term.as_coeff_Mul()[0]), []).append(term)
+    return sp.Add(*(terms[0] if len(terms) == 1 else _scaled_sum(c, terms)
+                    for c, terms in groups.items()), evaluate=False)
+
+
+def _scaled_sum(scale: sp.Expr, terms: list[sp.Expr]) -> sp.Expr:
+    """Σ terms, all of coefficient ±scale, as scale · (Σ ±monomial)."""
+    total = sp.Add(*(rest if c > 0 else -rest for c, rest in (t.as_coeff_Mul() for t in terms)))
+    if total.could_extract_minus_sign():
+        scale, total = -scale, -total
+    return sp.Mul(scale, total, evaluate=False)
 
 
 def _clamp(value: ca.SX, low: float, high: float) -> ca.SX:
@@ -126,7 +159,7 @@ def build_kernels(design: Design) -> Kernels:
         control_law=ca.Function("control_law", [y, xhat, r], [command], *names.values(), ["u"]),
         step=ca.Function("step", [y, xhat, r], [command, applied, nxt], *names.values(),
                          ["u", "u_applied", "xhat_next"]),
-        reference=ca.Function("reference", [t], [ref], ["t"], ["r"]),
+        reference=ca.Function("reference", [t], [ref], ["t"], ["derivatives"]),
         observer=obs,
     )
 

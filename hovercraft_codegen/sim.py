@@ -7,6 +7,7 @@ amplitudes and noise, all vehicles advanced together through the batch calls.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from dataclasses import dataclass
@@ -57,17 +58,28 @@ def _generated_digest(folder: Path) -> str | None:
 
 def controller_for(design: Design, generated: Path | None = None) -> GeneratedController:
     """The generated controller of exactly this design: `generated` (default generated/) if
-    it matches, else one generated and built under build/designs/<digest>/."""
+    it matches, else one generated and built under build/designs/<digest>-<generator>/."""
     if generated is not None:
         ctrl = load_generated(generated)
         if ctrl.design_digest == design.digest:
             return ctrl
     elif _generated_digest(DEFAULT_GENERATED) == design.digest:  # no build for a mismatch
         return load_generated(DEFAULT_GENERATED)
-    target = CACHE / design.digest[:16] / "generated"
+    target = CACHE / f"{design.digest[:16]}-{_generator_fingerprint()}" / "generated"
     if _generated_digest(target) != design.digest:
         generate(design, target)
     return load_generated(target)
+
+
+@cache
+def _generator_fingerprint() -> str:
+    """A hash of the package's code and templates: a cached generation is reused only by
+    the generator that wrote it."""
+    package = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted([*package.glob("*.py"), *package.glob("templates/*")]):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:12]
 
 
 ERROR_GAINS = ("k1", "k2", "delta_1", "delta_2")

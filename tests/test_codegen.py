@@ -11,13 +11,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
+import sympy as sp
 
-from hovercraft_codegen.codegen import generate, render
+from hovercraft_codegen.backstepping import control_law
+from hovercraft_codegen.codegen import generate, render, step_input_check, uncarried_inputs
 from hovercraft_codegen.design import DesignError, load_design
 from hovercraft_codegen.discretise import discretise
-from hovercraft_codegen.kernels import build_kernels, direct_control_law
+from hovercraft_codegen.kernels import _compact, build_kernels, design_values, direct_control_law
+from hovercraft_codegen.model import symbols
 from tests.conftest import DESIGN_PATH, ROOT
 
 GENERATED = ROOT / "generated"
@@ -117,9 +121,9 @@ def test_golden_comparison_catches_edits(rendered, tmp_path, edit):
         (copy / name).write_bytes((GENERATED / name).read_bytes())
     assert golden_differences(copy, rendered) == []
     if edit == "byte":
-        data = bytearray((copy / "hovercraft_kernels.c").read_bytes())
+        data = bytearray((copy / "hovercraft.c").read_bytes())
         data[len(data) // 2] ^= 0x01
-        (copy / "hovercraft_kernels.c").write_bytes(bytes(data))
+        (copy / "hovercraft.c").write_bytes(bytes(data))
     elif edit == "extra":
         (copy / "notes.txt").write_text("hand-made\n")
     else:
@@ -269,7 +273,7 @@ def test_interrupt_while_writing_cleans_up(design, tmp_path, monkeypatch):
 
 def test_every_c_file_is_stamped(design, rendered):
     sources = [name for name in rendered if name.endswith((".c", ".h"))]
-    assert len(sources) >= 10
+    assert len(sources) == 6
     for name in sources:
         head = "\n".join(rendered[name].splitlines()[:3])
         assert "DO NOT EDIT" in head, name
@@ -328,3 +332,38 @@ def test_generate_refuses_to_replace_what_it_did_not_write(tmp_path):
     a_file.write_text("x")
     assert main(["generate", "--out", str(a_file)]) == 2
     assert a_file.read_text() == "x"
+
+
+# --- (e) compact law and the step's finiteness argument -----------------------------
+
+
+def test_compact_law_is_the_law_with_fewer_operations(design):
+    x, values = symbols(), design_values(design)
+    for expr in (control_law().T, control_law().tau):
+        expanded = sp.expand(expr.subs(values))
+        compact = _compact(expanded)
+        assert sp.expand(compact - expanded) == 0
+        assert sp.count_ops(compact) < 0.8 * sp.count_ops(sp.collect(expanded, [x.c, x.s, x.w]))
+
+
+def test_every_step_input_reaches_a_checked_output(design):
+    """The paper's step carries each input to u or x̂⁺ through NaN- and ∞-carrying
+    operations, so the C step needs no separate test of its inputs."""
+    step = build_kernels(design).step
+    assert uncarried_inputs(step, ("u", "xhat_next")) == []
+    assert step_input_check(step, "hovercraft") == ""
+    # the clamped command alone carries nothing: comparisons can drop a NaN
+    assert len(uncarried_inputs(step, ("u_applied",))) == 21
+
+
+def test_inputs_that_may_be_dropped_get_an_explicit_test():
+    y, xhat, r = ca.SX.sym("y", 4), ca.SX.sym("xhat", 9), ca.SX.sym("r", 8)
+    u = ca.vertcat(ca.sin(y[2]) * ca.sum1(y) + ca.sum1(xhat[:4]) / r[7],
+                   ca.if_else(r[6] > 0, 1, 0) + ca.sum1(r[:6]))
+    nxt = ca.vertcat(xhat[4:] * ca.floor(y[0]), xhat[:4] - u[0])
+    step = ca.Function("step", [y, xhat, r], [u, u, nxt], ["y", "xhat", "r"],
+                       ["u", "u_applied", "xhat_next"])
+    assert uncarried_inputs(step, ("u", "xhat_next")) == [("r", 6), ("r", 7)]
+    check = step_input_check(step, "hovercraft")
+    assert re.findall(r"isfinite\(([^)]*)\)", check) == ["ref->pd3[0]", "ref->pd3[1]"]
+    assert "return HOVERCRAFT_INVALID_INPUT;" in check

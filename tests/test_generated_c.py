@@ -87,13 +87,14 @@ def cortex_m4(tmp_path_factory):
 def test_cortex_m4_float_build(cortex_m4):
     objects, usage = cortex_m4
     assert all(obj.stat().st_size > 0 for obj in objects)
-    assert len(usage) >= 10
     functions = {}
     for line in usage:
         location, size, kind = line.split("\t")
         functions[location.rsplit(":", 1)[-1]] = int(size)
         assert kind == "static", line  # bounded, known at compile time
-    assert "hovercraft_f32_step" in functions
+    api = {"init", "step", "control_law", "reference_at", "step_batch", "control_law_batch",
+           "reference_batch"}
+    assert {f"hovercraft_f32_{name}" for name in api} <= set(functions)  # kernels inlined
     worst = max(functions, key=functions.get)
     assert functions[worst] <= STACK_LIMIT, f"{worst}: {functions[worst]} bytes of stack"
 

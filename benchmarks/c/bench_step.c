@@ -2,8 +2,8 @@
  * Time the generated controller in C: hovercraft_step (one tick: law, saturation,
  * observer update) and hovercraft_control_law alone, with clock_gettime(CLOCK_MONOTONIC).
  *
- *   gcc -std=c99 -O2 -Igenerated benchmarks/c/bench_step.c generated/hovercraft.c \
- *       generated/hovercraft_kernels.c -lm -o bench_step && ./bench_step [steps] [repeats]
+ *   gcc -std=c99 -O2 -Igenerated benchmarks/c/bench_step.c generated/hovercraft.c -lm \
+ *       -o bench_step && ./bench_step [steps] [repeats]
  *
  * -DBENCH_F32 times the float variant instead. The inputs cycle through 1024 precomputed
  * ticks along the design's reference (L1-resident), the observer state carries over from

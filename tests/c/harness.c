@@ -4,7 +4,7 @@
  *
  *   gcc -std=c99 -g -fsanitize=address,undefined -fno-sanitize-recover=all -Igenerated \
  *       -DREF_DX=1.1 -DREF_DY=1.2 -DREF_RX=1.0 -DREF_RY=1.0 -DREF_CX=0.0 -DREF_CY=-0.2 \
- *       tests/c/harness.c generated/hovercraft.c generated/hovercraft_kernels.c -lm -pthread
+ *       tests/c/harness.c generated/hovercraft.c -lm -pthread
  *
  * The REF_* macros are the design's ellipse (defaults: design/hovercraft.toml).
  * Exit status 0 and nothing on stderr when every check passes; each failed check prints
