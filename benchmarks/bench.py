@@ -30,6 +30,7 @@ BENCH_C = Path(__file__).resolve().parent / "c" / "bench_step.c"
 
 C_STEPS = 1_000_000   # per timing, in C
 C_REPEATS = 21
+C_RUNS = 5            # runs of the C binary, pinned to one core
 REPEATS = 7           # Python timings
 BATCH = 100_000
 
@@ -49,21 +50,25 @@ def row(name: str, value: float, unit: str, target: str | None = None,
 
 # --- the C timings ----------------------------------------------------------------------
 
-def c_timings(generated: Path = GENERATED, steps: int = C_STEPS,
-              repeats: int = C_REPEATS) -> dict[str, tuple[float, float]]:
-    """{function: (best, median) ns per call} from benchmarks/c/bench_step.c at -O2."""
+def c_timings(generated: Path = GENERATED, steps: int = C_STEPS, repeats: int = C_REPEATS,
+              runs: int = C_RUNS) -> dict[str, tuple[float, float]]:
+    """{function: (best, median) ns per call} from benchmarks/c/bench_step.c at -O2, over
+    `runs` runs of the binary pinned to one core (best of all, median of the medians)."""
     with tempfile.TemporaryDirectory() as scratch:
         binary = Path(scratch) / "bench_step"
-        sources = [generated / "hovercraft.c"]
         subprocess.run(["gcc", "-std=c99", "-O2", f"-I{generated}", str(BENCH_C),
-                        *map(str, sources), "-lm", "-o", str(binary)], check=True)
-        out = subprocess.run([str(binary), str(steps), str(repeats)], check=True,
-                             capture_output=True, text=True).stdout
-    timings = {}
-    for line in out.splitlines():
-        _, name, best, median, *_ = line.split()
-        timings[name] = (float(best), float(median))
-    return timings
+                        str(generated / "hovercraft.c"), "-lm", "-o", str(binary)], check=True)
+        core = max(os.sched_getaffinity(0))
+        samples: dict[str, list[tuple[float, float]]] = {}
+        for _ in range(runs):
+            out = subprocess.run([str(binary), str(steps), str(repeats)], check=True,
+                                 capture_output=True, text=True,
+                                 preexec_fn=lambda: os.sched_setaffinity(0, {core})).stdout
+            for line in out.splitlines():
+                _, name, best, median, *_ = line.split()
+                samples.setdefault(name, []).append((float(best), float(median)))
+    return {name: (min(b for b, _ in pairs), float(np.median([m for _, m in pairs])))
+            for name, pairs in samples.items()}
 
 
 # --- inputs -----------------------------------------------------------------------------
@@ -251,7 +256,8 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(results))
     verdicts = [r[4] for rows in results.values() for r in rows if r[4] is not None]
     print(f"{sum(verdicts)} of {len(verdicts)} targets met; timings are the best of "
-          f"{C_REPEATS} (C, {C_STEPS:,} calls each) or {REPEATS}+ (Python) repeats on "
+          f"{C_RUNS} × {C_REPEATS} (C, {C_STEPS:,} calls each, one core) or {REPEATS}+ (Python) "
+          f"repeats on "
           f"{os.cpu_count()} cores; {time.perf_counter() - start:.0f} s in all")
     return 1 if args.strict and not all(verdicts) else 0
 
