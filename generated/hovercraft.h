@@ -10,6 +10,8 @@
  * All state lives in caller-provided structs: no heap, no mutable globals; any number
  * of vehicles can run in one process, from any number of threads.
  * Units: m, rad, s, N, N m. Frames: p, v, references inertial; psi from inertial x.
+ * Build hovercraft.c with IEEE arithmetic (no -ffast-math / -ffinite-math-only): the
+ * rejection of non-finite input relies on NaN and infinities propagating.
  */
 #ifndef HOVERCRAFT_H
 #define HOVERCRAFT_H

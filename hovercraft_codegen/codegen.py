@@ -112,15 +112,15 @@ def _for_c(function: ca.Function, name: str) -> ca.Function:
 
 
 def _pointers(names: list[str], lengths: list[int]) -> list[str]:
-    """The C pointer each field of the arguments `names` is bound to."""
+    """The C pointers the kernel arguments split from `names` are bound to."""
     pointers = []
     for name, length in zip(names, lengths):
         variable = _BINDINGS[name]
-        for field, n in _fields(name, length):
-            if name not in STRUCT_FIELDS:
-                pointers.append(variable)
-            else:
-                pointers.append(f"{'' if n > 1 else '&'}{variable}->{field}")
+        if name in STRUCT_FIELDS:
+            pointers += [f"{variable}->{field}" if n > 1 else f"&{variable}->{field}"
+                         for field, n in STRUCT_FIELDS[name]]
+        else:
+            pointers.append(variable)
     return pointers
 
 
