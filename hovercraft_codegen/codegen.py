@@ -111,10 +111,10 @@ def _for_c(function: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, inputs, outputs, names_in, names_out)
 
 
-def _pointers(names: list[str], lengths: list[int]) -> list[str]:
+def _pointers(names: list[str]) -> list[str]:
     """The C pointers the kernel arguments split from `names` are bound to."""
     pointers = []
-    for name, length in zip(names, lengths):
+    for name in names:
         variable = _BINDINGS[name]
         if name in STRUCT_FIELDS:
             pointers += [f"{variable}->{field}" if n > 1 else f"&{variable}->{field}"
@@ -127,9 +127,7 @@ def _pointers(names: list[str], lengths: list[int]) -> list[str]:
 def kernel_call(function: ca.Function, prefix: str) -> str:
     """The C statements with which the API calls the kernel of `function` (split by
     `_for_c`): its arguments pointed at the API's structs and arrays, then the call."""
-    ins = _pointers(function.name_in(), [function.numel_in(i) for i in range(function.n_in())])
-    outs = _pointers(function.name_out(),
-                     [function.numel_out(i) for i in range(function.n_out())])
+    ins, outs = _pointers(function.name_in()), _pointers(function.name_out())
     lines = [f"const real *arg[{len(ins)}];", f"real *res[{len(outs)}];"]
     lines += [f"arg[{i}] = {p};" for i, p in enumerate(ins)]
     lines += [f"res[{i}] = {p};" for i, p in enumerate(outs)]
