@@ -50,9 +50,6 @@ static casadi_real hovercraft_f32_floor(casadi_real x) {
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 
-/* Configuration this file was compiled with */
-
-
 /* hovercraft_f32_kernel_init:(y_p[2],y_psi,y_omega)->(xhat_p_hat[2],xhat_v_hat[2],xhat_fv_hat[2],xhat_psi_hat,xhat_omega_hat,xhat_fomega_hat) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
@@ -85,19 +82,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 static int hovercraft_f32_kernel_init(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f0(arg, res, iw, w, mem);
 }
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 /* hovercraft_f32_kernel_control_law:(y_p[2],y_psi,y_omega,xhat_p_hat[2],xhat_v_hat[2],xhat_fv_hat[2],xhat_psi_hat,xhat_omega_hat,xhat_fomega_hat,r_pd[2],r_pd1[2],r_pd2[2],r_pd3[2])->(u[2]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -197,19 +181,6 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 static int hovercraft_f32_kernel_control_law(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f1(arg, res, iw, w, mem);
 }
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 /* hovercraft_f32_kernel_step:(y_p[2],y_psi,y_omega,xhat_p_hat[2],xhat_v_hat[2],xhat_fv_hat[2],xhat_psi_hat,xhat_omega_hat,xhat_fomega_hat,r_pd[2],r_pd1[2],r_pd2[2],r_pd3[2])->(u[2],u_applied[2],xhat_next_p_hat[2],xhat_next_v_hat[2],xhat_next_fv_hat[2],xhat_next_psi_hat,xhat_next_omega_hat,xhat_next_fomega_hat) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -427,19 +398,6 @@ static int hovercraft_f32_kernel_step(const casadi_real** arg, casadi_real** res
   return casadi_f2(arg, res, iw, w, mem);
 }
 
-
-
-
-
-
-
-
-
-
-
-
-
-
 /* hovercraft_f32_kernel_reference:(t)->(derivatives[10]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
@@ -487,20 +445,6 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 static int hovercraft_f32_kernel_reference(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f3(arg, res, iw, w, mem);
 }
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 #ifdef __cplusplus
 } /* extern "C" */

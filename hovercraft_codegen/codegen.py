@@ -229,7 +229,9 @@ def _without_metadata(source: str) -> str:
         start = _block_end(source, match.end() - 1)
     text = "".join(kept) + source[start:]
     text = _sub(r"^static const casadi_int casadi_s\d+\[\d+\] = \{[^}\n]*\};\n", "", text)
-    return _sub(r"^#define casadi_s\d+ CASADI_PREFIX\(s\d+\)\n", "", text)
+    text = _sub(r"^#define casadi_s\d+ CASADI_PREFIX\(s\d+\)\n", "", text)
+    text = _sub(r"^/\* Configuration this file was compiled with \*/\n", "", text)
+    return re.sub(r"\n{3,}", "\n\n", text)
 
 
 def _block_end(text: str, opening: int) -> int:
