@@ -257,8 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     verdicts = [r[4] for rows in results.values() for r in rows if r[4] is not None]
     print(f"{sum(verdicts)} of {len(verdicts)} targets met; timings are the best of "
           f"{C_RUNS} × {C_REPEATS} (C, {C_STEPS:,} calls each, one core) or {REPEATS}+ (Python) "
-          f"repeats on "
-          f"{os.cpu_count()} cores; {time.perf_counter() - start:.0f} s in all")
+          f"repeats on {os.cpu_count()} cores; {time.perf_counter() - start:.0f} s in all")
     return 1 if args.strict and not all(verdicts) else 0
 
 

@@ -178,13 +178,12 @@ def uncarried_inputs(function: ca.Function, outputs: Sequence[str]) -> list[tupl
             for j in range(function.numel_in(i)) if not reached >> (offsets[i] + j) & 1]
 
 
-def step_input_check(step: ca.Function, prefix: str) -> str:
-    """The C test of the step's inputs that its checked outputs may not reveal (none for the
-    paper's law: every input reaches the command or the next estimate)."""
-    elements = [_elements(name)[index] for name, index in
-                uncarried_inputs(step, ("u", "xhat_next"))]
-    if not elements:
+def step_input_check(uncarried: list[tuple[str, int]], prefix: str) -> str:
+    """The C test of the step inputs `uncarried` (from `uncarried_inputs`), which the checked
+    outputs may not reveal; none for the paper's law."""
+    if not uncarried:
         return ""
+    elements = [_elements(name)[index] for name, index in uncarried]
     return (f"    if (!({finite_test(elements)})) {{\n        safe_command(command);\n"
             f"        return {prefix.upper()}_INVALID_INPUT;\n    }}\n")
 
@@ -306,6 +305,7 @@ def render(design: Design) -> dict[str, str]:
             "≥ 1); lower σ, raise the rate or choose another discretisation")
     kernels = build_kernels(design)
     stamp = _stamp(design, kernels)
+    uncarried = uncarried_inputs(kernels.step, ("u", "xhat_next"))
     files: dict[str, str] = {}
     for variant in VARIANTS:
         values = dict(
@@ -320,7 +320,7 @@ def render(design: Design) -> dict[str, str]:
             kernels=_casadi_kernels(kernels, variant),
             measurement_finite=finite_test(_elements("y")),
             observer_finite=finite_test(_elements("xhat")),
-            step_input_check=step_input_check(kernels.step, variant.prefix),
+            step_input_check=step_input_check(uncarried, variant.prefix),
             **{f"{f.name()}_call": kernel_call(f, variant.prefix) for f in _functions(kernels)})
         values["buffers"] = template("buffers.c").substitute(values)
         files[f"{variant.prefix}.h"] = template("api.h").substitute(values)

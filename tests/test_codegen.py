@@ -346,12 +346,15 @@ def test_compact_law_is_the_law_with_fewer_operations(design):
         assert sp.count_ops(compact) < 0.8 * sp.count_ops(sp.collect(expanded, [x.c, x.s, x.w]))
 
 
-def test_every_step_input_reaches_a_checked_output(design):
+def test_every_step_input_reaches_a_checked_output(design, rendered):
     """The paper's step carries each input to u or x̂⁺ through NaN- and ∞-carrying
     operations, so the C step needs no separate test of its inputs."""
     step = build_kernels(design).step
     assert uncarried_inputs(step, ("u", "xhat_next")) == []
-    assert step_input_check(step, "hovercraft") == ""
+    source = rendered["hovercraft.c"]
+    step_start = source.index("hovercraft_status hovercraft_step(")
+    before_kernel = source[step_start:source.index("hovercraft_kernel_step(arg", step_start)]
+    assert "isfinite" not in before_kernel
     # the clamped command alone carries nothing: comparisons can drop a NaN
     assert len(uncarried_inputs(step, ("u_applied",))) == 21
 
@@ -363,7 +366,8 @@ def test_inputs_that_may_be_dropped_get_an_explicit_test():
     nxt = ca.vertcat(xhat[4:] * ca.floor(y[0]), xhat[:4] - u[0])
     step = ca.Function("step", [y, xhat, r], [u, u, nxt], ["y", "xhat", "r"],
                        ["u", "u_applied", "xhat_next"])
-    assert uncarried_inputs(step, ("u", "xhat_next")) == [("r", 6), ("r", 7)]
-    check = step_input_check(step, "hovercraft")
+    uncarried = uncarried_inputs(step, ("u", "xhat_next"))
+    assert uncarried == [("r", 6), ("r", 7)]
+    check = step_input_check(uncarried, "hovercraft")
     assert re.findall(r"isfinite\(([^)]*)\)", check) == ["ref->pd3[0]", "ref->pd3[1]"]
     assert "return HOVERCRAFT_INVALID_INPUT;" in check
