@@ -44,6 +44,7 @@ simulate-demo: $(STAMP)
 	$(CLI) simulate $(DESIGN) --scenario experiment --duration 120 --out out/demo
 
 test: $(STAMP) toolchain
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP) toolchain

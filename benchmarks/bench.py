@@ -17,11 +17,10 @@ import tempfile
 import time
 import timeit
 from collections.abc import Callable
-
-from bench_sim import simulation_rows
 from pathlib import Path
 
 import numpy as np
+from bench_sim import simulation_rows
 
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"
@@ -94,9 +93,9 @@ def sympy_functions(design):
     """The SymPy law lambdified for the math module (scalar) and numpy (batch)."""
     import sympy as sp
 
-    from hovercraft_codegen.backstepping import control_law
-    from hovercraft_codegen.kernels import design_values
-    from hovercraft_codegen.model import symbols
+    from hovercraft_codegen.emit.kernels import design_values
+    from hovercraft_codegen.symbolic.backstepping import control_law
+    from hovercraft_codegen.symbolic.model import symbols
 
     x, law = symbols(), control_law()
     values = design_values(design)
@@ -124,8 +123,8 @@ def lambdify_columns(inputs: dict[str, np.ndarray], i: int | None = None) -> lis
 def cold_generation(build_both: bool = True) -> tuple[float, float]:
     """(generate s, compile s): `hovercraft-codegen generate --out TMP` in a subprocess, then
     both extension variants built into a fresh build root."""
-    from hovercraft_codegen.build import build_extension
-    from hovercraft_codegen.codegen import VARIANTS
+    from hovercraft_codegen.layout import VARIANTS
+    from hovercraft_codegen.runtime.build import build_extension
 
     cli = Path(sys.executable).with_name("hovercraft-codegen")
     command = [str(cli)] if cli.exists() else [sys.executable, "-m", "hovercraft_codegen.cli"]
@@ -144,8 +143,8 @@ def cold_generation(build_both: bool = True) -> tuple[float, float]:
 def codegen_rows() -> list[Row]:
     """The generated C against the Python-side alternatives, and cold generation."""
     from hovercraft_codegen.design import load_design
-    from hovercraft_codegen.kernels import build_kernels
-    from hovercraft_codegen.wrapper import load_generated
+    from hovercraft_codegen.emit.kernels import build_kernels
+    from hovercraft_codegen.runtime.wrapper import load_generated
 
     design = load_design(DESIGN)
     rows: list[Row] = []

@@ -22,8 +22,8 @@ def _timed(function, repeats: int = 1) -> float:
 
 def simulation_rows() -> list[Row]:
     from hovercraft_codegen.design import load_design
-    from hovercraft_codegen.sim import simulate
-    from hovercraft_codegen.tune import cluster, search
+    from hovercraft_codegen.simulation.sim import simulate
+    from hovercraft_codegen.tuning.search import cluster, search
 
     design = load_design(ROOT / "design" / "hovercraft.toml")
     simulate(design, duration=5.0, scenario="experiment")  # import, load, compile the plant

@@ -27,7 +27,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _verify(args: argparse.Namespace) -> int:
-    from .verify import render_table, verify
+    from .verification.report import render_table, verify
 
     report = verify(load_design(args.design), eps=args.eps)
     print(json.dumps(report, indent=2, ensure_ascii=False) if args.json else render_table(report))
@@ -35,7 +35,7 @@ def _verify(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    from .codegen import generate
+    from .emit.codegen import generate
 
     result = generate(load_design(args.design), args.out)
     radius = result.manifest["spectral_radius"]
@@ -48,8 +48,8 @@ def _generate(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .sim import simulate
-    from .simreport import write_outputs, write_scenario_table
+    from .reports.simulation import write_outputs, write_scenario_table
+    from .simulation.sim import simulate
 
     design = load_design(args.design)
     names = [s.name for s in design.scenarios] if args.scenario == "all" else [args.scenario]
@@ -74,7 +74,7 @@ def _simulate(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .compare import best_scheme, render_markdown, sampling_table
+    from .simulation.compare import best_scheme, render_markdown, sampling_table
 
     design = load_design(args.design)
     rows = sampling_table(design, duration=args.duration)
@@ -92,8 +92,8 @@ def _tune(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from .tune import cluster, search
-    from .tunereport import write_tuned
+    from .reports.tuning import write_tuned
+    from .tuning.search import cluster, search
 
     design = load_design(args.design)
     fix = tuple(f for f in (args.fix or "").split(",") if f)

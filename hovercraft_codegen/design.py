@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .errors import DesignError
+
 __all__ = [
     "DesignError",
     "Vehicle",
@@ -36,10 +38,6 @@ __all__ = [
 DISCRETISATIONS = ("euler", "exact")
 DISTURBANCES = ("none", "constant", "sinusoidal", "random")
 REFERENCE_KINDS = ("ellipse",)
-
-
-class DesignError(ValueError):
-    """A design file that cannot be used; the message is one line for the user."""
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,8 @@
 
 import sympy as sp
 
-from hovercraft_codegen.backstepping import control_law, lyapunov_analysis, to_error_coordinates
-from hovercraft_codegen.model import is_zero, symbols
+from hovercraft_codegen.symbolic.backstepping import control_law, lyapunov_analysis, to_error_coordinates
+from hovercraft_codegen.symbolic.model import is_zero, symbols
 
 
 def test_lyapunov_identities_hold():

@@ -4,12 +4,17 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from hovercraft_codegen import paper
-from hovercraft_codegen.certificate import (EPS, LAMBDA_V, LAMBDA_W, cross_terms, derived_thetas,
-                                            maximise_min_theta, positive_interval)
+from hovercraft_codegen.analysis.conditions import certify, maximise_min_theta, positive_interval
 from hovercraft_codegen.design import parse_design
-from hovercraft_codegen.model import symbols
-from hovercraft_codegen.verify import certify
+from hovercraft_codegen.symbolic import paper
+from hovercraft_codegen.symbolic.certificate import (
+    EPS,
+    LAMBDA_V,
+    LAMBDA_W,
+    cross_terms,
+    derived_thetas,
+)
+from hovercraft_codegen.symbolic.model import symbols
 
 
 def test_cross_term_weights():

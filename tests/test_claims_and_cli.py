@@ -5,15 +5,15 @@ import json
 import numpy as np
 import pytest
 
-from hovercraft_codegen import paper
-from hovercraft_codegen.claims import worst_case_gain
 from hovercraft_codegen.cli import main
+from hovercraft_codegen.symbolic import paper
+from hovercraft_codegen.verification.claims import worst_case_gain
 
 
 @pytest.fixture(scope="module")
 def report():
     from hovercraft_codegen.design import load_design
-    from hovercraft_codegen.verify import verify
+    from hovercraft_codegen.verification.report import verify
     from tests.conftest import DESIGN_PATH
 
     return verify(load_design(DESIGN_PATH))

@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from hovercraft_codegen.backstepping import control_law
-from hovercraft_codegen.codegen import generate, render, step_input_check, uncarried_inputs
+from hovercraft_codegen.analysis.discretise import discretise
 from hovercraft_codegen.design import DesignError, load_design
-from hovercraft_codegen.discretise import discretise
-from hovercraft_codegen.kernels import _compact, build_kernels, design_values, direct_control_law
-from hovercraft_codegen.model import symbols
+from hovercraft_codegen.emit.codegen import generate, render, step_input_check, uncarried_inputs
+from hovercraft_codegen.emit.kernels import _compact, build_kernels, design_values, direct_control_law
+from hovercraft_codegen.symbolic.backstepping import control_law
+from hovercraft_codegen.symbolic.model import symbols
 from tests.conftest import DESIGN_PATH, ROOT
 
 GENERATED = ROOT / "generated"

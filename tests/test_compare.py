@@ -1,6 +1,6 @@
 """What sampling costs: discretisations against the continuous-time loop."""
 
-from hovercraft_codegen.compare import best_scheme, render_markdown, sampling_table
+from hovercraft_codegen.simulation.compare import best_scheme, render_markdown, sampling_table
 
 
 def test_exact_discretisation_beats_euler_and_sampling_converges(design):

@@ -10,8 +10,8 @@ import subprocess
 
 import pytest
 
-from hovercraft_codegen.build import STRICT_FLAGS, c_sources
-from hovercraft_codegen.codegen import VARIANTS
+from hovercraft_codegen.layout import VARIANTS
+from hovercraft_codegen.runtime.build import STRICT_FLAGS, c_sources
 from tests.conftest import ROOT
 
 GENERATED = ROOT / "generated"

@@ -4,11 +4,17 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from hovercraft_codegen import paper
-from hovercraft_codegen.model import symbols
-from hovercraft_codegen.observer import (error_dynamics, lyapunov_closed_form, lyapunov_matrix,
-                                         matches_theorem, routh_hurwitz_interval, scalar_matrix,
-                                         LAMBDA)
+from hovercraft_codegen.analysis.lyapunov import lyapunov_matrix
+from hovercraft_codegen.symbolic import paper
+from hovercraft_codegen.symbolic.model import symbols
+from hovercraft_codegen.symbolic.observer import (
+    LAMBDA,
+    error_dynamics,
+    lyapunov_closed_form,
+    matches_theorem,
+    routh_hurwitz_interval,
+    scalar_matrix,
+)
 
 
 @pytest.mark.parametrize("name", ["v", "omega"])

@@ -8,8 +8,8 @@ from scipy.integrate import solve_ivp
 
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.design import DesignError
-from hovercraft_codegen.plant import load_plant, stage_fractions
-from hovercraft_codegen.sim import _draw, disturbance, simulate
+from hovercraft_codegen.simulation.plant import load_plant, stage_fractions
+from hovercraft_codegen.simulation.sim import _draw, disturbance, simulate
 
 
 def test_plant_integration_error_against_a_high_accuracy_reference(design):

@@ -5,14 +5,19 @@ import tomllib
 import numpy as np
 import pytest
 
-from hovercraft_codegen.certificate import feasible_eps
+from hovercraft_codegen.analysis.conditions import certify, feasible_eps
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.design import DesignError, load_design, parse_design
-from hovercraft_codegen.sim import error_gains, run, simulate
-from hovercraft_codegen.tune import (SEARCHED, CandidateBatch, cluster, pareto_front, search,
-                                     screen_values)
-from hovercraft_codegen.kernels import tuning_parameters
-from hovercraft_codegen.verify import certify
+from hovercraft_codegen.emit.kernels import tuning_parameters
+from hovercraft_codegen.simulation.sim import error_gains, run, simulate
+from hovercraft_codegen.tuning.search import (
+    SEARCHED,
+    CandidateBatch,
+    cluster,
+    pareto_front,
+    screen_values,
+    search,
+)
 
 BUDGET = 16
 

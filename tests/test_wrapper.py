@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from hovercraft_codegen.backstepping import control_law as derived_law
-from hovercraft_codegen.codegen import generate
 from hovercraft_codegen.design import Limits
-from hovercraft_codegen.kernels import build_kernels, design_values, reference_expressions
-from hovercraft_codegen.model import symbols
-from hovercraft_codegen.wrapper import load_generated
+from hovercraft_codegen.emit.codegen import generate
+from hovercraft_codegen.emit.kernels import build_kernels, design_values, reference_expressions
+from hovercraft_codegen.runtime.wrapper import load_generated
+from hovercraft_codegen.symbolic.backstepping import control_law as derived_law
+from hovercraft_codegen.symbolic.model import symbols
 
 N_POINTS = 20_000
 TOLERANCE = {"double": 1e-12, "single": 1e-4}

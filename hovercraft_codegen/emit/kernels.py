@@ -13,11 +13,11 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .backstepping import control_law as derived_law
+from ..analysis.discretise import DiscreteObserver, discretise, gain_values, observer_form, state_symbols
+from ..design import Design
+from ..symbolic.backstepping import control_law as derived_law
+from ..symbolic.model import REFERENCE_ORDER, symbols
 from .casadi_bridge import to_casadi
-from .design import Design
-from .discretise import DiscreteObserver, discretise, gain_values, observer_form, state_symbols
-from .model import REFERENCE_ORDER, symbols
 
 __all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
            "reference_expressions", "direct_control_law", "wrap_angle", "design_values"]

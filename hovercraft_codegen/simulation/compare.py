@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..analysis.discretise import discretise
+from ..design import Design
 from .continuous import continuous_errors
-from .design import Design
-from .discretise import discretise
 from .sim import simulate, steady_window
 
 __all__ = ["SamplingRow", "sampling_table", "best_scheme", "render_markdown", "CONTINUOUS_RATES"]

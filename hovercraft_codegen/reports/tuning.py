@@ -7,12 +7,13 @@ import contextlib
 import io
 from pathlib import Path
 
-from .codegen import render
-from .design import Design, DesignError, dump_design
-from .discretise import discretise
-from .sim import simulate
-from .tune import TuneResult, candidate_design, pareto_front
-from .verify import certify, verify
+from ..analysis.conditions import certify
+from ..analysis.discretise import discretise
+from ..design import Design, DesignError, dump_design
+from ..emit.codegen import render
+from ..simulation.sim import simulate
+from ..tuning.search import TuneResult, candidate_design, pareto_front
+from ..verification.report import verify
 
 __all__ = ["write_tuned", "side_by_side"]
 

@@ -18,12 +18,13 @@ from typing import Protocol
 import numpy as np
 import sympy as sp
 
-from .backstepping import control_law as derived_law
-from .codegen import generate
-from .design import Design, DesignError, Scenario, load_design
-from .model import symbols
+from ..design import Design, DesignError, Scenario, load_design
+from ..emit.codegen import generate
+from ..paths import PACKAGE, cache_root
+from ..runtime.wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
+from ..symbolic.backstepping import control_law as derived_law
+from ..symbolic.model import symbols
 from .plant import load_plant, stage_fractions
-from .wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
 
 __all__ = ["SimulationResult", "simulate", "run", "controller_for", "ERRORS", "disturbance",
            "BatchController", "ERROR_GAINS", "error_gains", "steady_window",
@@ -31,7 +32,7 @@ __all__ = ["SimulationResult", "simulate", "run", "controller_for", "ERRORS", "d
 
 ERRORS = ("z1", "z2", "z3", "vtilde")
 MEASURED = [0, 1, 4, 5]  # p_x, p_y, ψ, ω in the plant state
-CACHE = Path(__file__).resolve().parent.parent / "build" / "designs"
+CACHE = cache_root() / "designs"
 ROW_BUDGET = 4_000_000  # values of disturbance held in memory at once
 MEMORY_LIMIT = 8 * 2**30  # bytes of recorded time series
 
@@ -75,9 +76,9 @@ def controller_for(design: Design, generated: Path | None = None) -> GeneratedCo
 def _generator_fingerprint() -> str:
     """A hash of the package's code and templates: a cached generation is reused only by
     the generator that wrote it."""
-    package = Path(__file__).resolve().parent
+    package = PACKAGE
     digest = hashlib.sha256()
-    for path in sorted([*package.glob("*.py"), *package.glob("templates/*")]):
+    for path in sorted([*package.rglob("*.py"), *package.rglob("templates/*")]):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:12]
 

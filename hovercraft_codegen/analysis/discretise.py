@@ -15,9 +15,9 @@ import control
 import numpy as np
 import sympy as sp
 
-from .design import Design
-from .model import observer_rhs, symbols
-from .observer import error_dynamics
+from ..design import Design
+from ..symbolic.model import observer_rhs, symbols
+from ..symbolic.observer import error_dynamics
 
 __all__ = ["OBSERVER_STATE", "LinearObserverForm", "observer_form", "DiscreteObserver",
            "discretise"]

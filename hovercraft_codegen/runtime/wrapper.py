@@ -11,12 +11,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..errors import BuildError
+from ..layout import VARIANTS
+from ..paths import default_generated
 from .build import build_extension, load_extension
-from .codegen import VARIANTS
 
 __all__ = ["GeneratedController", "Reference", "load_generated", "DEFAULT_GENERATED"]
 
-DEFAULT_GENERATED = Path(__file__).resolve().parent.parent / "generated"
+DEFAULT_GENERATED = default_generated()
 STATE_SIZE = 9
 
 
@@ -122,6 +124,9 @@ def load_generated(path: str | Path | None = None, *, precision: str = "double",
         raise ValueError(f"precision must be 'double' or 'single', found {precision!r}")
     variant = VARIANTS[0] if precision == "double" else VARIANTS[1]
     generated = Path(path) if path is not None else DEFAULT_GENERATED
+    if generated is None:
+        raise BuildError("no generated/ folder: outside a checkout, pass the folder that "
+                         "`hovercraft-codegen generate` wrote")
     library = build_extension(generated.resolve(), variant,
                               Path(build_root) if build_root is not None else None)
     return GeneratedController(load_extension(library, variant.module), precision)

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper
-from .design import Design
-from .sim import ERRORS, SimulationResult
+from ..design import Design
+from ..simulation.sim import ERRORS, SimulationResult
+from ..symbolic import paper
 
 __all__ = ["write_outputs", "write_scenario_table"]
 

@@ -20,13 +20,12 @@ import casadi as ca
 import numpy as np
 from scipy.stats import qmc
 
-from .certificate import feasible_eps
-from .design import Design, DesignError
-from .discretise import discretise
-from .kernels import build_kernels, tuning_parameters, tuning_step
-from .observer import lambda_max_closed_form
-from .sim import error_gains, run
-from .verify import certify
+from ..analysis.conditions import certify, feasible_eps
+from ..analysis.discretise import discretise
+from ..analysis.lyapunov import lambda_max_closed_form
+from ..design import Design, DesignError
+from ..emit.kernels import build_kernels, tuning_parameters, tuning_step
+from ..simulation.sim import error_gains, run
 
 __all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
            "candidate_design", "pareto_front", "TuneResult", "cluster"]

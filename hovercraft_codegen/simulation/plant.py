@@ -5,21 +5,22 @@ into a small CPython extension (a batch of N vehicles per call)."""
 from __future__ import annotations
 
 from functools import cache
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .build import build_extension_from, load_extension
-from .casadi_bridge import to_casadi
-from .codegen import Variant, emit_casadi, template
-from .model import plant_rhs, symbols
+from ..emit.casadi_bridge import to_casadi
+from ..emit.codegen import emit_casadi, template
+from ..layout import Variant
+from ..paths import cache_root
+from ..runtime.build import build_extension_from, load_extension
+from ..symbolic.model import plant_rhs, symbols
 
 __all__ = ["PLANT_STATE", "stage_fractions", "plant_function", "Plant", "load_plant",
            "PLANT_ROOT"]
 
 PLANT_STATE = ("p_x", "p_y", "v_x", "v_y", "psi", "omega")
-PLANT_ROOT = Path(__file__).resolve().parent.parent / "build" / "plant"
+PLANT_ROOT = cache_root() / "plant"
 _VARIANT = Variant("plant", "double", "d")
 
 

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
-from . import paper
-from .backstepping import lyapunov_analysis
-from .certificate import NORMS, Conditions, conditions
+from ..analysis.conditions import Certificate, Conditions, certify
+from ..analysis.lyapunov import LyapunovMatrix
+from ..design import Design, parse_design
+from ..symbolic import paper
+from ..symbolic.backstepping import lyapunov_analysis
+from ..symbolic.certificate import NORMS
 from .claims import paper_findings
-from .design import Design, DesignError, parse_design
-from .observer import LyapunovMatrix, lyapunov_matrix
 
 __all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
 
@@ -23,34 +23,6 @@ class Check:
     value: str
     passed: bool
     meaning: str
-
-
-@dataclass(frozen=True)
-class Certificate:
-    """Everything Theorem 3 needs for one design."""
-
-    q_v: LyapunovMatrix
-    q_w: LyapunovMatrix
-    conditions: Conditions
-
-
-def parameter_values(design: Design, q_v: LyapunovMatrix, q_w: LyapunovMatrix) -> dict[str, float]:
-    c, o, d = design.controller, design.observer, design.disturbance_bounds
-    return dict(k1=c.k1, k2=c.k2, k3=c.k3, delta_1=c.delta[0], delta_2=c.delta[1],
-                sigma_v=o.sigma_v, sigma_omega=o.sigma_omega, zeta_v=o.zeta_v,
-                zeta_omega=o.zeta_omega, lambda_max_Qv=q_v.lambda_max,
-                lambda_max_Qomega=q_w.lambda_max, fbar_v=d.fv_dot, fbar_omega=d.fomega_dot)
-
-
-def certify(design: Design, eps: float | None = None) -> Certificate:
-    """Lyapunov matrices and Theorem 3's conditions for a design (at ε, or the best ε)."""
-    if eps is not None and not (math.isfinite(eps) and eps > 0):
-        raise DesignError(f"--eps = {eps!r}: must be a finite number > 0")
-    q_v = lyapunov_matrix("v", design.observer.zeta_v)
-    q_w = lyapunov_matrix("omega", design.observer.zeta_omega)
-    eigen = [0.5, q_v.lambda_min, q_v.lambda_max, q_w.lambda_min, q_w.lambda_max]
-    weights = (min(eigen), max(eigen))
-    return Certificate(q_v, q_w, conditions(parameter_values(design, q_v, q_w), weights, eps))
 
 
 def _observer_entry(q: LyapunovMatrix, zeta: float) -> dict:

@@ -6,8 +6,8 @@ from __future__ import annotations
 import functools
 import hashlib
 import itertools
-import operator
 import json
+import operator
 import os
 import re
 import shutil
@@ -20,32 +20,15 @@ from string import Template
 
 import casadi as ca
 
-from . import __version__
-from .design import Design, DesignError
-from .discretise import discretise
+from .._version import __version__
+from ..analysis.discretise import discretise
+from ..design import Design, DesignError
+from ..layout import VARIANTS, Variant
 from .kernels import Kernels, build_kernels
 
 __all__ = ["Variant", "VARIANTS", "GeneratedFiles", "render", "generate", "emit_casadi", "template"]
 
 
-@dataclass(frozen=True)
-class Variant:
-    """One precision of the generated code."""
-
-    prefix: str
-    real: str
-    buffer_format: str  # struct/buffer format character of `real`
-
-    @property
-    def single(self) -> bool:
-        return self.real == "float"
-
-    @property
-    def module(self) -> str:
-        return f"_{self.prefix}"
-
-
-VARIANTS = (Variant("hovercraft", "double", "d"), Variant("hovercraft_f32", "float", "f"))
 MATH = ("sin", "cos", "tan", "atan2", "atan", "sqrt", "fabs", "floor", "fmod", "fmin", "fmax",
         "exp", "log", "pow")
 
@@ -292,7 +275,7 @@ def _literal(value: float, variant: Variant) -> str:
 
 
 def template(name: str) -> Template:
-    return Template(resources.files("hovercraft_codegen").joinpath("templates", name).read_text())
+    return Template(resources.files(__package__).joinpath("templates", name).read_text())
 
 
 def render(design: Design) -> dict[str, str]:

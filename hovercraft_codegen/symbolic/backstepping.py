@@ -12,8 +12,20 @@ from functools import cache
 
 import sympy as sp
 
-from .model import (U1, U2, S, Symbols, is_zero, observer_rhs, on_unit_circle, plant_rhs,
-                    reference_rhs, solve_linear, symbols, time_derivative)
+from .model import (
+    U1,
+    U2,
+    S,
+    Symbols,
+    is_zero,
+    observer_rhs,
+    on_unit_circle,
+    plant_rhs,
+    reference_rhs,
+    solve_linear,
+    symbols,
+    time_derivative,
+)
 
 __all__ = ["ErrorCoordinates", "error_coordinates", "ControlLaw", "control_law",
            "LyapunovAnalysis", "lyapunov_analysis", "closed_loop_field", "nominal"]

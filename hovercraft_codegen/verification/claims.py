@@ -11,13 +11,21 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import sympy as sp
 
-from . import paper
-from .backstepping import control_law, error_coordinates, lyapunov_analysis, closed_loop_field
-from .certificate import EPS, FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W, NORMS, derived_thetas
-from .model import U2, is_zero, symbols, time_derivative
-from .observer import (LAMBDA, channel, error_dynamics, lyapunov_closed_form, lyapunov_numeric,
-                       matches_theorem, ramp_equilibrium_norm, routh_hurwitz_interval,
-                       scalar_matrix)
+from ..analysis.lyapunov import lyapunov_numeric
+from ..symbolic import paper
+from ..symbolic.backstepping import closed_loop_field, control_law, error_coordinates, lyapunov_analysis
+from ..symbolic.certificate import EPS, FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W, NORMS, derived_thetas
+from ..symbolic.model import U2, is_zero, symbols, time_derivative
+from ..symbolic.observer import (
+    LAMBDA,
+    channel,
+    error_dynamics,
+    lyapunov_closed_form,
+    matches_theorem,
+    ramp_equilibrium_norm,
+    routh_hurwitz_interval,
+    scalar_matrix,
+)
 
 __all__ = ["Finding", "paper_findings", "worst_case_gain"]
 

@@ -10,10 +10,10 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from .design import Design
-from .discretise import state_symbols
-from .kernels import design_values, reference_expressions
-from .model import observer_rhs, plant_rhs, symbols
+from ..analysis.discretise import state_symbols
+from ..design import Design
+from ..emit.kernels import design_values, reference_expressions
+from ..symbolic.model import observer_rhs, plant_rhs, symbols
 from .sim import _draw, _error_norms, _initial_state, controller_for, disturbance, error_gains
 
 __all__ = ["continuous_errors"]

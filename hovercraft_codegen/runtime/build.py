@@ -13,17 +13,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 
-from .codegen import Variant
+from ..errors import BuildError
+from ..layout import Variant
+from ..paths import cache_root
 
 __all__ = ["BuildError", "compile_shared", "build_extension", "build_extension_from",
            "load_extension", "STRICT_FLAGS", "c_sources"]
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
 EXTENSION_FLAGS = ("-O2", "-fPIC", "-shared", "-Wall")
-
-
-class BuildError(RuntimeError):
-    """A compiler invocation failed; the message carries its diagnostics."""
 
 
 def c_sources(generated: Path, variant: Variant) -> list[Path]:
@@ -66,7 +64,7 @@ def build_extension(generated: Path, variant: Variant, build_root: Path | None =
     missing = [str(p) for p in sources if not p.exists()]
     if missing:
         raise BuildError(f"generated sources missing: {', '.join(missing)}; run `make generate`")
-    root = build_root or generated.parent / "build"
+    root = build_root or cache_root() / "extensions"
     return _cached_extension(sources, variant.module, root, include=[generated])
 
 

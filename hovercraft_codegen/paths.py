@@ -1,0 +1,31 @@
+"""Where things live: the checkout (when there is one), the user's cache folder."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["PACKAGE", "checkout_root", "default_generated", "cache_root"]
+
+PACKAGE = Path(__file__).resolve().parent
+CACHE_VARIABLE = "HOVERCRAFT_CODEGEN_CACHE"
+
+
+def checkout_root() -> Path | None:
+    """The repository the package runs from, or None when it is installed from a wheel."""
+    root = PACKAGE.parent
+    return root if (root / "pyproject.toml").is_file() and (root / "design").is_dir() else None
+
+
+def default_generated() -> Path | None:
+    """The checkout's generated/ folder, or None outside a checkout."""
+    root = checkout_root()
+    return root / "generated" if root is not None else None
+
+
+def cache_root() -> Path:
+    """The folder of build caches: $HOVERCRAFT_CODEGEN_CACHE, else the user's cache folder."""
+    if os.environ.get(CACHE_VARIABLE):
+        return Path(os.environ[CACHE_VARIABLE]).expanduser().resolve()
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base).expanduser().resolve() / "hovercraft_codegen"
