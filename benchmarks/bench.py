@@ -93,12 +93,12 @@ def sympy_functions(design):
     """The SymPy law lambdified for the math module (scalar) and numpy (batch)."""
     import sympy as sp
 
-    from hovercraft_codegen.emit.kernels import design_values
+    from hovercraft_codegen.analysis.values import symbol_values
     from hovercraft_codegen.symbolic.backstepping import control_law
     from hovercraft_codegen.symbolic.model import symbols
 
     x, law = symbols(), control_law()
-    values = design_values(design)
+    values = symbol_values(design)
     args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, x.f_w_hat,
             *(e for k in range(4) for e in x.pd[k])]
     exprs = [law.T.subs(values), law.tau.subs(values)]

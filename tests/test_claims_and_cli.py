@@ -11,12 +11,10 @@ from hovercraft_codegen.verification.claims import worst_case_gain
 
 
 @pytest.fixture(scope="module")
-def report():
-    from hovercraft_codegen.design import load_design
+def report(design):
     from hovercraft_codegen.verification.report import verify
-    from tests.conftest import DESIGN_PATH
 
-    return verify(load_design(DESIGN_PATH))
+    return verify(design)
 
 
 def finding(report, prefix):

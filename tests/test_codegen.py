@@ -17,14 +17,15 @@ import pytest
 import sympy as sp
 
 from hovercraft_codegen.analysis.discretise import discretise
+from hovercraft_codegen.analysis.values import symbol_values
 from hovercraft_codegen.design import DesignError, load_design
 from hovercraft_codegen.emit.codegen import generate, render, step_input_check, uncarried_inputs
-from hovercraft_codegen.emit.kernels import _compact, build_kernels, design_values, direct_control_law
+from hovercraft_codegen.emit.kernels import _compact, build_kernels
 from hovercraft_codegen.symbolic.backstepping import control_law
 from hovercraft_codegen.symbolic.model import symbols
-from tests.conftest import DESIGN_PATH, ROOT
+from tests.inputs import kernel_columns, random_points
+from tests.oracles import direct_control_law
 
-GENERATED = ROOT / "generated"
 HASH_SEEDS = ("0", "12345")
 
 
@@ -71,28 +72,28 @@ def rendered(design) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def cli_runs(tmp_path_factory, design):
+def cli_runs(tmp_path_factory, root, design_path):
     """The CLI in subprocesses, run concurrently: `generate` under two hash seeds, and
     `generate` of an unstable design over an existing output folder."""
-    root = tmp_path_factory.mktemp("cli")
-    bad = root / "unstable.toml"
-    bad.write_text(unstable_design_text(DESIGN_PATH.read_text()))
-    previous = previous_output(root)
+    folder = tmp_path_factory.mktemp("cli")
+    bad = folder / "unstable.toml"
+    bad.write_text(unstable_design_text(design_path.read_text()))
+    previous = previous_output(folder)
     before = snapshot(previous)
     jobs = {}
     for seed in HASH_SEEDS:
         env = os.environ | {"PYTHONHASHSEED": seed}
         jobs[seed] = subprocess.Popen(
-            cli_command("generate", str(DESIGN_PATH), "--out", str(root / f"seed{seed}")),
-            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            cli_command("generate", str(design_path), "--out", str(folder / f"seed{seed}")),
+            cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     jobs["unstable"] = subprocess.Popen(
-        cli_command("generate", str(bad), "--out", str(previous)), cwd=ROOT,
+        cli_command("generate", str(bad), "--out", str(previous)), cwd=root,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     results = {}
     for key, job in jobs.items():
         out, err = job.communicate(timeout=300)
         results[key] = subprocess.CompletedProcess(job.args, job.returncode, out, err)
-    return dict(root=root, results=results, previous=previous, before=before)
+    return dict(root=folder, results=results, previous=previous, before=before)
 
 
 # --- (a) golden files ---------------------------------------------------------------
@@ -107,18 +108,18 @@ def golden_differences(folder: Path, rendered: dict[str, str]) -> list[str]:
     return problems
 
 
-def test_generated_folder_matches_the_generator(rendered):
+def test_generated_folder_matches_the_generator(rendered, generated_dir):
     """generated/ is exactly what the generator renders from design/hovercraft.toml:
     an edited, missing or extra file fails here (regenerate with `make generate`)."""
-    assert golden_differences(GENERATED, rendered) == []
+    assert golden_differences(generated_dir, rendered) == []
 
 
 @pytest.mark.parametrize("edit", ["byte", "extra", "missing"])
-def test_golden_comparison_catches_edits(rendered, tmp_path, edit):
+def test_golden_comparison_catches_edits(rendered, tmp_path, generated_dir, edit):
     copy = tmp_path / "generated"
     copy.mkdir()
     for name in rendered:
-        (copy / name).write_bytes((GENERATED / name).read_bytes())
+        (copy / name).write_bytes((generated_dir / name).read_bytes())
     assert golden_differences(copy, rendered) == []
     if edit == "byte":
         data = bytearray((copy / "hovercraft.c").read_bytes())
@@ -131,13 +132,13 @@ def test_golden_comparison_catches_edits(rendered, tmp_path, edit):
     assert len(golden_differences(copy, rendered)) == 1
 
 
-def test_render_uses_the_design_file(rendered):
-    assert rendered == render(load_design(DESIGN_PATH))
+def test_render_uses_the_design_file(rendered, design_path):
+    assert rendered == render(load_design(design_path))
 
 
 # --- (b) determinism across processes --------------------------------------------
 
-def test_generate_is_deterministic_across_hash_seeds(cli_runs):
+def test_generate_is_deterministic_across_hash_seeds(cli_runs, generated_dir):
     folders = []
     for seed in HASH_SEEDS:
         result = cli_runs["results"][seed]
@@ -147,7 +148,7 @@ def test_generate_is_deterministic_across_hash_seeds(cli_runs):
         folders.append(snapshot(cli_runs["root"] / f"seed{seed}"))
     contents = [{name: data for name, (data, _) in folder.items()} for folder in folders]
     assert contents[0] == contents[1]
-    checked_in = {p.name: p.read_bytes() for p in GENERATED.iterdir()}
+    checked_in = {p.name: p.read_bytes() for p in generated_dir.iterdir()}
     assert contents[0] == checked_in
 
 
@@ -300,19 +301,9 @@ def test_manifest(design, rendered):
 
 # --- (e) the SymPy → CasADi law against CasADi's own derivation --------------------
 
-def random_inputs(rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
-    """(y, x̂, r) columns over the ranges of the wrapper tests."""
-    u = lambda low, high, rows: rng.uniform(low, high, (rows, n))  # noqa: E731
-    y = np.vstack([u(-3, 3, 2), u(-4, 4, 1), u(-3, 3, 1)])
-    xhat = np.vstack([u(-3, 3, 2), u(-2, 2, 2), u(-1, 1, 2), u(-4, 4, 1), u(-3, 3, 1),
-                      u(-1, 1, 1)])
-    r = u(-2, 2, 8)
-    return y, xhat, r
-
-
 def test_translated_law_equals_direct_casadi_derivation(design):
     n = 4000
-    y, xhat, r = random_inputs(np.random.default_rng(7), n)
+    y, xhat, r = kernel_columns(random_points(np.random.default_rng(7), n))
     translated = np.array(build_kernels(design).control_law.map(n)(y, xhat, r))
     direct = np.array(direct_control_law(design).map(n)(y, xhat, r))
     error = np.abs(translated - direct) / np.maximum(np.abs(direct), 1.0)
@@ -338,7 +329,7 @@ def test_generate_refuses_to_replace_what_it_did_not_write(tmp_path):
 
 
 def test_compact_law_is_the_law_with_fewer_operations(design):
-    x, values = symbols(), design_values(design)
+    x, values = symbols(), symbol_values(design)
     for expr in (control_law().T, control_law().tau):
         expanded = sp.expand(expr.subs(values))
         compact = _compact(expanded)

@@ -12,10 +12,7 @@ import pytest
 
 from hovercraft_codegen.layout import VARIANTS
 from hovercraft_codegen.runtime.build import STRICT_FLAGS, c_sources
-from tests.conftest import ROOT
 
-GENERATED = ROOT / "generated"
-HARNESS = ROOT / "tests" / "c" / "harness.c"
 ARM_CC = "arm-none-eabi-gcc"
 CORTEX_M4 = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-mcpu=cortex-m4",
              "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-Wdouble-promotion",
@@ -33,28 +30,28 @@ def run(command: list[str], **kwargs) -> subprocess.CompletedProcess:
 
 def compiler(name: str) -> str:
     path = shutil.which(name)
-    if path is None:  # a failure, not a skip: `make test` installs the tool chain
+    if path is None:  # a failure: the host compilers are required (toolchain tests skip earlier)
         pytest.fail(f"{name} not found; run `make toolchain` (installs gcc-arm-none-eabi)")
     return path
 
 
 @pytest.mark.parametrize("variant", VARIANTS, ids=VARIANT_IDS)
-def test_strict_c99(variant, tmp_path):
+def test_strict_c99(variant, tmp_path, generated_dir):
     gcc = compiler("gcc")
     extra = ("-Wdouble-promotion",) if variant.single else ()
-    for source in c_sources(GENERATED, variant):
+    for source in c_sources(generated_dir, variant):
         run([gcc, *STRICT_FLAGS, *extra, "-c", str(source), "-o", str(tmp_path / "out.o")])
 
 
 @pytest.mark.parametrize("variant", VARIANTS, ids=VARIANT_IDS)
-def test_cplusplus(variant, tmp_path):
+def test_cplusplus(variant, tmp_path, generated_dir):
     gxx = compiler("g++")
-    for source in c_sources(GENERATED, variant):
+    for source in c_sources(generated_dir, variant):
         run([gxx, "-x", "c++", "-Wall", "-Wextra", "-Werror", "-c", str(source),
              "-o", str(tmp_path / "out.o")])
 
 
-def test_both_variants_link_into_one_program(tmp_path):
+def test_both_variants_link_into_one_program(tmp_path, generated_dir):
     """No symbol clashes: the double and the float controller can live in one binary."""
     main = tmp_path / "main.c"
     main.write_text('#include "hovercraft.h"\n#include "hovercraft_f32.h"\n'
@@ -63,20 +60,20 @@ def test_both_variants_link_into_one_program(tmp_path):
                     "    hovercraft_measurement y = {{0, 0}, 0, 0};\n"
                     "    hovercraft_f32_measurement z = {{0, 0}, 0, 0};\n"
                     "    return hovercraft_init(&a, &y) | hovercraft_f32_init(&b, &z);\n}\n")
-    sources = [str(s) for v in VARIANTS for s in c_sources(GENERATED, v)]
+    sources = [str(s) for v in VARIANTS for s in c_sources(generated_dir, v)]
     binary = tmp_path / "both"
-    run([compiler("gcc"), *STRICT_FLAGS, f"-I{GENERATED}", str(main), *sources, "-lm",
+    run([compiler("gcc"), *STRICT_FLAGS, f"-I{generated_dir}", str(main), *sources, "-lm",
          "-o", str(binary)])
     run([str(binary)])
 
 
 @pytest.fixture(scope="module")
-def cortex_m4(tmp_path_factory):
+def cortex_m4(tmp_path_factory, generated_dir):
     """The float sources compiled for a Cortex-M4F: (objects, stack usage lines)."""
     cc = compiler(ARM_CC)
     folder = tmp_path_factory.mktemp("arm")
     objects = []
-    for source in c_sources(GENERATED, VARIANTS[1]):
+    for source in c_sources(generated_dir, VARIANTS[1]):
         obj = folder / (source.stem + ".o")
         run([cc, *CORTEX_M4, "-c", str(source), "-o", str(obj)], cwd=folder)
         objects.append(obj)
@@ -84,6 +81,7 @@ def cortex_m4(tmp_path_factory):
     return objects, usage
 
 
+@pytest.mark.toolchain
 def test_cortex_m4_float_build(cortex_m4):
     objects, usage = cortex_m4
     assert all(obj.stat().st_size > 0 for obj in objects)
@@ -99,6 +97,7 @@ def test_cortex_m4_float_build(cortex_m4):
     assert functions[worst] <= STACK_LIMIT, f"{worst}: {functions[worst]} bytes of stack"
 
 
+@pytest.mark.toolchain
 def test_cortex_m4_float_build_is_single_precision(cortex_m4):
     """No double-precision arithmetic (software-emulated on the FPv4-SP) slipped in."""
     objects, _ = cortex_m4
@@ -112,7 +111,7 @@ def test_cortex_m4_float_build_is_single_precision(cortex_m4):
 
 
 @pytest.fixture(scope="module")
-def harness_binaries(tmp_path_factory, design):
+def harness_binaries(tmp_path_factory, design, root, generated_dir):
     """The harness built against each variant with ASan and UBSan (compiled concurrently)."""
     gcc = compiler("gcc")
     folder = tmp_path_factory.mktemp("harness")
@@ -120,13 +119,14 @@ def harness_binaries(tmp_path_factory, design):
     macros = [f"-DREF_DX={ref.dx!r}", f"-DREF_DY={ref.dy!r}", f"-DREF_RX={ref.rx!r}",
               f"-DREF_RY={ref.ry!r}", f"-DREF_CX={ref.center[0]!r}",
               f"-DREF_CY=({ref.center[1]!r})"]
+    harness = root / "tests" / "c" / "harness.c"
     jobs = {}
     for variant in VARIANTS:
         binary = folder / f"harness_{variant.prefix}"
         define = ["-DHARNESS_F32"] if variant.single else []
         command = [gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1",
-                   *SANITIZE, *define, *macros, f"-I{GENERATED}", str(HARNESS),
-                   *map(str, c_sources(GENERATED, variant)), "-lm", "-pthread",
+                   *SANITIZE, *define, *macros, f"-I{generated_dir}", str(harness),
+                   *map(str, c_sources(generated_dir, variant)), "-lm", "-pthread",
                    "-o", str(binary)]
         jobs[variant.prefix] = (binary, command, subprocess.Popen(
             command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))

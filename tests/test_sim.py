@@ -9,14 +9,15 @@ from scipy.integrate import solve_ivp
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.design import DesignError
 from hovercraft_codegen.simulation.plant import load_plant, stage_fractions
-from hovercraft_codegen.simulation.sim import _draw, disturbance, simulate
+from hovercraft_codegen.simulation.scenario import disturbance, draw_disturbance
+from hovercraft_codegen.simulation.sim import simulate
 
 
 def test_plant_integration_error_against_a_high_accuracy_reference(design):
     """RK4 between ticks vs DOP853 at rtol 1e-12 over the same held commands."""
     scenario = design.scenario("experiment")
     result = simulate(design, duration=20, scenario="experiment", wrap_heading=False)
-    draw = _draw(scenario, 1, np.random.default_rng(design.simulation.seed))
+    draw = draw_disturbance(scenario, 1, np.random.default_rng(design.simulation.seed))
     h, m, J = 1 / design.loop.rate_hz, design.vehicle.mass, design.vehicle.inertia
     x0 = result.state[0]
     worst = 0.0
@@ -63,7 +64,7 @@ def test_summary_keys(design):
 
 def test_random_disturbance_has_the_bounded_derivative(design):
     scenario = design.scenario("random")
-    draw = _draw(scenario, 3, np.random.default_rng(0))
+    draw = draw_disturbance(scenario, 3, np.random.default_rng(0))
     t = np.broadcast_to(np.linspace(0, 50, 200001), (3, 200001))
     f = disturbance(scenario, t, draw)
     rate = np.abs(np.diff(f, axis=1)) / (t[0, 1] - t[0, 0])

@@ -9,7 +9,8 @@ from hovercraft_codegen.analysis.conditions import certify, feasible_eps
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.design import DesignError, load_design, parse_design
 from hovercraft_codegen.emit.kernels import tuning_parameters
-from hovercraft_codegen.simulation.sim import error_gains, run, simulate
+from hovercraft_codegen.simulation.sim import run, simulate
+from hovercraft_codegen.simulation.tracking import error_gains
 from hovercraft_codegen.tuning.search import (
     SEARCHED,
     CandidateBatch,

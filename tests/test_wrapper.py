@@ -10,16 +10,18 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from hovercraft_codegen.analysis.values import reference_expressions, symbol_values
 from hovercraft_codegen.design import Limits
 from hovercraft_codegen.emit.codegen import generate
-from hovercraft_codegen.emit.kernels import build_kernels, design_values, reference_expressions
+from hovercraft_codegen.emit.kernels import build_kernels
 from hovercraft_codegen.runtime.wrapper import load_generated
 from hovercraft_codegen.symbolic.backstepping import control_law as derived_law
 from hovercraft_codegen.symbolic.model import symbols
+from tests.inputs import LAW_FIELDS as FIELDS
+from tests.inputs import random_points
 
 N_POINTS = 20_000
 TOLERANCE = {"double": 1e-12, "single": 1e-4}
-FIELDS = ("p", "psi", "omega", "v_hat", "fv_hat", "fomega_hat", "pd", "pd1", "pd2", "pd3")
 MEASUREMENT_FIELDS = [("p", 0), ("p", 1), ("psi", None), ("omega", None)]
 REFERENCE_FIELDS = [(name, i) for name in ("pd", "pd1", "pd2", "pd3") for i in (0, 1)]
 BAD_VALUES = [math.nan, math.inf, -math.inf]
@@ -40,14 +42,6 @@ def any_ctrl(request, ctrl, ctrl32):
     return ctrl if request.param == "double" else ctrl32
 
 
-def random_points(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
-    """Positions ±3 m, ψ ∈ [-4, 4] rad, ω ±3, v̂ ±2, f̂_v ±1, f̂_ω ±1, p_d..p⃛_d ±2."""
-    return dict(p=rng.uniform(-3, 3, (n, 2)), psi=rng.uniform(-4, 4, n),
-                omega=rng.uniform(-3, 3, n), v_hat=rng.uniform(-2, 2, (n, 2)),
-                fv_hat=rng.uniform(-1, 1, (n, 2)), fomega_hat=rng.uniform(-1, 1, n),
-                **{k: rng.uniform(-2, 2, (n, 2)) for k in ("pd", "pd1", "pd2", "pd3")})
-
-
 def row(points: dict[str, np.ndarray], i: int) -> dict[str, object]:
     return {k: (float(v[i]) if v.ndim == 1 else [float(e) for e in v[i]])
             for k, v in points.items()}
@@ -57,7 +51,7 @@ def row(points: dict[str, np.ndarray], i: int) -> dict[str, object]:
 def sympy_law(design):
     """T and τ of the SymPy derivation with the design's numbers, vectorised by numpy."""
     x, law = symbols(), derived_law()
-    values = design_values(design)
+    values = symbol_values(design)
     args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, x.f_w_hat,
             *(e for k in range(4) for e in x.pd[k])]
     exprs = [law.T.subs(values), law.tau.subs(values)]

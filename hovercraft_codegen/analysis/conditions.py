@@ -14,9 +14,10 @@ from ..design import Design
 from ..errors import DesignError
 from ..symbolic.certificate import EPS, PARAMETERS, derived_thetas, parameter_symbols
 from .lyapunov import LyapunovMatrix, lyapunov_matrix
+from .values import certificate_values
 
 __all__ = ["Conditions", "conditions", "feasible_eps", "theta_coefficients", "positive_interval",
-           "maximise_min_theta", "ultimate_bound", "Certificate", "certify", "parameter_values"]
+           "maximise_min_theta", "ultimate_bound", "Certificate", "certify"]
 
 
 @dataclass(frozen=True)
@@ -170,14 +171,6 @@ class Certificate:
     conditions: Conditions
 
 
-def parameter_values(design: Design, q_v: LyapunovMatrix, q_w: LyapunovMatrix) -> dict[str, float]:
-    c, o, d = design.controller, design.observer, design.disturbance_bounds
-    return dict(k1=c.k1, k2=c.k2, k3=c.k3, delta_1=c.delta[0], delta_2=c.delta[1],
-                sigma_v=o.sigma_v, sigma_omega=o.sigma_omega, zeta_v=o.zeta_v,
-                zeta_omega=o.zeta_omega, lambda_max_Qv=q_v.lambda_max,
-                lambda_max_Qomega=q_w.lambda_max, fbar_v=d.fv_dot, fbar_omega=d.fomega_dot)
-
-
 def certify(design: Design, eps: float | None = None) -> Certificate:
     """Lyapunov matrices and Theorem 3's conditions for a design (at ε, or the best ε)."""
     if eps is not None and not (math.isfinite(eps) and eps > 0):
@@ -186,4 +179,5 @@ def certify(design: Design, eps: float | None = None) -> Certificate:
     q_w = lyapunov_matrix("omega", design.observer.zeta_omega)
     eigen = [0.5, q_v.lambda_min, q_v.lambda_max, q_w.lambda_min, q_w.lambda_max]
     weights = (min(eigen), max(eigen))
-    return Certificate(q_v, q_w, conditions(parameter_values(design, q_v, q_w), weights, eps))
+    values = certificate_values(design, q_v.lambda_max, q_w.lambda_max)
+    return Certificate(q_v, q_w, conditions(values, weights, eps))

@@ -13,32 +13,20 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from ..analysis.discretise import DiscreteObserver, discretise, gain_values, observer_form, state_symbols
+from ..analysis.discretise import DiscreteObserver, discretise
+from ..analysis.values import reference_expressions, symbol_values
 from ..design import Design
 from ..symbolic.backstepping import control_law as derived_law
-from ..symbolic.model import REFERENCE_ORDER, symbols
+from ..symbolic.model import symbols
+from ..symbolic.observer_form import observer_form, state_symbols
 from .casadi_bridge import to_casadi
 
 __all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
-           "reference_expressions", "direct_control_law", "wrap_angle", "design_values"]
+           "wrap_angle"]
 
 def wrap_angle(angle: ca.SX) -> ca.SX:
     """The representative of `angle` in [-π, π) (a product by 1/2π, not a division)."""
     return angle - 2 * ca.pi * ca.floor((angle + ca.pi) * (0.5 / ca.pi))
-
-
-def design_values(design: Design) -> dict[sp.Symbol, float]:
-    x, c = symbols(), design.controller
-    return gain_values(design) | {x.k1: c.k1, x.k2: c.k2, x.k3: c.k3, x.delta[0]: c.delta[0],
-                                  x.delta[1]: c.delta[1]}
-
-
-def reference_expressions(design: Design) -> list[sp.Matrix]:
-    """p_d(t) of the design and its derivatives up to the fourth, by differentiation."""
-    ref, t = design.reference, sp.Symbol("t", real=True)
-    pd = sp.Matrix([ref.dx * sp.cos(ref.rx * t) + ref.center[0],
-                    ref.dy * sp.sin(ref.ry * t) + ref.center[1]])
-    return [pd.diff(t, k) if k else pd for k in range(REFERENCE_ORDER)]
 
 
 @dataclass(frozen=True)
@@ -124,7 +112,7 @@ def _step_graph(design: Design, obs: DiscreteObserver, y: ca.SX, xhat: ca.SX, r:
     """(command, applied command, next estimate) of one tick; `gains` maps the symbols
     left free (the rest take the design's values), L is the observer's injection gain."""
     x, law = symbols(), derived_law()
-    values = {k: v for k, v in design_values(design).items() if k not in gains}
+    values = {k: v for k, v in symbol_values(design).items() if k not in gains}
     env = _environment(y, xhat, r) | gains
     command = ca.vertcat(*(to_casadi(_compact(e.subs(values)), env) for e in (law.T, law.tau)))
     limits = design.limits
@@ -184,32 +172,3 @@ def tuning_parameters(design: Design) -> np.ndarray:
     """The `tuning_step` parameters of a design."""
     c = design.controller
     return np.concatenate([[c.k1, c.k2, c.k3], _rounded(discretise(design).L).ravel()])
-
-
-def direct_control_law(design: Design) -> ca.Function:
-    """(11) and (14) built in CasADi alone, ĥ̇ by CasADi's own differentiation.
-
-    An independent route to the same law, used only to cross-check the SymPy derivation.
-    """
-    c, m, J = design.controller, design.vehicle.mass, design.vehicle.inertia
-    y, xhat, r = ca.SX.sym("y", 4), ca.SX.sym("xhat", 9), ca.SX.sym("r", 8)
-    pd_next = ca.SX.sym("pd4", 2)  # p_d^(4) may not enter τ
-    p, psi, omega = y[:2], y[2], y[3]
-    v_hat, fv_hat, fw_hat = xhat[2:4], xhat[4:6], xhat[8]
-    pd = [r[2 * k:2 * k + 2] for k in range(4)] + [pd_next]
-    R = ca.vertcat(ca.horzcat(ca.cos(psi), -ca.sin(psi)), ca.horzcat(ca.sin(psi), ca.cos(psi)))
-    delta = ca.DM(list(c.delta))
-    z1 = p - pd[0]
-    z2 = R.T @ (v_hat - pd[1] + c.k1 * z1) - delta
-    h = R.T @ (z1 + fv_hat - pd[2] + c.k1 * (v_hat - pd[1])) + c.k2 * z2
-    T = -m * (c.delta[1] * omega + h[0])
-    states = ca.vertcat(p, psi, v_hat, fv_hat, r, pd_next)
-    # certainty-equivalent rates: ṗ = v̂, ψ̇ = ω, v̂̇ = f̂_v + T R u1 / m, f̂̇_v = 0, ṗ_d^(k) = p_d^(k+1)
-    rates = ca.vertcat(v_hat, omega, fv_hat + T * R[:, 0] / m, ca.DM.zeros(2),
-                       *pd[1:], ca.DM.zeros(2))
-    h_hat_dot = ca.jtimes(h, states, rates)
-    z3 = -c.delta[0] * omega + h[1]
-    tau = J / c.delta[0] * (h_hat_dot[1] + c.k3 * z3 + z2[1]) - J * fw_hat
-    if ca.depends_on(tau, pd_next):
-        raise ValueError("τ must not depend on p_d^(4)")
-    return ca.Function("direct_control_law", [y, xhat, r], [ca.vertcat(T, tau)])

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from ..design import Design
-from ..simulation.sim import ERRORS, SimulationResult
+from ..simulation.sim import SimulationResult
+from ..simulation.tracking import ERRORS
 from ..symbolic import paper
 
 __all__ = ["write_outputs", "write_scenario_table"]

@@ -11,7 +11,8 @@ import numpy as np
 from ..analysis.discretise import discretise
 from ..design import Design
 from .continuous import continuous_errors
-from .sim import simulate, steady_window
+from .sim import simulate
+from .tracking import steady_window
 
 __all__ = ["SamplingRow", "sampling_table", "best_scheme", "render_markdown", "CONTINUOUS_RATES"]
 

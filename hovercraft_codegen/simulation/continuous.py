@@ -10,11 +10,13 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from ..analysis.discretise import state_symbols
+from ..analysis.values import parameter_values, reference_expressions, symbol_values
 from ..design import Design
-from ..emit.kernels import design_values, reference_expressions
-from ..symbolic.model import observer_rhs, plant_rhs, symbols
-from .sim import _draw, _error_norms, _initial_state, controller_for, disturbance, error_gains
+from ..symbolic.model import extended_observer_rhs, plant_rhs, symbols
+from ..symbolic.observer_form import state_symbols
+from .controller import controller_for
+from .scenario import disturbance, draw_disturbance, initial_state
+from .tracking import error_gains, error_norms
 
 __all__ = ["continuous_errors"]
 
@@ -23,7 +25,7 @@ __all__ = ["continuous_errors"]
 def _field(values_key: tuple):
     """d/dt of (plant state, observer state) as a compiled function of (state, T, τ, f)."""
     x, values = symbols(), dict(values_key)
-    field = plant_rhs(x) | observer_rhs(x, a=3, b=3, zeta_v=x.zeta_v, zeta_w=x.zeta_w)
+    field = plant_rhs(x) | extended_observer_rhs(x)
     plant = [*x.p, *x.v, x.psi, x.w]
     order = plant + state_symbols()
     trig = {x.c: sp.cos(x.psi), x.s: sp.sin(x.psi)}
@@ -40,11 +42,11 @@ def _reference(design: Design):
 def continuous_errors(design: Design, scenario_name: str, duration: float) -> dict[str, np.ndarray]:
     """Error norms of the continuous-time loop on the design's tick grid."""
     scenario = design.scenario(scenario_name)
-    values = design_values(design) | {symbols().m: scenario.mass or design.vehicle.mass,
-                                      symbols().J: scenario.inertia or design.vehicle.inertia}
+    values = symbol_values(parameter_values(design) | {"m": scenario.mass or design.vehicle.mass,
+                                                       "J": scenario.inertia or design.vehicle.inertia})
     field, reference = _field(tuple(sorted(values.items(), key=str))), _reference(design)
     law, limits = controller_for(design).control_law, design.limits
-    draw = _draw(scenario, 1, np.random.default_rng(design.simulation.seed))
+    draw = draw_disturbance(scenario, 1, np.random.default_rng(design.simulation.seed))
 
     def rhs(t: float, z: np.ndarray) -> list[float]:
         r = reference(t)
@@ -55,10 +57,10 @@ def continuous_errors(design: Design, scenario_name: str, duration: float) -> di
         f = disturbance(scenario, np.array([[t]]), draw)[0, 0]
         return field(*z, T, tau, *f)
 
-    x0 = _initial_state(scenario, np.array(reference(0.0)[0:2]), 1, None, False)[0]
+    x0 = initial_state(scenario, np.array(reference(0.0)[0:2]), 1)[0]
     z0 = np.concatenate([x0, [x0[0], x0[1], 0, 0, 0, 0, x0[4], x0[5], 0]])
     grid = np.arange(int(round(duration * design.loop.rate_hz)) + 1) / design.loop.rate_hz
     z = solve_ivp(rhs, (0.0, grid[-1]), z0, method="DOP853", t_eval=grid, rtol=1e-9,
                   atol=1e-9).y.T
     ref = np.array([reference(t) for t in grid])
-    return _error_norms(error_gains(design), z[:, None, :6], z[:, None, 6:], ref[:, None, :])
+    return error_norms(error_gains(design), z[:, None, :6], z[:, None, 6:], ref[:, None, :])

@@ -7,32 +7,22 @@ amplitudes and noise, all vehicles advanced together through the batch calls.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
-import sympy as sp
 
 from ..design import Design, DesignError, Scenario, load_design
-from ..emit.codegen import generate
-from ..paths import PACKAGE, cache_root
-from ..runtime.wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
-from ..symbolic.backstepping import control_law as derived_law
-from ..symbolic.model import symbols
+from .controller import controller_for
 from .plant import load_plant, stage_fractions
+from .scenario import disturbance, draw_disturbance, initial_state
+from .tracking import error_gains, error_norms, predicted_neighbourhood, steady_window
 
-__all__ = ["SimulationResult", "simulate", "run", "controller_for", "ERRORS", "disturbance",
-           "BatchController", "ERROR_GAINS", "error_gains", "steady_window",
-           "predicted_neighbourhood"]
+__all__ = ["SimulationResult", "simulate", "run", "BatchController"]
 
-ERRORS = ("z1", "z2", "z3", "vtilde")
 MEASURED = [0, 1, 4, 5]  # p_x, p_y, ψ, ω in the plant state
-CACHE = cache_root() / "designs"
 ROW_BUDGET = 4_000_000  # values of disturbance held in memory at once
 MEMORY_LIMIT = 8 * 2**30  # bytes of recorded time series
 
@@ -50,120 +40,6 @@ class SimulationResult:
     status: np.ndarray | None = None      # (K,) or (K, N)
     reference: np.ndarray | None = None   # (K+1, 10)
     disturbance: np.ndarray | None = None  # (K+1, 3) at the ticks
-
-
-def _generated_digest(folder: Path) -> str | None:
-    manifest = folder / "manifest.json"
-    return json.loads(manifest.read_text())["design_digest"] if manifest.exists() else None
-
-
-def controller_for(design: Design, generated: Path | None = None) -> GeneratedController:
-    """The generated controller of exactly this design: `generated` (default generated/) if
-    it matches, else one generated and built under build/designs/<digest>-<generator>/."""
-    if generated is not None:
-        ctrl = load_generated(generated)
-        if ctrl.design_digest == design.digest:
-            return ctrl
-    elif _generated_digest(DEFAULT_GENERATED) == design.digest:  # no build for a mismatch
-        return load_generated(DEFAULT_GENERATED)
-    target = CACHE / f"{design.digest[:16]}-{_generator_fingerprint()}" / "generated"
-    if _generated_digest(target) != design.digest:
-        generate(design, target)
-    return load_generated(target)
-
-
-@cache
-def _generator_fingerprint() -> str:
-    """A hash of the package's code and templates: a cached generation is reused only by
-    the generator that wrote it."""
-    package = PACKAGE
-    digest = hashlib.sha256()
-    for path in sorted([*package.rglob("*.py"), *package.rglob("templates/*")]):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
-    return digest.hexdigest()[:12]
-
-
-ERROR_GAINS = ("k1", "k2", "delta_1", "delta_2")
-
-
-@cache
-def _error_function() -> callable:
-    """z1, z2, z3 of the controller's definitions, vectorised, gains as arguments."""
-    x, law = symbols(), derived_law()
-    gains = [x.k1, x.k2, x.delta[0], x.delta[1]]
-    args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, *x.pd[0], *x.pd[1], *x.pd[2], *gains]
-    exprs = [*law.z1, *law.z2, law.z3]
-    if set().union(*(e.free_symbols for e in exprs)) - set(args):
-        raise ValueError("the tracking errors depend on more than the state and the gains")
-    return sp.lambdify(args, exprs, modules="numpy")
-
-
-def error_gains(design: Design) -> np.ndarray:
-    """The gains the tracking errors depend on, in ERROR_GAINS order."""
-    c = design.controller
-    return np.array([c.k1, c.k2, *c.delta])
-
-
-def _error_norms(gains: np.ndarray, state: np.ndarray, estimate: np.ndarray,
-                 ref: np.ndarray) -> dict[str, np.ndarray]:
-    """‖z1‖, ‖z2‖, |z3|, ‖ṽ‖ from the true state and the estimates (leading dims kept);
-    gains (4,) or (N, 4) for the runs along the last leading dimension."""
-    psi = state[..., 4]
-    z = _error_function()(state[..., 0], state[..., 1], np.cos(psi), np.sin(psi), state[..., 5],
-                          estimate[..., 2], estimate[..., 3], estimate[..., 4], estimate[..., 5],
-                          *(ref[..., i] for i in range(6)), *np.moveaxis(gains, -1, 0))
-    z = [np.broadcast_to(v, psi.shape) for v in z]
-    vt = estimate[..., 2:4] - state[..., 2:4]
-    return {"z1": np.hypot(z[0], z[1]), "z2": np.hypot(z[2], z[3]), "z3": np.abs(z[4]),
-            "vtilde": np.hypot(vt[..., 0], vt[..., 1])}
-
-
-# --- disturbances ------------------------------------------------------------
-
-@dataclass(frozen=True)
-class _DisturbanceDraw:
-    """Per-run randomness of a disturbance: amplitude scale, phases, frequencies."""
-
-    scale: np.ndarray   # (N, 1)
-    phase: np.ndarray   # (N, 3, K)
-    freq: np.ndarray    # (N, 3, K) rad/s
-
-
-RANDOM_COMPONENTS = 4
-
-
-def _draw(scenario: Scenario, runs: int, rng: np.random.Generator) -> _DisturbanceDraw:
-    k = RANDOM_COMPONENTS if scenario.disturbance == "random" else 1
-    if runs == 1:
-        phase = np.zeros((1, 3, k)) if k == 1 else rng.uniform(0, 2 * np.pi, (1, 3, k))
-        scale = np.ones((1, 1))
-    else:
-        phase = rng.uniform(0, 2 * np.pi, (runs, 3, k))
-        scale = rng.uniform(0.5, 1.0, (runs, 1))
-    freq = np.full((runs, 3, k), scenario.frequency)
-    if k > 1:
-        freq = rng.uniform(0.1, 1.0, (runs, 3, k)) * scenario.frequency
-    return _DisturbanceDraw(scale, phase, freq)
-
-
-def disturbance(scenario: Scenario, times: np.ndarray, draw: _DisturbanceDraw) -> np.ndarray:
-    """(f_v, f_ω) at `times` (N, ...) → (N, ..., 3); the derivative is bounded by
-    amplitude × frequency for every kind."""
-    amplitude = np.array([*scenario.fv, scenario.fomega])
-    bias = np.array([*scenario.fv_bias, scenario.fomega_bias])
-    shape = times.shape + (3,)
-    if scenario.disturbance == "none":
-        varying = np.zeros(shape)
-    elif scenario.disturbance == "constant":
-        varying = np.broadcast_to(amplitude, shape)
-    else:
-        extra = (1,) * (times.ndim - 1)
-        phase = draw.phase.reshape(draw.phase.shape[0], *extra, 3, -1)
-        freq = draw.freq.reshape(draw.freq.shape[0], *extra, 3, -1)
-        waves = np.sin(freq * times[..., None, None] + phase).mean(axis=-1)
-        varying = amplitude * waves
-    scale = draw.scale.reshape(draw.scale.shape[0], *(1,) * times.ndim)
-    return bias + scale * varying
 
 
 # --- the loop ----------------------------------------------------------------
@@ -260,10 +136,10 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
     theta = np.tile([scenario.mass or design.vehicle.mass,
                      scenario.inertia or design.vehicle.inertia], (runs, 1))
     randomize = runs > 1 if randomize is None else randomize
-    draw = _draw(scenario, runs if randomize else 1, rng)
+    draw = draw_disturbance(scenario, runs if randomize else 1, rng)
     sigma = np.array([scenario.noise_p, scenario.noise_p, scenario.noise_psi, scenario.noise_omega])
     flight = _Flight.empty(ticks, runs)
-    flight.states[0] = x = _initial_state(scenario, reference[0, :2], runs, rng, randomize)
+    flight.states[0] = x = initial_state(scenario, reference[0, :2], runs, rng if randomize else None)
     flight.estimates[0] = ctrl.init(x[:, 0:2], x[:, 4], x[:, 5])
     frac = stage_fractions(sim.substeps) * h
     chunk = max(1, ROW_BUDGET // (runs * frac.size * 3))
@@ -281,7 +157,7 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
     if bar is not None:
         bar.close()
     gains = error_gains(design) if gains is None else gains
-    errors = _error_norms(gains, flight.states, flight.estimates, reference[:, None, :])
+    errors = error_norms(gains, flight.states, flight.estimates, reference[:, None, :])
     summary = _summary(design, scenario, time, errors, flight.commands, flight.statuses,
                        flight.states, runs, seed)
     if runs > 1:
@@ -322,19 +198,6 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
         "z1_neighbourhood_predicted": predicted_neighbourhood(design),
     }
     return summary
-
-
-def steady_window(design: Design, time: np.ndarray) -> tuple[float, np.ndarray]:
-    """Where the statistics start ([simulation] steady_from, at most half the run), and the
-    mask of the ticks from there on."""
-    steady_from = min(design.simulation.steady_from, time[-1] / 2)
-    return steady_from, time >= steady_from
-
-
-def predicted_neighbourhood(design: Design) -> float:
-    """With z2 = z3 = 0 and exact estimates, V̇1 = -k1‖z1‖² + z1ᵀRδ ≤ -‖z1‖(k1‖z1‖ - ‖δ‖):
-    ‖z1‖ settles in the ball of radius ‖δ‖ / k1."""
-    return float(np.hypot(*design.controller.delta) / design.controller.k1)
 
 
 def simulate(design: Design | str | Path, *, duration: float | None = None,

@@ -17,8 +17,8 @@ from .model import (
     U2,
     S,
     Symbols,
+    extended_observer_rhs,
     is_zero,
-    observer_rhs,
     on_unit_circle,
     plant_rhs,
     reference_rhs,
@@ -65,8 +65,7 @@ def error_coordinates() -> ErrorCoordinates:
 
 def closed_loop_field(x: Symbols) -> dict[sp.Symbol, sp.Expr]:
     """True plant, observers (6)-(7) and reference, with T and τ still free."""
-    gains = dict(a=3, b=3, zeta_v=x.zeta_v, zeta_w=x.zeta_w)
-    return plant_rhs(x) | observer_rhs(x, **gains) | reference_rhs(x)
+    return plant_rhs(x) | extended_observer_rhs(x) | reference_rhs(x)
 
 
 def nominal(x: Symbols) -> dict[sp.Symbol, sp.Expr]:

@@ -13,7 +13,8 @@ from functools import cache
 import sympy as sp
 
 __all__ = ["Symbols", "symbols", "rotation", "S", "U1", "U2", "time_derivative",
-           "on_unit_circle", "is_zero", "solve_linear", "plant_rhs", "observer_rhs", "REFERENCE_ORDER"]
+           "on_unit_circle", "is_zero", "solve_linear", "plant_rhs", "observer_rhs",
+           "extended_observer_rhs", "REFERENCE_ORDER"]
 
 REFERENCE_ORDER = 5  # p_d and its derivatives up to the fourth
 
@@ -127,6 +128,11 @@ def observer_rhs(x: Symbols, *, a: sp.Expr, b: sp.Expr, zeta_v: sp.Expr,
     field[x.w_hat] = -b * sw**2 * psi_err + x.f_w_hat + x.tau / x.J
     field[x.f_w_hat] = -zeta_w * sw**3 * psi_err
     return field
+
+
+def extended_observer_rhs(x: Symbols) -> dict[sp.Symbol, sp.Expr]:
+    """Observers (6)-(7), the controller's: a = b = 3, ζ_v and ζ_ω free."""
+    return observer_rhs(x, a=3, b=3, zeta_v=x.zeta_v, zeta_w=x.zeta_w)
 
 
 def reference_rhs(x: Symbols) -> dict[sp.Symbol, sp.Expr]:

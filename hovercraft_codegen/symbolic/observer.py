@@ -12,7 +12,7 @@ from functools import cache
 import sympy as sp
 
 from . import paper
-from .model import is_zero, observer_rhs, plant_rhs, symbols, time_derivative
+from .model import extended_observer_rhs, is_zero, observer_rhs, plant_rhs, symbols, time_derivative
 
 __all__ = ["Channel", "ErrorDynamics", "channel", "error_dynamics", "lyapunov_closed_form",
            "routh_hurwitz_interval", "LAMBDA", "ramp_equilibrium_norm"]
@@ -68,9 +68,9 @@ def error_dynamics(name: str, theorem: int) -> ErrorDynamics:
     """Derive the error dynamics of observer (3)-(4) (theorem 1) or (6)-(7) (theorem 2)."""
     x = symbols()
     ch = channel(name)
-    gains = dict(a=x.a, b=x.b, zeta_v=1, zeta_w=1) if theorem == 1 else dict(
-        a=3, b=3, zeta_v=x.zeta_v, zeta_w=x.zeta_w)
-    field = plant_rhs(x) | observer_rhs(x, **gains)
+    observers = (observer_rhs(x, a=x.a, b=x.b, zeta_v=1, zeta_w=1) if theorem == 1
+                 else extended_observer_rhs(x))
+    field = plant_rhs(x) | observers
     z_expr = sp.Matrix.vstack(*_scaled_errors(ch))
     z_dot = time_derivative(z_expr, field)
     z = sp.Matrix(sp.symbols(f"z_{name}0:{3 * ch.dim}", real=True))

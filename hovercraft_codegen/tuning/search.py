@@ -23,9 +23,11 @@ from scipy.stats import qmc
 from ..analysis.conditions import certify, feasible_eps
 from ..analysis.discretise import discretise
 from ..analysis.lyapunov import lambda_max_closed_form
+from ..analysis.values import certificate_values
 from ..design import Design, DesignError
 from ..emit.kernels import build_kernels, tuning_parameters, tuning_step
-from ..simulation.sim import error_gains, run
+from ..simulation.sim import run
+from ..simulation.tracking import error_gains
 
 __all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
            "candidate_design", "pareto_front", "TuneResult", "cluster"]
@@ -185,11 +187,8 @@ def _screened(design: Design, free: list[str], n: int, seed: int) -> list[dict[s
 
 def screen_values(design: Design, gains: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Theorem 3's parameters for arrays of candidate gains."""
-    c, d = design.controller, design.disturbance_bounds
-    return {**gains, "delta_1": c.delta[0], "delta_2": c.delta[1],
-            "lambda_max_Qv": lambda_max_closed_form(gains["zeta_v"]),
-            "lambda_max_Qomega": lambda_max_closed_form(gains["zeta_omega"]),
-            "fbar_v": d.fv_dot, "fbar_omega": d.fomega_dot}
+    return certificate_values(design, lambda_max_closed_form(gains["zeta_v"]),
+                              lambda_max_closed_form(gains["zeta_omega"]), **gains)
 
 
 def _perturb(best: list[Candidate], free: list[str], n: int, seed: int,

@@ -1,0 +1,59 @@
+"""A design's numbers under the names of the derivation's symbols: the one map from a
+design to parameter values, and the design's reference p_d(t). Every stage that puts
+numbers into a symbolic expression takes them from here."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from functools import cache
+
+import numpy as np
+import sympy as sp
+
+from ..design import Design
+from ..symbolic.certificate import FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W
+from ..symbolic.model import REFERENCE_ORDER, symbols
+
+__all__ = ["parameter_values", "symbol_values", "certificate_values", "reference_expressions"]
+
+
+def parameter_values(design: Design) -> dict[str, float]:
+    """The design's vehicle, gains and disturbance bounds, keyed by symbol name."""
+    v, c, o, d = design.vehicle, design.controller, design.observer, design.disturbance_bounds
+    return dict(m=v.mass, J=v.inertia, k1=c.k1, k2=c.k2, k3=c.k3, delta_1=c.delta[0],
+                delta_2=c.delta[1], sigma_v=o.sigma_v, sigma_omega=o.sigma_omega,
+                zeta_v=o.zeta_v, zeta_omega=o.zeta_omega, fbar_v=d.fv_dot,
+                fbar_omega=d.fomega_dot)
+
+
+@cache
+def _by_name() -> dict[str, sp.Symbol]:
+    x = symbols()
+    named = (x.m, x.J, x.k1, x.k2, x.k3, *x.delta, x.sigma_v, x.sigma_w, x.zeta_v, x.zeta_w,
+             FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W)
+    return {s.name: s for s in named}
+
+
+def symbol_values(values: Design | Mapping[str, float]) -> dict[sp.Symbol, float]:
+    """`parameter_values` (of a design, or as given) keyed by the symbols, for `subs`."""
+    if isinstance(values, Design):
+        values = parameter_values(values)
+    table = _by_name()
+    return {table[name]: value for name, value in values.items()}
+
+
+def certificate_values(design: Design, lambda_max_qv: float | np.ndarray,
+                       lambda_max_qw: float | np.ndarray,
+                       **gains: float | np.ndarray) -> dict[str, float | np.ndarray]:
+    """Theorem 3's parameters: the design's, with `gains` replaced (numbers or arrays of
+    candidates), and λ_max of the observers' Lyapunov matrices."""
+    return parameter_values(design) | gains | {LAMBDA_V.name: lambda_max_qv,
+                                               LAMBDA_W.name: lambda_max_qw}
+
+
+def reference_expressions(design: Design) -> list[sp.Matrix]:
+    """p_d(t) of the design and its derivatives up to the fourth, by differentiation."""
+    ref, t = design.reference, sp.Symbol("t", real=True)
+    pd = sp.Matrix([ref.dx * sp.cos(ref.rx * t) + ref.center[0],
+                    ref.dy * sp.sin(ref.ry * t) + ref.center[1]])
+    return [pd.diff(t, k) if k else pd for k in range(REFERENCE_ORDER)]

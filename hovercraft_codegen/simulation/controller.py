@@ -1,0 +1,49 @@
+"""The generated controller of exactly a given design: the checked-in generated/ folder
+when it was generated from that design, else one generated once into the user's cache.
+The one place where the simulation calls the generator."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from functools import cache
+from pathlib import Path
+
+from ..design import Design
+from ..emit.codegen import generate
+from ..paths import PACKAGE, cache_root
+from ..runtime.wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
+
+__all__ = ["controller_for"]
+
+CACHE = cache_root() / "designs"
+
+
+def _generated_digest(folder: Path) -> str | None:
+    manifest = folder / "manifest.json"
+    return json.loads(manifest.read_text())["design_digest"] if manifest.exists() else None
+
+
+def controller_for(design: Design, generated: Path | None = None) -> GeneratedController:
+    """The generated controller of exactly this design: `generated` (default generated/) if
+    it matches, else one generated and built under <cache>/designs/<digest>-<generator>/."""
+    if generated is not None:
+        ctrl = load_generated(generated)
+        if ctrl.design_digest == design.digest:
+            return ctrl
+    elif _generated_digest(DEFAULT_GENERATED) == design.digest:  # no build for a mismatch
+        return load_generated(DEFAULT_GENERATED)
+    target = CACHE / f"{design.digest[:16]}-{_generator_fingerprint()}" / "generated"
+    if _generated_digest(target) != design.digest:
+        generate(design, target)
+    return load_generated(target)
+
+
+@cache
+def _generator_fingerprint() -> str:
+    """A hash of the package's code and templates: a cached generation is reused only by
+    the generator that wrote it."""
+    digest = hashlib.sha256()
+    for path in sorted([*PACKAGE.rglob("*.py"), *PACKAGE.rglob("templates/*")]):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:12]

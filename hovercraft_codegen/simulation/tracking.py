@@ -1,0 +1,66 @@
+"""The errors a flight is judged by: ‖z1‖, ‖z2‖, |z3| of the controller's own definitions
+and ‖ṽ‖ of the observer, from the true state and the estimates; the steady-state window
+and the neighbourhood the analysis predicts for ‖z1‖."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cache
+
+import numpy as np
+import sympy as sp
+
+from ..design import Design
+from ..symbolic.backstepping import control_law as derived_law
+from ..symbolic.model import symbols
+
+__all__ = ["ERRORS", "ERROR_GAINS", "error_gains", "error_norms", "steady_window",
+           "predicted_neighbourhood"]
+
+ERRORS = ("z1", "z2", "z3", "vtilde")
+ERROR_GAINS = ("k1", "k2", "delta_1", "delta_2")
+
+
+@cache
+def _error_function() -> Callable:
+    """z1, z2, z3 of the controller's definitions, vectorised, gains as arguments."""
+    x, law = symbols(), derived_law()
+    gains = [x.k1, x.k2, x.delta[0], x.delta[1]]
+    args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, *x.pd[0], *x.pd[1], *x.pd[2], *gains]
+    exprs = [*law.z1, *law.z2, law.z3]
+    if set().union(*(e.free_symbols for e in exprs)) - set(args):
+        raise ValueError("the tracking errors depend on more than the state and the gains")
+    return sp.lambdify(args, exprs, modules="numpy")
+
+
+def error_gains(design: Design) -> np.ndarray:
+    """The gains the tracking errors depend on, in ERROR_GAINS order."""
+    c = design.controller
+    return np.array([c.k1, c.k2, *c.delta])
+
+
+def error_norms(gains: np.ndarray, state: np.ndarray, estimate: np.ndarray,
+                ref: np.ndarray) -> dict[str, np.ndarray]:
+    """‖z1‖, ‖z2‖, |z3|, ‖ṽ‖ from the true state and the estimates (leading dims kept);
+    gains (4,) or (N, 4) for the runs along the last leading dimension."""
+    psi = state[..., 4]
+    z = _error_function()(state[..., 0], state[..., 1], np.cos(psi), np.sin(psi), state[..., 5],
+                          estimate[..., 2], estimate[..., 3], estimate[..., 4], estimate[..., 5],
+                          *(ref[..., i] for i in range(6)), *np.moveaxis(gains, -1, 0))
+    z = [np.broadcast_to(v, psi.shape) for v in z]
+    vt = estimate[..., 2:4] - state[..., 2:4]
+    return {"z1": np.hypot(z[0], z[1]), "z2": np.hypot(z[2], z[3]), "z3": np.abs(z[4]),
+            "vtilde": np.hypot(vt[..., 0], vt[..., 1])}
+
+
+def steady_window(design: Design, time: np.ndarray) -> tuple[float, np.ndarray]:
+    """Where the statistics start ([simulation] steady_from, at most half the run), and the
+    mask of the ticks from there on."""
+    steady_from = min(design.simulation.steady_from, time[-1] / 2)
+    return steady_from, time >= steady_from
+
+
+def predicted_neighbourhood(design: Design) -> float:
+    """With z2 = z3 = 0 and exact estimates, V̇1 = -k1‖z1‖² + z1ᵀRδ ≤ -‖z1‖(k1‖z1‖ - ‖δ‖):
+    ‖z1‖ settles in the ball of radius ‖δ‖ / k1."""
+    return float(np.hypot(*design.controller.delta) / design.controller.k1)
