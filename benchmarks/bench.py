@@ -20,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from bench_import import import_rows
 from bench_sim import simulation_rows
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -219,7 +220,8 @@ def codegen_rows() -> list[Row]:
 
 
 SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
-                                                 "simulation and tuning": simulation_rows}
+                                                 "simulation and tuning": simulation_rows,
+                                                 "import": import_rows}
 
 
 # --- output -----------------------------------------------------------------------------

@@ -138,6 +138,7 @@ def test_render_uses_the_design_file(rendered, design_path):
 
 # --- (b) determinism across processes --------------------------------------------
 
+@pytest.mark.slow
 def test_generate_is_deterministic_across_hash_seeds(cli_runs, generated_dir):
     folders = []
     for seed in HASH_SEEDS:
@@ -176,6 +177,7 @@ def test_unstable_observer_is_refused(unstable, tmp_path):
     assert not (tmp_path / "fresh").exists() and leftovers(tmp_path, "fresh") == []
 
 
+@pytest.mark.slow
 def test_cli_refuses_with_exit_code_2_and_one_line(cli_runs):
     result = cli_runs["results"]["unstable"]
     assert result.returncode == 2

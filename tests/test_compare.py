@@ -1,8 +1,11 @@
 """What sampling costs: discretisations against the continuous-time loop."""
 
+import pytest
+
 from hovercraft_codegen.simulation.compare import best_scheme, render_markdown, sampling_table
 
 
+@pytest.mark.slow
 def test_exact_discretisation_beats_euler_and_sampling_converges(design):
     rows = sampling_table(design, scenarios=("nominal",), duration=30.0)
     by_label = {r.label: r for r in rows}

@@ -138,6 +138,7 @@ def harness_binaries(tmp_path_factory, design, root, generated_dir):
     return binaries
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS, ids=VARIANT_IDS)
 def test_c_harness_under_sanitizers(harness_binaries, variant):
     env = os.environ | {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",

@@ -96,6 +96,7 @@ def test_heading_wrap_causes_no_transient(design):
     assert np.allclose(wrapped.command, unwrapped.command, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_one_hour_endurance(design):
     result = simulate(design, duration=3600, scenario="offset")
     s = result.summary

@@ -50,6 +50,7 @@ def test_candidate_batch_flies_like_the_generated_c(design):
     assert np.allclose(batch.errors["z1"][:, 1], single.errors["z1"], atol=1e-8)
 
 
+@pytest.mark.slow
 def test_search_is_deterministic_and_certified(design, serial):
     again = search(design, budget=BUDGET, seed=1)
     assert [c.gains for c in again.candidates] == [c.gains for c in serial.candidates]
@@ -61,6 +62,7 @@ def test_search_is_deterministic_and_certified(design, serial):
     assert front and all(c.eligible for c in front)
 
 
+@pytest.mark.slow
 def test_fixed_gains_are_held(design):
     result = search(design, budget=8, seed=1, fix=("k1", "zeta_v"))
     assert all(c.gains["k1"] == 2.0 and c.gains["zeta_v"] == 0.01 for c in result.candidates)
@@ -68,6 +70,7 @@ def test_fixed_gains_are_held(design):
         search(design, budget=8, fix=("k9",))
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_serial_result(design, serial):
     with cluster(workers=2) as client:
         assert client is not None
@@ -93,6 +96,7 @@ def test_without_the_extra_it_runs_serially(monkeypatch, capsys):
     assert "not installed" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_writes_a_design_that_verify_passes(tmp_path, capsys):
     out = tmp_path / "tuned.toml"
     assert main(["tune", "--budget", str(BUDGET), "--seed", "1", "--workers", "0",
