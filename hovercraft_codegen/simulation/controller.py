@@ -14,7 +14,7 @@ from ..emit.codegen import generate
 from ..paths import PACKAGE, cache_root
 from ..runtime.wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
 
-__all__ = ["controller_for"]
+__all__ = ["controller_for", "generated_for"]
 
 CACHE = cache_root() / "designs"
 
@@ -24,19 +24,21 @@ def _generated_digest(folder: Path) -> str | None:
     return json.loads(manifest.read_text())["design_digest"] if manifest.exists() else None
 
 
-def controller_for(design: Design, generated: Path | None = None) -> GeneratedController:
-    """The generated controller of exactly this design: `generated` (default generated/) if
-    it matches, else one generated and built under <cache>/designs/<digest>-<generator>/."""
-    if generated is not None:
-        ctrl = load_generated(generated)
-        if ctrl.design_digest == design.digest:
-            return ctrl
-    elif _generated_digest(DEFAULT_GENERATED) == design.digest:  # no build for a mismatch
-        return load_generated(DEFAULT_GENERATED)
+def generated_for(design: Design, generated: Path | None = None) -> Path:
+    """The generated folder of exactly this design: `generated` (default generated/) if it
+    matches, else one generated once under <cache>/designs/<digest>-<generator>/."""
+    chosen = generated if generated is not None else DEFAULT_GENERATED
+    if chosen is not None and _generated_digest(chosen) == design.digest:
+        return chosen
     target = CACHE / f"{design.digest[:16]}-{_generator_fingerprint()}" / "generated"
     if _generated_digest(target) != design.digest:
         generate(design, target)
-    return load_generated(target)
+    return target
+
+
+def controller_for(design: Design, generated: Path | None = None) -> GeneratedController:
+    """The generated controller of exactly this design (the folder of generated_for)."""
+    return load_generated(generated_for(design, generated))
 
 
 @cache

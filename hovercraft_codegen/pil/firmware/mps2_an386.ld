@@ -1,0 +1,55 @@
+/* Memory map of QEMU's mps2-an386 (Cortex-M4F), cut to the budget of a 168 MHz part with
+ * 1 MiB of flash and 128 KiB of SRAM: code and constants from 0x00000000 (ZBT SSRAM1, which
+ * the board maps where a real part has its flash), data, bss and the stack from 0x20000000.
+ * On a real board change the two ORIGINs (e.g. FLASH 0x08000000 for an STM32F4) and nothing
+ * else: the startup code copies .data from its load address and zeroes .bss itself. */
+MEMORY
+{
+    FLASH (rx)  : ORIGIN = 0x00000000, LENGTH = 1M
+    RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
+}
+
+STACK_SIZE = 8K;
+ENTRY(pil_reset)
+
+SECTIONS
+{
+    .isr_vector : ALIGN(4) {
+        KEEP(*(.isr_vector))        /* at address 0: initial SP, then the handlers */
+    } > FLASH
+
+    .text : ALIGN(4) {
+        *(.text*)
+        *(.rodata*)
+        . = ALIGN(4);
+    } > FLASH
+
+    .ARM.exidx : {                  /* unwinding tables newlib's objects may carry */
+        *(.ARM.exidx* .gnu.linkonce.armexidx.*)
+    } > FLASH
+
+    .data : ALIGN(4) {
+        _sdata = .;
+        *(.data*)
+        . = ALIGN(4);
+        _edata = .;
+    } > RAM AT > FLASH
+    _sidata = LOADADDR(.data);      /* where the startup copies .data from */
+
+    .bss (NOLOAD) : ALIGN(4) {
+        _sbss = .;
+        *(.bss*)
+        *(COMMON)
+        . = ALIGN(4);
+        _ebss = .;
+    } > RAM
+
+    .stack (NOLOAD) : ALIGN(8) {    /* full-descending, 8-byte aligned as the AAPCS requires */
+        _stack_bottom = .;
+        . += STACK_SIZE;
+        _estack = .;
+    } > RAM
+
+    /DISCARD/ : { *(.ARM.attributes.discard) }
+}
+ASSERT(_estack <= ORIGIN(RAM) + LENGTH(RAM), "data, bss and stack exceed the RAM")

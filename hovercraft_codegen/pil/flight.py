@@ -1,0 +1,172 @@
+"""Processor-in-the-loop: the same flight twice, once with the Cortex-M4F firmware on the
+emulated core closing the loop, once with the host's double build, then the differences, the
+cost on the target and a verdict.
+
+Thresholds (the verdict fails beyond them): positions within POSITION_TOLERANCE_M of the
+host's flight, commands within COMMAND_TOLERANCE (|target − host| / max(|host|, 1), the
+accuracy measure of the wrapper tests), no soft-double routine reachable from the controller,
+the worst cycle estimate (flash bound) within the loop period, the stack within its reserve.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..design import Design, DesignError
+from ..simulation.controller import controller_for, generated_for
+from ..simulation.sim import SimulationResult, run
+from .cost import TraceCost, parse_trace
+from .firmware import build_firmware
+from .image import ENTRY_POINTS, Image
+from .link import PilError, TargetSession
+from .target import TargetController
+
+__all__ = ["PilResult", "fly", "POSITION_TOLERANCE_M", "COMMAND_TOLERANCE", "CLOCK_HZ",
+           "TRACE_AGREEMENT"]
+
+POSITION_TOLERANCE_M = 1e-3
+COMMAND_TOLERANCE = 1e-3
+CLOCK_HZ = 168e6
+TRACE_AGREEMENT = 8  # instructions of call overhead allowed between SysTick and the trace
+
+
+@dataclass(frozen=True)
+class PilResult:
+    """Both flights, what the target cost, and the verdict."""
+
+    target: SimulationResult
+    host: SimulationResult
+    reference_instructions: np.ndarray  # (K,) per tick, counted by SysTick
+    step_instructions: np.ndarray       # (K,)
+    trace: TraceCost                    # per call, from the execution trace
+    image: Image
+    stack_bytes: int
+    stack_reserved: int
+    soft_double: list[str]
+    summary: dict
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    return {"min": float(values.min()), "mean": float(values.mean()), "max": float(values.max())}
+
+
+def _differences(target: SimulationResult, host: SimulationResult) -> dict:
+    scale = np.maximum(np.abs(host.command), 1.0)
+    command = np.abs(target.command - host.command) / scale
+    position = np.hypot(*(target.state[:, :2] - host.state[:, :2]).T)
+    names = ("T", "tau")
+    return {
+        "max_command_difference": dict(zip(names, map(float, command.max(axis=0)))),
+        "rms_command_difference": dict(zip(names, map(float, np.sqrt(np.mean(command**2, axis=0))))),
+        "max_position_difference_m": float(position.max()),
+        "rms_position_difference_m": float(np.sqrt(np.mean(position**2))),
+        "status_mismatches": int(np.sum(target.status != host.status)),
+    }
+
+
+def _cycles(trace: TraceCost, period: float) -> dict:
+    reference, step = trace.arrays("hovercraft_f32_reference_at"), trace.arrays("hovercraft_f32_step")
+    ticks = min(len(reference[0]), len(step[0]))
+    zero_wait = reference[1][:ticks] + step[1][:ticks]
+    flash = reference[2][:ticks] + step[2][:ticks]
+    budget = CLOCK_HZ * period
+    return {"clock_hz": CLOCK_HZ,
+            "cycles_per_tick": _stats(zero_wait), "cycles_per_tick_flash_bound": _stats(flash),
+            "cycles_per_step": _stats(step[1]), "cycles_per_reference": _stats(reference[1]),
+            "microseconds_per_tick_max": float(zero_wait.max() / CLOCK_HZ * 1e6),
+            "period_share_max": float(zero_wait.max() / budget),
+            "period_share_max_flash_bound": float(flash.max() / budget)}
+
+
+def _agreement(trace: TraceCost, reference: np.ndarray, step: np.ndarray) -> int:
+    """Largest gap between the trace's instructions per call and SysTick's (the call
+    sequence in the loop); the cycle model stands on the trace, so a larger gap is an error."""
+    traced_ref, traced_step = trace.arrays("hovercraft_f32_reference_at")[0], \
+        trace.arrays("hovercraft_f32_step")[0]
+    if len(traced_ref) != len(reference) or len(traced_step) != len(step):
+        raise PilError(f"the trace holds {len(traced_step)} steps, the flight {len(step)}")
+    gap = int(max(np.abs(traced_ref - reference).max(), np.abs(traced_step - step).max()))
+    if gap > TRACE_AGREEMENT:
+        raise PilError(f"the execution trace and SysTick disagree by {gap} instructions")
+    return gap
+
+
+def _verdict(summary: dict, soft_double: list[str]) -> list[str]:
+    failures = []
+    if summary["max_position_difference_m"] > POSITION_TOLERANCE_M:
+        failures.append(f"positions differ by {summary['max_position_difference_m']:.3g} m "
+                        f"> {POSITION_TOLERANCE_M:g} m")
+    for name, value in summary["max_command_difference"].items():
+        if value > COMMAND_TOLERANCE:
+            failures.append(f"{name} differs by {value:.3g} (relative) > {COMMAND_TOLERANCE:g}")
+    if soft_double:
+        failures.append("soft-double routines reachable: " + ", ".join(soft_double))
+    if summary["cycles"]["period_share_max_flash_bound"] > 1:
+        failures.append("the worst tick does not fit the loop period")
+    if summary["stack_bytes"] > summary["stack_reserved_bytes"]:
+        failures.append("the stack overflows its reserve")
+    if not (summary["target_finite"] and summary["host_finite"]):
+        failures.append("a flight is not finite")
+    return failures
+
+
+def _fly_target(design: Design, scenario, duration: float, seed: int, image: Image,
+                host) -> tuple[SimulationResult, TargetController, tuple[int, int, int], TraceCost]:
+    functions = image.reachable()
+    ranges = [image.symbols[name] for name in sorted(functions)]
+    entries = {image.symbols[name][0]: name for name in ENTRY_POINTS}
+    with tempfile.TemporaryDirectory() as folder:
+        log = Path(folder) / "trace.log"
+        with TargetSession(image.elf, log, ranges) as session:
+            target = TargetController(session, host)
+            result = run(design, scenario, target, duration, 1, seed)
+            stack, ticks = session.end()
+            reserved = session.hello.stack_size
+        with log.open() as lines:
+            trace = parse_trace(lines, entries)
+    if ticks != len(target.step_counts):
+        raise PilError(f"the target ran {ticks} ticks, the host sent {len(target.step_counts)}")
+    return result, target, (stack, reserved, ticks), trace
+
+
+def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
+        seed: int | None = None, generated: Path | None = None) -> PilResult:
+    """Fly `scenario` for `duration` s with the target in the loop and with the host build."""
+    if not (math.isfinite(duration) and duration > 0):
+        raise DesignError(f"duration = {duration!r}: must be a finite number > 0")
+    chosen = design.scenario(scenario)
+    seed = design.simulation.seed if seed is None else seed
+    folder = generated_for(design, generated)
+    host = controller_for(design, folder)
+    image = Image(build_firmware(folder).elf)
+    target, controller, (stack, reserved, _), trace = _fly_target(design, chosen, duration, seed,
+                                                                  image, host)
+    reference, step = controller.instructions()
+    agreement = _agreement(trace, reference, step)
+    soft_double = image.soft_double_calls()
+    host_result = run(design, chosen, host, duration, 1, seed)
+    summary = {"scenario": chosen.name, "duration_s": float(target.time[-1]),
+               "ticks": int(len(step)), "rate_hz": 1 / host.period,
+               **_differences(target, host_result),
+               "instructions_per_step": _stats(step),
+               "instructions_per_reference": _stats(reference),
+               "trace_agreement_instructions": agreement,
+               "cycles": _cycles(trace, host.period),
+               "stack_bytes": stack, "stack_reserved_bytes": reserved,
+               "text_bytes": image.text_bytes, "data_bytes": image.data_bytes,
+               "bss_bytes": image.bss_bytes,
+               "controller_code_bytes": image.code_bytes(image.reachable()),
+               "controller_functions": sorted(image.reachable()),
+               "soft_double_calls": soft_double,
+               "target_finite": bool(target.summary["finite"]),
+               "host_finite": bool(host_result.summary["finite"]),
+               "tolerances": {"position_m": POSITION_TOLERANCE_M, "command": COMMAND_TOLERANCE}}
+    failures = _verdict(summary, soft_double)
+    summary |= {"verdict": "fail" if failures else "pass", "failures": failures}
+    return PilResult(target, host_result, reference, step, trace, image, stack, reserved,
+                     soft_double, summary)
