@@ -6,10 +6,11 @@ STAMP := $(VENV)/.installed-stamp
 DESIGN ?= design/hovercraft.toml
 CLI := $(BIN)/hovercraft-codegen
 ARM_CC := arm-none-eabi-gcc
+QEMU := qemu-system-arm
 STRICT := -std=c99 -Wall -Wextra -Werror -pedantic -O2
 CORTEX_M4 := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Wdouble-promotion
 
-.PHONY: all verify generate build simulate-demo test bench toolchain clean
+.PHONY: all verify generate build simulate-demo test bench toolchain pil clean
 
 all: verify generate build simulate-demo
 
@@ -19,12 +20,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-# Debian's cross compiler for the float32 Cortex-M4F build (installed once, as root).
+# Debian's cross compiler for the float32 Cortex-M4F build and QEMU for the processor in the
+# loop (installed once, as root). Without QEMU the PIL test skips and says so.
 toolchain:
 	@command -v $(ARM_CC) >/dev/null 2>&1 || { \
 	  echo "installing gcc-arm-none-eabi"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 	    gcc-arm-none-eabi libnewlib-arm-none-eabi >/dev/null; }
+	@command -v $(QEMU) >/dev/null 2>&1 || { \
+	  echo "installing qemu-system-arm"; \
+	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	    qemu-system-arm gcc-arm-none-eabi libnewlib-arm-none-eabi >/dev/null; } || \
+	  echo "qemu-system-arm could not be installed: the processor-in-the-loop test will skip"; }
 
 # A failing condition of the design is a finding (exit 1), not a make error; exit 2 is.
 verify: $(STAMP)
@@ -42,6 +49,10 @@ build: generate toolchain
 
 simulate-demo: $(STAMP)
 	$(CLI) simulate $(DESIGN) --scenario experiment --duration 120 --out out/demo
+
+# The Cortex-M4F firmware flying the simulated plant on QEMU's mps2-an386, against the host.
+pil: $(STAMP) toolchain generate
+	$(CLI) pil $(DESIGN) --scenario nominal --duration 60 --out out/pil
 
 test: $(STAMP) toolchain
 	$(BIN)/lint-imports

@@ -1,6 +1,7 @@
-"""Command line: `hovercraft-codegen verify|generate|simulate|tune`.
+"""Command line: `hovercraft-codegen verify|generate|simulate|compare|tune|pil`.
 
-Exit codes: 0 all conditions hold, 1 a condition fails, 2 unusable input.
+Exit codes: 0 all conditions hold, 1 a condition fails, 2 unusable input, 3 the target or
+its tools failed (pil).
 """
 
 from __future__ import annotations
@@ -112,6 +113,30 @@ def _tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _pil(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import BuildError
+    from .pil import PilError, fly
+    from .reports.pil import render_table, write_pil
+
+    design = load_design(args.design)
+    try:
+        result = fly(design, scenario=args.scenario, duration=args.duration, seed=args.seed)
+    except (PilError, BuildError) as error:
+        print(f"hovercraft-codegen pil: {error}", file=sys.stderr)
+        return 3
+    written = write_pil(result, Path(args.out))
+    s = result.summary
+    print(f"scenario {s['scenario']}: {s['ticks']} ticks ({s['duration_s']:g} s) flown by the "
+          f"Cortex-M4F firmware on QEMU mps2-an386 and by the host double build")
+    print(render_table(s))
+    for failure in s["failures"]:
+        print(f"FAIL: {failure}")
+    print(f"wrote {', '.join(written)} to {args.out}")
+    return 0 if s["verdict"] == "pass" else 1
+
+
 def _positive_float(text: str) -> float:
     value = float(text)
     if not (value > 0 and value != float("inf")):
@@ -161,12 +186,19 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     tune.add_argument("--scheduler", help="address of a running Dask scheduler")
     tune.add_argument("--workers", type=int, default=2, help="local Dask workers (0: serial)")
     tune.set_defaults(run=commands["tune"])
+    pil = sub.add_parser("pil", help="processor in the loop: the Cortex-M4F build on QEMU")
+    pil.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
+    pil.add_argument("--scenario", default="nominal", help="a scenario of the design")
+    pil.add_argument("--duration", type=_positive_float, default=60.0, help="seconds (default 60)")
+    pil.add_argument("--seed", type=int)
+    pil.add_argument("--out", default="out/pil")
+    pil.set_defaults(run=commands["pil"])
     return parser
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "verify": _verify, "generate": _generate, "simulate": _simulate, "compare": _compare,
-    "tune": _tune}
+    "tune": _tune, "pil": _pil}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -121,28 +121,50 @@ def _blocks(lines) -> tuple[dict[int, list], list[tuple[int, int]]]:
     return blocks, runs
 
 
+@dataclass(frozen=True)
+class _BlockCost:
+    """One translated block, costed once: the cycles when its last instruction (if a
+    conditional branch) falls through to `fallthrough`, and when it does not."""
+
+    instructions: int
+    taken: int
+    not_taken: int
+    fallthrough: int | None
+    flash_wait: int
+
+    @classmethod
+    def of(cls, block: list) -> "_BlockCost":
+        totals = []
+        for last_taken in (True, False):
+            after_memory, total = False, 0
+            for j, (_, _, mnemonic, operands) in enumerate(block):
+                taken = last_taken or j < len(block) - 1
+                total += cycles(mnemonic, operands, taken=taken, after_memory=after_memory)
+                after_memory = bool(_SINGLE_MEMORY.match(_base(mnemonic)))
+            totals.append(total)
+        address, size, mnemonic, _ = block[-1]
+        conditional = _CONDITIONAL_BRANCH.match(mnemonic) is not None
+        executed = sum(row[1] for row in block)
+        return cls(len(block), totals[0], totals[1], address + size if conditional else None,
+                   -(-executed // FLASH_LINE_BYTES) * FLASH_WAIT_STATES)
+
+
 def parse_trace(lines, entries: dict[int, str]) -> TraceCost:
     """Cost of every call in a QEMU `in_asm,exec,nochain` log; `entries` maps an entry
     point's address to its name: a block starting there opens a new call."""
     blocks, runs = _blocks(lines)
+    costed = {pointer: _BlockCost.of(block) for pointer, block in blocks.items() if block}
     cost, name = TraceCost(), None
     for i, (pointer, pc) in enumerate(runs):
         if pc in entries:
             name = entries[pc]
             cost._open(name)
-        if name is None or pointer not in blocks:
+        block = costed.get(pointer)
+        if name is None or block is None:
             continue
-        block = blocks[pointer]
         following = runs[i + 1][1] if i + 1 < len(runs) else None
-        after_memory, total, executed = False, 0, 0
-        for j, (address, size, mnemonic, operands) in enumerate(block):
-            last = j == len(block) - 1
-            taken = not (last and _CONDITIONAL_BRANCH.match(mnemonic)
-                         and following == address + size)
-            total += cycles(mnemonic, operands, taken=taken, after_memory=after_memory)
-            after_memory = bool(_SINGLE_MEMORY.match(_base(mnemonic)))
-            executed += size
-        cost.instructions[name][-1] += len(block)
+        total = block.not_taken if following == block.fallthrough else block.taken
+        cost.instructions[name][-1] += block.instructions
         cost.cycles[name][-1] += total
-        cost.flash_cycles[name][-1] += total + -(-executed // FLASH_LINE_BYTES) * FLASH_WAIT_STATES
+        cost.flash_cycles[name][-1] += total + block.flash_wait
     return cost

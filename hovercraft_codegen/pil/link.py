@@ -110,7 +110,7 @@ class TargetSession:
     def __init__(self, elf: Path, trace: Path | None = None,
                  ranges: Sequence[tuple[int, int]] = ()):
         if shutil.which(QEMU) is None:
-            raise PilError(f"{QEMU} not found; run `make qemu` (installs qemu-system-arm)")
+            raise PilError(f"{QEMU} not found; run `make toolchain` (installs qemu-system-arm)")
         self._log = tempfile.TemporaryFile()
         self._process = subprocess.Popen(qemu_command(elf, trace, ranges), stdin=subprocess.PIPE,
                                          stdout=subprocess.PIPE, stderr=self._log, bufsize=0)

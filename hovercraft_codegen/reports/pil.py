@@ -1,0 +1,100 @@
+"""Outputs of a processor-in-the-loop run: pil.json, the table, and a figure of the two
+flights and of the target's instruction counts tick by tick."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..pil.flight import PilResult
+from .simulation import _pyplot, _save
+
+__all__ = ["write_pil", "render_table"]
+
+
+def render_table(summary: dict) -> str:
+    """The markdown table of cost and differences (the README's)."""
+    i_step, i_ref = summary["instructions_per_step"], summary["instructions_per_reference"]
+    c = summary["cycles"]
+    tick, flash = c["cycles_per_tick"], c["cycles_per_tick_flash_bound"]
+    command = summary["max_command_difference"]
+    rows = [
+        ("instructions per `hovercraft_f32_step` (min / mean / max)",
+         f"{i_step['min']:.0f} / {i_step['mean']:.0f} / {i_step['max']:.0f}"),
+        ("instructions per `hovercraft_f32_reference_at` (min / mean / max)",
+         f"{i_ref['min']:.0f} / {i_ref['mean']:.0f} / {i_ref['max']:.0f}"),
+        ("cycles per tick, reference + step, zero wait states (min / mean / max)",
+         f"{tick['min']:.0f} / {tick['mean']:.0f} / {tick['max']:.0f}"),
+        ("cycles per tick, flash bound (5 wait states per 16-byte line, max)", f"{flash['max']:.0f}"),
+        (f"worst tick at {c['clock_hz'] / 1e6:g} MHz", f"{c['microseconds_per_tick_max']:.1f} µs"),
+        (f"share of the {1e3 / summary['rate_hz']:.1f} ms period (zero wait / flash bound)",
+         f"{100 * c['period_share_max']:.3f} % / {100 * c['period_share_max_flash_bound']:.3f} %"),
+        ("stack used by init, reference_at and step (painted)", f"{summary['stack_bytes']} B"),
+        ("firmware text / data / bss", f"{summary['text_bytes']} / {summary['data_bytes']} / "
+                                       f"{summary['bss_bytes']} B"),
+        ("controller code reachable from the API, libm included",
+         f"{summary['controller_code_bytes']} B"),
+        ("soft-double calls reachable", ", ".join(summary["soft_double_calls"]) or "none"),
+        ("largest command difference, T / τ (relative)",
+         f"{command['T']:.2e} / {command['tau']:.2e}"),
+        ("largest position difference", f"{summary['max_position_difference_m']:.2e} m"),
+        ("verdict", summary["verdict"]),
+    ]
+    lines = ["| measurement | value |", "|---|---|", *(f"| {a} | {b} |" for a, b in rows)]
+    return "\n".join(lines)
+
+
+def _figure(result: PilResult, out: Path) -> str:
+    plt = _pyplot()
+    target, host = result.target, result.host
+    t = target.time
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
+    ax = axes[0, 0]
+    ax.plot(host.reference[:, 0], host.reference[:, 1], "k:", lw=1, label="reference")
+    ax.plot(host.state[:, 0], host.state[:, 1], lw=2.5, alpha=0.5, label="host double build")
+    ax.plot(target.state[:, 0], target.state[:, 1], "--", lw=1, label="Cortex-M4F (QEMU)")
+    ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title="The two flights")
+    ax.legend(fontsize=8)
+    ax = axes[0, 1]
+    scale = np.maximum(np.abs(host.command), 1.0)
+    for i, name in enumerate(("T", "τ")):
+        ax.semilogy(t[1:], np.maximum(np.abs(target.command[:, i] - host.command[:, i]) / scale[:, i],
+                                      1e-12), lw=0.5, alpha=0.7, label=f"{name}, relative")
+    position = np.hypot(*(target.state[:, :2] - host.state[:, :2]).T)
+    ax.semilogy(t, np.maximum(position, 1e-12), "k", lw=1.5, label="‖p_target − p_host‖ (m)")
+    ax.axhline(result.summary["tolerances"]["position_m"], color="r", ls=":", lw=1.5,
+               label="tolerance (both)")
+    ax.set(xlabel="time (s)", title="Target minus host", ylim=(1e-10, 1e-2))
+    ax.legend(fontsize=8, loc="lower right")
+    ax = axes[1, 0]
+    ax.plot(t[1:], host.command[:, 0], lw=2.5, alpha=0.5, label="T host")
+    ax.plot(t[1:], target.command[:, 0], "--", lw=1, label="T target")
+    ax.plot(t[1:], 10 * host.command[:, 1], lw=2.5, alpha=0.5, label="10 τ host")
+    ax.plot(t[1:], 10 * target.command[:, 1], "--", lw=1, label="10 τ target")
+    ax.set(xlabel="time (s)", ylabel="N, N m", title="Commands")
+    ax.legend(fontsize=8, ncol=2)
+    ax = axes[1, 1]
+    ax.plot(t[1:], result.step_instructions, ".", ms=2, label="hovercraft_f32_step")
+    ax.plot(t[1:], result.reference_instructions, ".", ms=2, label="hovercraft_f32_reference_at")
+    ax.set(xlabel="time (s)", ylabel="instructions", ylim=(0, None),
+           title="Instructions per call on the target (SysTick, -icount)")
+    ax.legend(fontsize=8)
+    return _save(fig, out / "pil.png")
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(text)
+    os.replace(partial, path)
+
+
+def write_pil(result: PilResult, out: Path) -> list[str]:
+    """pil.json, pil.md and pil.png in `out`."""
+    out.mkdir(parents=True, exist_ok=True)
+    names = [_figure(result, out)]
+    _write_atomic(out / "pil.md", render_table(result.summary) + "\n")
+    _write_atomic(out / "pil.json", json.dumps(result.summary, indent=2, ensure_ascii=False) + "\n")
+    return [*names, "pil.md", "pil.json"]

@@ -1,0 +1,135 @@
+"""Processor in the loop: the firmware on QEMU's Cortex-M4F, the link, the image checks, the
+cycle model and the command."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from hovercraft_codegen.cli import main
+from hovercraft_codegen.pil import COMMAND_TOLERANCE, POSITION_TOLERANCE_M, fly
+from hovercraft_codegen.pil.cost import BRANCH_REFILL, cycles
+from hovercraft_codegen.pil.flight import _verdict
+from hovercraft_codegen.pil.image import Image, is_soft_double
+from hovercraft_codegen.pil.link import protocol
+
+QEMU = shutil.which("qemu-system-arm")
+ARM_CC = shutil.which("arm-none-eabi-gcc")
+needs_qemu = pytest.mark.skipif(
+    QEMU is None or ARM_CC is None,
+    reason="qemu-system-arm or arm-none-eabi-gcc not installed (`make toolchain` installs both "
+           "with apt-get): the processor-in-the-loop flight needs the emulated Cortex-M4F")
+
+
+def test_protocol_header_matches_the_host_frames():
+    p = protocol()
+    assert p["VERSION"] == 1 and p["STEP_BYTES"] == 20 and p["COMMAND_BYTES"] == 56
+
+
+@pytest.mark.parametrize("name, expected", [
+    ("__aeabi_dmul", True), ("__aeabi_dadd", True), ("__aeabi_f2d", True), ("__aeabi_i2d", True),
+    ("__aeabi_d2f", True), ("__muldf3", True), ("__extendsfdf2", True),
+    ("__aeabi_fmul", False), ("__aeabi_idiv", False), ("sinf", False), ("memcpy", False)])
+def test_soft_double_names(name, expected):
+    assert is_soft_double(name) is expected
+
+
+@pytest.mark.skipif(ARM_CC is None, reason="arm-none-eabi-gcc not installed")
+def test_a_double_reachable_from_the_step_is_found(tmp_path):
+    source = tmp_path / "leak.c"
+    source.write_text(
+        "float helper(float x) { return (float)((double)x * 1.000000001); }\n"
+        "float hovercraft_f32_step(float x) { return helper(x) + 1.0F; }\n"
+        "float hovercraft_f32_reference_at(float x) { return x * 2.0F; }\n"
+        "float unrelated(float x) { return (float)((double)x / 3.0); }\n")
+    elf = tmp_path / "leak.elf"
+    subprocess.run([ARM_CC, "-O2", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard",
+                    "-mfpu=fpv4-sp-d16", "-fno-inline", "-nostdlib", "-Wl,-e,hovercraft_f32_step",
+                    str(source), "-lgcc", "-o", str(elf)], check=True)
+    image = Image(elf)
+    found = image.soft_double_calls()
+    assert "__aeabi_dmul" in found and "__aeabi_f2d" in found
+    assert "__aeabi_ddiv" not in found  # only in `unrelated`, which nothing reaches
+    assert image.soft_double_calls(("hovercraft_f32_reference_at",)) == []
+
+
+def test_cycle_model_follows_the_reference_manual():
+    assert cycles("vdiv.f32", "s0, s1, s2", taken=True, after_memory=False) == 14
+    assert cycles("vfma.f32", "s0, s1, s2", taken=True, after_memory=False) == 3
+    assert cycles("vpush", "{d8-d12}", taken=True, after_memory=False) == 11
+    assert cycles("pop", "{r4, r5, pc}", taken=True, after_memory=False) == 4 + BRANCH_REFILL
+    assert cycles("ldr.w", "r0, [r1]", taken=True, after_memory=False) == 2
+    assert cycles("vldr", "s0, [r1]", taken=True, after_memory=True) == 1
+    assert cycles("bne.n", "0x10", taken=True, after_memory=False) == 1 + BRANCH_REFILL
+    assert cycles("bne.n", "0x10", taken=False, after_memory=False) == 1
+    assert cycles("vmovmi.f32", "s0, s1", taken=True, after_memory=False) == 1
+
+
+def test_verdict_fails_beyond_the_thresholds():
+    summary = {"max_position_difference_m": 2 * POSITION_TOLERANCE_M,
+               "max_command_difference": {"T": 0.0, "tau": 2 * COMMAND_TOLERANCE},
+               "cycles": {"period_share_max_flash_bound": 0.01}, "stack_bytes": 96,
+               "stack_reserved_bytes": 8192, "target_finite": True, "host_finite": True}
+    failures = _verdict(summary, ["__aeabi_dmul"])
+    assert len(failures) == 3 and "__aeabi_dmul" in failures[2]
+    summary |= {"max_position_difference_m": 0.0, "max_command_difference": {"T": 0, "tau": 0}}
+    assert _verdict(summary, []) == []
+
+
+@pytest.fixture(scope="module")
+def flight(request):
+    from hovercraft_codegen.design import load_design
+
+    from .conftest import DESIGN_PATH
+
+    return fly(load_design(DESIGN_PATH), scenario="experiment", duration=10.0)
+
+
+@needs_qemu
+def test_the_target_closes_the_loop(flight):
+    s = flight.summary
+    assert s["verdict"] == "pass", s["failures"]
+    assert s["ticks"] == 450 and len(flight.step_instructions) == 450
+    # float32 with newlib's libm on the target: close to the host, never bit-identical
+    assert 0 < s["max_command_difference"]["T"] < COMMAND_TOLERANCE
+    assert 0 < s["max_position_difference_m"] < POSITION_TOLERANCE_M
+    # the plant flew the target's commands: its trajectory is the target's, not the host's
+    assert not np.array_equal(flight.target.state, flight.host.state)
+    assert np.all(np.isfinite(flight.target.state))
+
+
+@needs_qemu
+def test_cost_is_counted_on_the_core(flight):
+    s = flight.summary
+    for key in ("instructions_per_step", "instructions_per_reference"):
+        assert 50 < s[key]["min"] <= s[key]["mean"] <= s[key]["max"] < 5000
+    assert s["trace_agreement_instructions"] <= 8
+    c = s["cycles"]
+    assert s["instructions_per_step"]["max"] <= c["cycles_per_step"]["max"] \
+        <= c["cycles_per_tick_flash_bound"]["max"]
+    assert 0 < c["period_share_max"] < 0.01
+    assert 32 <= s["stack_bytes"] < 1024 and s["soft_double_calls"] == []
+    assert s["text_bytes"] > s["controller_code_bytes"] > 2000
+
+
+@needs_qemu
+def test_pil_command_writes_its_outputs(tmp_path, capsys):
+    out = tmp_path / "pil"
+    assert main(["pil", "--duration", "2", "--out", str(out)]) == 0
+    summary = json.loads((out / "pil.json").read_text())
+    for key in ("instructions_per_step", "instructions_per_reference"):
+        assert set(summary[key]) == {"min", "mean", "max"}
+    assert set(summary["max_command_difference"]) == {"T", "tau"}
+    for key in ("max_position_difference_m", "stack_bytes", "text_bytes"):
+        assert summary[key] > 0
+    assert summary["verdict"] == "pass"
+    assert (out / "pil.png").stat().st_size > 10_000
+    assert "instructions per `hovercraft_f32_step`" in capsys.readouterr().out
+
+
+def test_pil_command_refuses_an_unknown_scenario(tmp_path, capsys):
+    assert main(["pil", "--scenario", "nope", "--out", str(tmp_path)]) == 2
+    assert "nope" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
