@@ -17,10 +17,15 @@ from hovercraft_codegen.pil.link import protocol
 
 QEMU = shutil.which("qemu-system-arm")
 ARM_CC = shutil.which("arm-none-eabi-gcc")
-needs_qemu = pytest.mark.skipif(
-    QEMU is None or ARM_CC is None,
-    reason="qemu-system-arm or arm-none-eabi-gcc not installed (`make toolchain` installs both "
-           "with apt-get): the processor-in-the-loop flight needs the emulated Cortex-M4F")
+
+
+def needs_qemu(test):
+    """A flight on the emulated core: slow, and skipped (with the reason) without QEMU."""
+    skip = pytest.mark.skipif(
+        QEMU is None or ARM_CC is None,
+        reason="qemu-system-arm or arm-none-eabi-gcc not installed (`make toolchain` installs "
+               "both with apt-get): the processor-in-the-loop flight needs the emulated Cortex-M4F")
+    return pytest.mark.slow(pytest.mark.toolchain(skip(test)))
 
 
 def test_protocol_header_matches_the_host_frames():
@@ -36,7 +41,7 @@ def test_soft_double_names(name, expected):
     assert is_soft_double(name) is expected
 
 
-@pytest.mark.skipif(ARM_CC is None, reason="arm-none-eabi-gcc not installed")
+@pytest.mark.toolchain
 def test_a_double_reachable_from_the_step_is_found(tmp_path):
     source = tmp_path / "leak.c"
     source.write_text(
@@ -79,12 +84,8 @@ def test_verdict_fails_beyond_the_thresholds():
 
 
 @pytest.fixture(scope="module")
-def flight(request):
-    from hovercraft_codegen.design import load_design
-
-    from .conftest import DESIGN_PATH
-
-    return fly(load_design(DESIGN_PATH), scenario="experiment", duration=10.0)
+def flight(design):
+    return fly(design, scenario="experiment", duration=10.0)
 
 
 @needs_qemu
