@@ -1,4 +1,4 @@
-"""Command line: `hovercraft-codegen verify|generate|simulate|compare|tune|pil`.
+"""Command line: `hovercraft-codegen verify|generate|simulate|compare|tune|pil|fmu`.
 
 Exit codes: 0 all conditions hold, 1 a condition fails, 2 unusable input, 3 the target or
 its tools failed (pil).
@@ -11,11 +11,14 @@ import json
 import sys
 from collections.abc import Callable, Sequence
 
+from ._version import __version__
 from .design import DesignError, load_design
+from .tuning import MIN_BUDGET
 
 __all__ = ["main"]
 
 DEFAULT_DESIGN = "design/hovercraft.toml"
+LONG_FLIGHT_S = 600  # simulated seconds (runs × duration) from which simulate reports progress
 
 
 class UsageError(Exception):
@@ -49,17 +52,21 @@ def _generate(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from .reports.progress import Progress
     from .reports.simulation import write_outputs, write_scenario_table
     from .simulation.sim import simulate
 
     design = load_design(args.design)
     names = [s.name for s in design.scenarios] if args.scenario == "all" else [args.scenario]
-    long_run = args.runs * (args.duration or design.simulation.duration) > 600
+    duration = args.duration or design.simulation.duration
+    ticks = int(round(duration * design.loop.rate_hz))
     results = []
     for name in names:
         out = Path(args.out) / name if len(names) > 1 else Path(args.out)
-        result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
-                          seed=args.seed, progress=long_run and sys.stderr.isatty() or args.progress)
+        with Progress(f"simulate {name}", ticks, "ticks") as progress:
+            result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
+                              seed=args.seed, progress=progress if args.progress or
+                              args.runs * duration > LONG_FLIGHT_S else False)
         written = write_outputs(result, design, out)
         s = result.summary
         print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady "
@@ -75,10 +82,13 @@ def _simulate(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .simulation.compare import best_scheme, render_markdown, sampling_table
+    from .reports.progress import Progress
+    from .simulation.compare import best_scheme, render_markdown, row_count, sampling_table
 
     design = load_design(args.design)
-    rows = sampling_table(design, duration=args.duration)
+    with Progress("compare", row_count(), "flights", steps=row_count()) as progress:
+        rows = sampling_table(design, duration=args.duration,
+                              progress=lambda label: progress.update(1, label))
     text = render_markdown(rows) + (f"\n\nlowest ‖ṽ‖ at {design.loop.rate_hz:g} Hz: "
                                     f"{best_scheme(rows, design.loop.rate_hz)}\n")
     if args.out:
@@ -91,8 +101,7 @@ def _compare(args: argparse.Namespace) -> int:
 def _tune(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from tqdm import tqdm
-
+    from .reports.progress import Progress
     from .reports.tuning import write_tuned
     from .tuning.search import cluster, search
 
@@ -100,7 +109,7 @@ def _tune(args: argparse.Namespace) -> int:
     fix = tuple(f for f in (args.fix or "").split(",") if f)
     try:
         with cluster(args.scheduler, args.workers) as client, \
-                tqdm(total=args.budget, unit="candidate", disable=not sys.stderr.isatty()) as bar:
+                Progress("tune", args.budget, "candidates") as bar:
             result = search(design, budget=args.budget, fix=fix, seed=args.seed, client=client,
                             progress=bar.update)
     except OSError as error:  # an unreachable --scheduler
@@ -137,6 +146,20 @@ def _pil(args: argparse.Namespace) -> int:
     return 0 if s["verdict"] == "pass" else 1
 
 
+def _fmu(args: argparse.Namespace) -> int:
+    from .errors import BuildError
+    from .interop.fmu import write_fmu
+
+    try:
+        result = write_fmu(load_design(args.design), args.out)
+    except BuildError as error:
+        raise UsageError(str(error)) from None
+    built = (f"binary for {result.binary}" if result.binary else
+             "no binary (this machine is not one of FMI 2.0's platforms): sources only")
+    print(f"wrote {result.path}: FMI 2.0 co-simulation, GUID {result.guid}, {built}")
+    return 0
+
+
 def _positive_float(text: str) -> float:
     value = float(text)
     if not (value > 0 and value != float("inf")):
@@ -144,61 +167,144 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number ≥ 1, found {text}")
-    return value
+def _at_least(minimum: int) -> Callable[[str], int]:
+    """An argparse type: a whole number ≥ minimum, refused at parse time with the minimum."""
+
+    def whole(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number, found {text}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be a whole number ≥ {minimum}, found {text}")
+        return value
+
+    whole.__name__ = f"whole number ≥ {minimum}"
+    return whole
+
+
+_positive_int = _at_least(1)
+
+EXAMPLES = """\
+examples:
+  hovercraft-codegen verify                          the paper's claims and the design's conditions
+  hovercraft-codegen verify --json > report.json     the same, machine-readable
+  hovercraft-codegen generate --out generated        C and the Python binding (make generate)
+  hovercraft-codegen simulate --scenario all         400 s flights of every scenario, figures in out/
+  hovercraft-codegen simulate --scenario experiment --runs 1000 --duration 60
+  hovercraft-codegen compare --duration 60           observer discretisations against continuous time
+  hovercraft-codegen tune --budget 200 --out tuned.toml
+  hovercraft-codegen pil --duration 60               the Cortex-M4F build flown on QEMU
+  hovercraft-codegen fmu --out hovercraft.fmu        an FMI 2.0 co-simulation FMU of the controller
+
+exit codes: 0 every condition holds, 1 a condition fails, 2 unusable input,
+3 the target or its tools failed (pil).
+"""
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """Examples kept as written; every argument's default shown, unless its help says it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if isinstance(action, argparse._StoreTrueAction) and "default" not in text:
+            return text + " (default: off)"
+        if "default" in text or any(action.default is v for v in (None, False, argparse.SUPPRESS)):
+            return text
+        return super()._get_help_string(action)
+
+
+def _scenario_names(design: str) -> str:
+    """The scenarios of a design file, read without validation (for the help text)."""
+    import tomllib
+    from pathlib import Path
+
+    try:
+        names = list(tomllib.loads(Path(design).read_text())["scenario"])
+    except (OSError, KeyError, ValueError, TypeError):
+        return "its [scenario.NAME] tables"
+    return ", ".join(["nominal"] + [n for n in names if n != "nominal"])
+
+
+def _command(sub, name: str, help: str, run: Callable[[argparse.Namespace], int],
+             design: bool = True) -> argparse.ArgumentParser:
+    parser = sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".",
+                            formatter_class=_Formatter)
+    if design:
+        parser.add_argument("design", nargs="?", default=DEFAULT_DESIGN, help="design file")
+    parser.set_defaults(run=run)
+    return parser
 
 
 def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argparse.ArgumentParser:
-    parser = _Parser(prog="hovercraft-codegen", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    verify = sub.add_parser("verify", help="check the paper's claims and a design's conditions")
-    verify.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
-    verify.add_argument("--eps", type=float, help="Young's ε (default: the ε maximising min ϑ_i)")
-    verify.add_argument("--json", action="store_true", help="machine-readable report")
-    verify.set_defaults(run=commands["verify"])
-    generate = sub.add_parser("generate", help="emit C and the Python binding for a design")
-    generate.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
-    generate.add_argument("--out", default="generated", help="output folder (default generated/)")
-    generate.set_defaults(run=commands["generate"])
-    simulate = sub.add_parser("simulate", help="closed-loop simulation with the generated C")
-    simulate.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
-    simulate.add_argument("--duration", type=_positive_float, help="seconds (default: design)")
-    simulate.add_argument("--scenario", default="nominal", help="a scenario name, or all")
-    simulate.add_argument("--runs", type=_positive_int, default=1, help="Monte Carlo runs")
-    simulate.add_argument("--seed", type=int)
-    simulate.add_argument("--out", default="out/simulation")
-    simulate.add_argument("--progress", action="store_true", help="always show a progress bar")
-    simulate.set_defaults(run=commands["simulate"])
-    compare = sub.add_parser("compare", help="sampling cost: discretisations vs continuous time")
-    compare.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
-    compare.add_argument("--duration", type=_positive_float, default=200.0)
-    compare.add_argument("--out", help="also write the markdown table here")
-    compare.set_defaults(run=commands["compare"])
-    tune = sub.add_parser("tune", help="search certified gains that work at the loop rate")
-    tune.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
-    tune.add_argument("--fix", help="comma-separated gains to hold, e.g. k1,zeta_v")
-    tune.add_argument("--budget", type=_positive_int, default=200, help="candidates to evaluate")
-    tune.add_argument("--seed", type=int, default=0)
-    tune.add_argument("--out", default="tuned.toml")
-    tune.add_argument("--scheduler", help="address of a running Dask scheduler")
-    tune.add_argument("--workers", type=int, default=2, help="local Dask workers (0: serial)")
-    tune.set_defaults(run=commands["tune"])
-    pil = sub.add_parser("pil", help="processor in the loop: the Cortex-M4F build on QEMU")
-    pil.add_argument("design", nargs="?", default=DEFAULT_DESIGN)
-    pil.add_argument("--scenario", default="nominal", help="a scenario of the design")
-    pil.add_argument("--duration", type=_positive_float, default=60.0, help="seconds (default 60)")
-    pil.add_argument("--seed", type=int)
-    pil.add_argument("--out", default="out/pil")
-    pil.set_defaults(run=commands["pil"])
+    parser = _Parser(prog="hovercraft-codegen", formatter_class=_Formatter, epilog=EXAMPLES,
+                     description="Verify, generate, simulate, compare, tune, fly on the target "
+                                 "and export the observer-based backstepping controller of a "
+                                 "hovercraft.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
+                                title="commands", metavar="COMMAND")
+    verify = _command(sub, "verify", "check the paper's claims and a design's conditions",
+                      commands["verify"])
+    verify.add_argument("--eps", type=float,
+                        help="Young's ε (default: the ε maximising min ϑ_i)")
+    verify.add_argument("--json", action="store_true", help="a machine-readable report")
+    generate = _command(sub, "generate", "emit C and the Python binding for a design",
+                        commands["generate"])
+    generate.add_argument("--out", default="generated", metavar="DIR", help="output folder")
+    simulate = _command(sub, "simulate", "fly the generated C against the true plant",
+                        commands["simulate"])
+    simulate.add_argument("--duration", type=_positive_float, metavar="S",
+                          help="seconds (default: the design's [simulation] duration)")
+    simulate.add_argument("--scenario", default="nominal", metavar="NAME",
+                          help="a scenario of the design file, or all; in "
+                               f"{DEFAULT_DESIGN}: {_scenario_names(DEFAULT_DESIGN)} "
+                               "(default: %(default)s)")
+    simulate.add_argument("--runs", type=_positive_int, default=1, metavar="N",
+                          help="Monte Carlo runs (random initial conditions, disturbances, noise)")
+    simulate.add_argument("--seed", type=int, metavar="S",
+                          help="random seed (default: the design's [simulation] seed)")
+    simulate.add_argument("--out", default="out/simulation", metavar="DIR",
+                          help="output folder (one subfolder per scenario for all)")
+    simulate.add_argument("--progress", action="store_true",
+                          help="report progress on any flight (default: only on long ones)")
+    compare = _command(sub, "compare", "what sampling costs: discretisations vs continuous time",
+                       commands["compare"])
+    compare.add_argument("--duration", type=_positive_float, default=200.0, metavar="S",
+                         help="seconds per flight")
+    compare.add_argument("--out", metavar="FILE",
+                         help="also write the markdown table here (default: print only)")
+    tune = _command(sub, "tune", "search certified gains that work at the loop rate",
+                    commands["tune"])
+    tune.add_argument("--fix", metavar="NAMES",
+                      help="comma-separated gains to hold, e.g. k1,zeta_v (default: none)")
+    tune.add_argument("--budget", type=_at_least(MIN_BUDGET), default=200, metavar="N",
+                      help=f"candidates to evaluate, at least {MIN_BUDGET}")
+    tune.add_argument("--seed", type=int, default=0, metavar="S", help="random seed")
+    tune.add_argument("--out", default="tuned.toml", metavar="FILE",
+                      help="tuned design file (report and Pareto plot beside it)")
+    tune.add_argument("--scheduler", metavar="ADDRESS",
+                      help="address of a running Dask scheduler (default: a local cluster)")
+    tune.add_argument("--workers", type=int, default=2, metavar="N",
+                      help="local Dask workers, 0 for serial")
+    fmu = _command(sub, "fmu", "an FMI 2.0 co-simulation FMU of the generated controller",
+                   commands["fmu"])
+    fmu.add_argument("--out", default="hovercraft.fmu", metavar="FILE.fmu", help="the FMU")
+    pil = _command(sub, "pil", "processor in the loop: the Cortex-M4F build on QEMU",
+                   commands["pil"])
+    pil.add_argument("--scenario", default="nominal", metavar="NAME",
+                     help="a scenario of the design file")
+    pil.add_argument("--duration", type=_positive_float, default=60.0, metavar="S",
+                     help="seconds")
+    pil.add_argument("--seed", type=int, metavar="S",
+                     help="random seed (default: the design's [simulation] seed)")
+    pil.add_argument("--out", default="out/pil", metavar="DIR", help="output folder")
     return parser
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "verify": _verify, "generate": _generate, "simulate": _simulate, "compare": _compare,
-    "tune": _tune, "pil": _pil}
+    "tune": _tune, "pil": _pil, "fmu": _fmu}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

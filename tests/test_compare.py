@@ -2,12 +2,20 @@
 
 import pytest
 
-from hovercraft_codegen.simulation.compare import best_scheme, render_markdown, sampling_table
+from hovercraft_codegen.simulation.compare import (
+    best_scheme,
+    render_markdown,
+    row_count,
+    sampling_table,
+)
 
 
 @pytest.mark.slow
 def test_exact_discretisation_beats_euler_and_sampling_converges(design):
-    rows = sampling_table(design, scenarios=("nominal",), duration=30.0)
+    done = []
+    rows = sampling_table(design, scenarios=("nominal",), duration=30.0, progress=done.append)
+    assert len(done) == len(rows) == row_count(("nominal",))
+    assert done[0] == "nominal, continuous time (DOP853)"
     by_label = {r.label: r for r in rows}
     continuous = by_label["continuous time (DOP853)"]
     fast, exact, euler = by_label["2000 Hz, exact"], by_label["45 Hz, exact"], by_label["45 Hz, euler"]

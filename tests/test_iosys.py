@@ -14,7 +14,8 @@ from hovercraft_codegen.interop.iosys import (
     reference_system,
     sampled_plant_system,
 )
-from hovercraft_codegen.simulation.sim import controller_for, simulate
+from hovercraft_codegen.simulation.controller import controller_for
+from hovercraft_codegen.simulation.sim import simulate
 
 
 def test_closed_loop_reproduces_the_nominal_flight(design):

@@ -101,6 +101,7 @@ def test_cli_writes_a_design_that_verify_passes(tmp_path, capsys):
     out = tmp_path / "tuned.toml"
     assert main(["tune", "--budget", str(BUDGET), "--seed", "1", "--workers", "0",
                  "--out", str(out)]) == 0
+    assert f"tune: {BUDGET}/{BUDGET} candidates" in capsys.readouterr().err  # off a terminal
     tuned = parse_design(tomllib.loads(out.read_text()), str(out))
     assert main(["verify", str(out)]) == 0
     assert main(["generate", str(out), "--out", str(tmp_path / "gen")]) == 0

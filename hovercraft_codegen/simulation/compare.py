@@ -4,6 +4,7 @@ high rates to show the sampled loop converging to it, all in closed loop."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,8 @@ from .continuous import continuous_errors
 from .sim import simulate
 from .tracking import steady_window
 
-__all__ = ["SamplingRow", "sampling_table", "best_scheme", "render_markdown", "CONTINUOUS_RATES"]
+__all__ = ["SamplingRow", "sampling_table", "best_scheme", "render_markdown", "CONTINUOUS_RATES",
+           "row_count"]
 
 CONTINUOUS_RATES = (1000.0, 2000.0)  # Hz: sampled loops that should approach continuous time
 
@@ -50,17 +52,27 @@ def _continuous_row(design: Design, scenario: str, duration: float) -> SamplingR
 NOISE_FREE = ("nominal", "constant", "offset")  # white noise per sample has no continuous limit
 
 
+def row_count(scenarios: tuple[str, ...] = NOISE_FREE) -> int:
+    """Rows of `sampling_table`: continuous time, the high rates, two schemes per scenario."""
+    return len(scenarios) * (1 + len(CONTINUOUS_RATES) + 2)
+
+
 def sampling_table(design: Design, scenarios: tuple[str, ...] = NOISE_FREE,
-                   duration: float = 200.0) -> list[SamplingRow]:
-    """One row per (configuration, scenario); the first rows are the continuous-time limit."""
+                   duration: float = 200.0,
+                   progress: Callable[[str], None] = lambda label: None) -> list[SamplingRow]:
+    """One row per (configuration, scenario); the first rows are the continuous-time limit.
+    progress(label) is called as each row is done."""
     rows = []
     for scenario in scenarios:
         rows.append(_continuous_row(design, scenario, duration))
+        progress(f"{scenario}, {rows[-1].label}")
         for rate in CONTINUOUS_RATES:
             rows.append(_row(design, f"{rate:g} Hz, exact", rate, "exact", scenario, duration))
+            progress(f"{scenario}, {rows[-1].label}")
         for scheme in ("exact", "euler"):
             rows.append(_row(design, f"{design.loop.rate_hz:g} Hz, {scheme}",
                              design.loop.rate_hz, scheme, scenario, duration))
+            progress(f"{scenario}, {rows[-1].label}")
     return rows
 
 

@@ -58,9 +58,13 @@ def _initial_state(scenario: Scenario, pd0: np.ndarray, runs: int, rng: np.rando
     return x
 
 
-def _progress(total: int, enabled: bool):
-    if not enabled:
+def _progress(total: int, progress):
+    """A tqdm bar of the ticks (progress True), none (False), or the caller's own object with
+    update(n) (left open)."""
+    if progress is False or progress is None:
         return None
+    if progress is not True:
+        return progress
     from tqdm import tqdm
 
     return tqdm(total=total, unit="tick", unit_scale=True, leave=False)
@@ -125,7 +129,8 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
         randomize: bool | None = None, gains: np.ndarray | None = None) -> SimulationResult:
     """The simulation loop for `runs` vehicles. randomize (default: runs > 1) draws initial
     conditions, disturbance phases and amplitudes per run; otherwise every run starts alike
-    and sees the same disturbance and noise. gains: (runs, 4) ERROR_GAINS per run."""
+    and sees the same disturbance and noise. gains: (runs, 4) ERROR_GAINS per run.
+    progress: True for a bar of the ticks, or an object whose update(n) is told of them."""
     h, sim = ctrl.period, design.simulation
     ticks = int(round(duration / h))
     time = np.arange(ticks + 1) * h
@@ -154,7 +159,7 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
              wrap_heading)
         if bar is not None:
             bar.update(stop - start)
-    if bar is not None:
+    if progress is True:
         bar.close()
     gains = error_gains(design) if gains is None else gains
     errors = error_norms(gains, flight.states, flight.estimates, reference[:, None, :])

@@ -28,6 +28,7 @@ from ..design import Design, DesignError
 from ..emit.kernels import build_kernels, tuning_parameters, tuning_step
 from ..simulation.sim import run
 from ..simulation.tracking import error_gains
+from . import MIN_BUDGET
 
 __all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
            "candidate_design", "pareto_front", "TuneResult", "cluster"]
@@ -265,8 +266,8 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
     if unknown:
         raise DesignError(f"--fix {','.join(unknown)}: not a searched gain; "
                           f"choose from {', '.join(SEARCHED)}")
-    if budget < 4:
-        raise DesignError(f"--budget = {budget}: must be at least 4")
+    if budget < MIN_BUDGET:
+        raise DesignError(f"--budget = {budget}: must be at least {MIN_BUDGET}")
     free = [g for g in SEARCHED if g not in fix]
     if not free:
         candidates = _evaluate_all(design, [current_gains(design)], client, progress)

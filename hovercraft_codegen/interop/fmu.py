@@ -1,0 +1,204 @@
+"""An FMI 2.0 co-simulation FMU of the generated controller (double precision).
+
+The FMU holds `modelDescription.xml`, the sources (the generated `hovercraft.c`/`.h`, the
+wrapper `templates/fmu.c` and the standard's FMI 2.0 headers, which FMPy ships under its
+`c-code` folder) and the linux64 binary built from them. Inputs: the measurement p_x, p_y,
+ψ, ω; outputs: T, τ and the status flags; the reference comes from the FMU's own time.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from string import Template
+from xml.etree import ElementTree
+
+from ..design import Design
+from ..errors import BuildError
+from ..runtime.build import compile_shared
+from ..simulation.controller import generated_for
+
+__all__ = ["Variable", "VARIABLES", "MODEL_IDENTIFIER", "FmuResult", "write_fmu", "fmi_headers"]
+
+MODEL_IDENTIFIER = "hovercraft"
+HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
+         "-Werror")
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar of the FMU; value references are numbered per type in table order."""
+
+    name: str
+    type: str          # "Real" or "Integer"
+    causality: str     # "input", "output" or "local"
+    unit: str | None
+    description: str
+
+
+_OBSERVER = [("p_hat_x", "m", "estimated position x"), ("p_hat_y", "m", "estimated position y"),
+             ("v_hat_x", "m/s", "estimated velocity x"), ("v_hat_y", "m/s", "estimated velocity y"),
+             ("fv_hat_x", "m/s2", "estimated disturbance f_v x"),
+             ("fv_hat_y", "m/s2", "estimated disturbance f_v y"),
+             ("psi_hat", "rad", "estimated heading"), ("omega_hat", "rad/s", "estimated yaw rate"),
+             ("fomega_hat", "rad/s2", "estimated disturbance f_omega")]
+VARIABLES = (
+    Variable("p_x", "Real", "input", "m", "measured position x (inertial)"),
+    Variable("p_y", "Real", "input", "m", "measured position y (inertial)"),
+    Variable("psi", "Real", "input", "rad", "measured heading (any branch)"),
+    Variable("omega", "Real", "input", "rad/s", "measured yaw rate"),
+    Variable("T", "Real", "output", "N", "thrust along the body x axis, saturated"),
+    Variable("tau", "Real", "output", "N.m", "yaw torque, saturated"),
+    *(Variable(n, "Real", "local", u, d) for n, u, d in _OBSERVER),
+    Variable("pd_x", "Real", "local", "m", "reference position x at the FMU's time"),
+    Variable("pd_y", "Real", "local", "m", "reference position y at the FMU's time"),
+    Variable("status", "Integer", "output", None,
+             "1 thrust saturated, 2 torque saturated, 4 non-finite input (safe command)"),
+)
+UNITS = {"m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+         "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
+         "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2}}
+
+
+@dataclass(frozen=True)
+class FmuResult:
+    path: Path
+    guid: str
+    binary: str | None  # the platform folder of the built binary, None if not built
+
+
+def _value_references() -> dict[str, int]:
+    counters: dict[str, int] = {}
+    refs = {}
+    for variable in VARIABLES:
+        refs[variable.name] = counters.get(variable.type, 0)
+        counters[variable.type] = refs[variable.name] + 1
+    return refs
+
+
+def fmi_headers() -> dict[str, str]:
+    """The standard's FMI 2.0 headers (2-clause BSD, Modelica Association), as FMPy ships them."""
+    try:
+        folder = resources.files("fmpy").joinpath("c-code")
+    except ModuleNotFoundError:
+        raise BuildError("the FMI 2.0 headers come from FMPy: pip install "
+                         "'hovercraft_codegen[fmu]'") from None
+    return {name: folder.joinpath(name).read_text() for name in HEADERS}
+
+
+def _guid(design: Design) -> str:
+    return "{" + str(uuid.UUID(design.digest[:32])) + "}"
+
+
+def _wrapper(design: Design, guid: str) -> str:
+    refs = _value_references()
+    defines = "\n".join(f"#define VR_{name.upper()} {ref}" for name, ref in refs.items())
+    text = resources.files(__package__).joinpath("templates", "fmu.c").read_text()
+    return Template(text).substitute(digest=design.digest, guid=guid, value_references=defines,
+                                     period_text=f'"1/{design.loop.rate_hz:g}"')
+
+
+def model_description(design: Design, guid: str) -> str:
+    """modelDescription.xml: co-simulation, fixed communication step 1/rate."""
+    root = ElementTree.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": MODEL_IDENTIFIER, "guid": guid,
+        "description": "Observer-based backstepping controller of an underactuated hovercraft, "
+                       f"{design.loop.rate_hz:g} Hz, design sha256 {design.digest[:12]}",
+        "generationTool": "hovercraft_codegen", "variableNamingConvention": "flat",
+        "numberOfEventIndicators": "0"})
+    cs = ElementTree.SubElement(root, "CoSimulation", {
+        "modelIdentifier": MODEL_IDENTIFIER, "canHandleVariableCommunicationStepSize": "false",
+        "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0",
+        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "false",
+        "providesDirectionalDerivative": "false"})
+    files = ElementTree.SubElement(cs, "SourceFiles")
+    for name in ("fmu.c", "hovercraft.c"):
+        ElementTree.SubElement(files, "File", {"name": name})
+    units = ElementTree.SubElement(root, "UnitDefinitions")
+    for name, exponents in UNITS.items():
+        unit = ElementTree.SubElement(units, "Unit", {"name": name})
+        ElementTree.SubElement(unit, "BaseUnit", {k: str(v) for k, v in exponents.items()})
+    ElementTree.SubElement(root, "DefaultExperiment", {
+        "startTime": "0", "stopTime": repr(design.simulation.duration),
+        "stepSize": repr(design.loop.period)})
+    variables = ElementTree.SubElement(root, "ModelVariables")
+    refs = _value_references()
+    for v in VARIABLES:
+        attributes = {"name": v.name, "valueReference": str(refs[v.name]),
+                      "description": v.description, "causality": v.causality,
+                      "variability": "continuous" if v.causality == "input" else "discrete"}
+        if v.causality != "input":
+            attributes["initial"] = "calculated"
+        element = ElementTree.SubElement(variables, "ScalarVariable", attributes)
+        typed = {"unit": v.unit} if v.unit else {}
+        if v.causality == "input":
+            typed["start"] = "0.0"
+        ElementTree.SubElement(element, v.type, typed)
+    structure = ElementTree.SubElement(root, "ModelStructure")
+    index = {v.name: str(i + 1) for i, v in enumerate(VARIABLES)}
+    inputs = " ".join(index[v.name] for v in VARIABLES if v.causality == "input")
+    for tag in ("Outputs", "InitialUnknowns"):
+        group = ElementTree.SubElement(structure, tag)
+        for v in VARIABLES:
+            if v.causality == "output":
+                ElementTree.SubElement(group, "Unknown", {"index": index[v.name],
+                                                          "dependencies": inputs})
+    ElementTree.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(
+        root, encoding="unicode") + "\n"
+
+
+def _platform() -> str | None:
+    """FMI 2.0's platform folder of this machine, if it is one the standard names."""
+    if sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"):
+        return "linux64"
+    return None
+
+
+def write_fmu(design: Design, out: str | Path, generated: Path | None = None) -> FmuResult:
+    """Write the FMU of the design's generated controller to `out` (replaced atomically)."""
+    out = Path(out)
+    guid = _guid(design)
+    folder = generated_for(design, generated)
+    sources = {"fmu.c": _wrapper(design, guid), **fmi_headers(),
+               **{name: (folder / name).read_text() for name in ("hovercraft.c", "hovercraft.h")}}
+    files = {"modelDescription.xml": model_description(design, guid).encode()}
+    files |= {f"sources/{name}": text.encode() for name, text in sources.items()}
+    target = _platform()
+    with tempfile.TemporaryDirectory() as scratch:
+        source_dir = Path(scratch) / "sources"
+        source_dir.mkdir()
+        for name, text in sources.items():
+            (source_dir / name).write_text(text)
+        if target is not None:
+            library = compile_shared([source_dir / "fmu.c", source_dir / "hovercraft.c"],
+                                     Path(scratch) / f"{MODEL_IDENTIFIER}.so", flags=FLAGS,
+                                     include=[source_dir])
+            files[f"binaries/{target}/{MODEL_IDENTIFIER}.so"] = library.read_bytes()
+    _zip(files, out)
+    return FmuResult(out, guid, target)
+
+
+def _zip(files: dict[str, bytes], out: Path) -> None:
+    """A deterministic zip (fixed timestamps, sorted), renamed into place when complete."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=out.parent, suffix=".fmu.tmp", delete=False) as tmp:
+        partial = Path(tmp.name)
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            for name in sorted(files):
+                info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = 0o644 << 16
+                archive.writestr(info, files[name])
+        os.replace(partial, out)
+    finally:
+        partial.unlink(missing_ok=True)

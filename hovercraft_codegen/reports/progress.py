@@ -1,0 +1,51 @@
+"""Progress of a long command: a tqdm bar on a terminal; elsewhere (a log, CI, a pipe) a
+plain line on stderr at every tenth of the work, so a silent run never looks hung."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+__all__ = ["Progress"]
+
+
+class Progress:
+    """`with Progress("tune", 200, "candidates") as p: ... p.update(n, note)`."""
+
+    def __init__(self, label: str, total: int, unit: str, *, stream: TextIO | None = None,
+                 terminal: bool | None = None, steps: int = 10):
+        self.label, self.total, self.unit = label, max(total, 1), unit
+        self.stream = stream if stream is not None else sys.stderr
+        self.terminal = self.stream.isatty() if terminal is None else terminal
+        self.steps, self.done, self._next_line = steps, 0, 1
+        self._start = time.perf_counter()
+        self._bar = None
+        if self.terminal:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, unit=unit, desc=label, file=self.stream, leave=False)
+
+    def update(self, n: int = 1, note: str = "") -> None:
+        """`n` more units done; `note` says what was just finished."""
+        self.done += n
+        if self._bar is not None:
+            self._bar.update(n)
+            return
+        reached = self.done * self.steps // self.total
+        if reached >= self._next_line:
+            self._next_line = reached + 1
+            elapsed = time.perf_counter() - self._start
+            detail = f" ({note})" if note else ""
+            print(f"{self.label}: {self.done}/{self.total} {self.unit}, {elapsed:.0f} s{detail}",
+                  file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+    def __enter__(self) -> "Progress":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,83 @@
+"""The command line explains itself: defaults, scenario names, version, examples, progress."""
+
+import argparse
+import io
+
+import pytest
+
+from hovercraft_codegen import __version__
+from hovercraft_codegen.cli import COMMANDS, _parser, main
+from hovercraft_codegen.reports.progress import Progress
+from hovercraft_codegen.tuning import MIN_BUDGET
+
+
+def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def test_top_level_help_lists_every_command_with_examples(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["--help"])
+    assert exit_.value.code == 0
+    text = capsys.readouterr().out
+    for command in COMMANDS:
+        assert f"\n    {command} " in text  # in the command list
+        assert f"hovercraft-codegen {command}" in text  # and in an example
+    assert "examples:" in text
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_every_argument_shows_its_default(command):
+    sub = _subparsers(_parser(COMMANDS))[command]
+    text = sub.format_help()
+    for action in sub._actions:
+        if isinstance(action, argparse._HelpAction):
+            continue
+        assert action.help, f"{command} {action.dest} has no help"
+        help_line = sub._get_formatter()._get_help_string(action)
+        assert "default" in help_line, f"{command} {action.dest}: {help_line}"
+    assert "(default: design/hovercraft.toml)" in text
+
+
+def test_scenario_help_lists_the_names():
+    text = _subparsers(_parser(COMMANDS))["simulate"].format_help()
+    flat = " ".join(text.split())
+    assert "nominal, experiment, constant, random, offset, mismatch" in flat
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0
+    assert capsys.readouterr().out.strip() == f"hovercraft-codegen {__version__}"
+
+
+@pytest.mark.parametrize("budget", ["1", str(MIN_BUDGET - 1), "-5", "two"])
+def test_budget_below_the_minimum_is_refused_at_parse_time(budget, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["tune", "--budget", budget])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "--budget" in err and (f"≥ {MIN_BUDGET}" in err or "whole number" in err)
+
+
+def test_progress_off_a_terminal_prints_coarse_lines():
+    stream = io.StringIO()
+    with Progress("compare", 15, "flights", stream=stream, steps=15) as progress:
+        for k in range(15):
+            progress.update(1, f"row {k}")
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 15 and lines[-1].startswith("compare: 15/15 flights")
+    stream = io.StringIO()
+    with Progress("tune", 200, "candidates", stream=stream) as progress:
+        for _ in range(200):
+            progress.update(1)
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 10 and lines[0].startswith("tune: 20/200 candidates")
+
+
+def test_simulate_reports_progress_when_asked(tmp_path, capsys):
+    assert main(["simulate", "--duration", "2", "--progress", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert "simulate nominal: 90/90 ticks" in err

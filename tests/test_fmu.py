@@ -1,0 +1,123 @@
+"""The FMI 2.0 co-simulation FMU of the generated controller, checked with FMPy."""
+
+import subprocess
+import zipfile
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")  # a test dependency: the [test] extra installs it
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from hovercraft_codegen.cli import main  # noqa: E402
+from hovercraft_codegen.interop.fmu import write_fmu  # noqa: E402
+from hovercraft_codegen.simulation.controller import controller_for  # noqa: E402
+from hovercraft_codegen.simulation.sim import simulate  # noqa: E402
+
+DURATION = 20.0
+
+
+@pytest.fixture(scope="module")
+def fmu(design, tmp_path_factory):
+    return write_fmu(design, tmp_path_factory.mktemp("fmu") / "hovercraft.fmu").path
+
+
+def _recorded_inputs(design) -> np.ndarray:
+    """The measurements of a nominal flight, with noise, wrapped as a heading sensor does."""
+    flight = simulate(design, duration=DURATION)
+    y = flight.state[:, [0, 1, 4, 5]] + np.random.default_rng(3).normal(0, 0.01, (len(flight.time), 4))
+    y[:, 2] = np.remainder(y[:, 2] + np.pi, 2 * np.pi) - np.pi
+    signals = np.zeros(len(flight.time), dtype=[(n, float) for n in
+                                                ("time", "p_x", "p_y", "psi", "omega")])
+    signals["time"] = flight.time
+    for i, name in enumerate(("p_x", "p_y", "psi", "omega")):
+        signals[name] = y[:, i]
+    return signals
+
+
+def _wrapper_commands(design, signals) -> np.ndarray:
+    ctrl = controller_for(design)
+    y = np.stack([signals[n] for n in ("p_x", "p_y", "psi", "omega")], axis=1)
+    state = ctrl.init(y[0, 0:2], y[0, 2], y[0, 3])
+    out = []
+    for t, row in zip(signals["time"][:-1], y[:-1]):
+        ref = ctrl.reference(t)
+        out.append(ctrl.step(state, row[0:2], row[2], row[3], ref.pd, ref.pd1, ref.pd2, ref.pd3))
+    return np.array(out)
+
+
+def test_validates(fmu):
+    assert validate_fmu(str(fmu)) == []
+    names = zipfile.ZipFile(fmu).namelist()
+    assert "binaries/linux64/hovercraft.so" in names
+    assert {"sources/fmu.c", "sources/hovercraft.c", "sources/hovercraft.h",
+            "sources/fmi2Functions.h"} <= set(names)
+    description = fmpy.read_model_description(str(fmu))
+    assert description.coSimulation is not None
+    assert float(description.defaultExperiment.stepSize) == pytest.approx(1 / 45, rel=1e-15)
+    causality = {v.name: v.causality for v in description.modelVariables}
+    assert [n for n, c in causality.items() if c == "input"] == ["p_x", "p_y", "psi", "omega"]
+    assert [n for n, c in causality.items() if c == "output"] == ["T", "tau", "status"]
+
+
+def test_recorded_inputs_give_the_wrappers_commands(design, fmu):
+    signals = _recorded_inputs(design)
+    expected = _wrapper_commands(design, signals)
+    result = fmpy.simulate_fmu(str(fmu), stop_time=signals["time"][-1], input=signals,
+                               step_size=design.loop.period, output_interval=design.loop.period,
+                               output=["T", "tau", "status"])
+    assert len(result) == len(signals)
+    # the output after doStep(t_k) is the command issued at t_k; at t_0, the first command
+    got = np.stack([result["T"][1:], result["tau"][1:], result["status"][1:]], axis=1)
+    assert np.abs(got - expected).max() <= 1e-12
+    assert np.array_equal(got[0], [result["T"][0], result["tau"][0], result["status"][0]])
+    assert np.abs(expected[:, 0]).max() > 0.1 and np.any(expected[:, 2] != 0)
+
+
+def _instance(fmu, tmp_path):
+    description = fmpy.read_model_description(str(fmu))
+    folder = fmpy.extract(str(fmu), str(tmp_path / "unzipped"))
+    slave = fmpy.fmi2.FMU2Slave(guid=description.guid, unzipDirectory=folder,
+                                modelIdentifier=description.coSimulation.modelIdentifier)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave, {v.name: v.valueReference for v in description.modelVariables}
+
+
+def test_non_finite_input_gives_the_safe_command_and_a_wrong_step_is_refused(fmu, tmp_path):
+    slave, vr = _instance(fmu, tmp_path)
+    slave.setReal([vr["p_x"], vr["p_y"], vr["psi"], vr["omega"]], [float("nan"), 0.0, 0.0, 0.0])
+    assert slave.getInteger([vr["status"]]) == [4]
+    assert slave.getReal([vr["T"], vr["tau"]]) == [0.0, 0.0]
+    slave.doStep(0.0, 1 / 45)  # not initialised from a NaN: waits for a finite measurement
+    slave.setReal([vr["p_x"], vr["p_y"], vr["psi"], vr["omega"]], [1.0, -0.2, 0.0, 0.0])
+    assert slave.getInteger([vr["status"]])[0] & 4 == 0
+    with pytest.raises(FMICallException):
+        slave.doStep(1 / 45, 2 / 45)
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_sources_build_on_their_own(fmu, tmp_path):
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(tmp_path)
+    sources = [str(tmp_path / "sources" / n) for n in ("fmu.c", "hovercraft.c")]
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fPIC",
+                    "-shared", f"-I{tmp_path / 'sources'}", *sources, "-o",
+                    str(tmp_path / "built.so"), "-lm"], check=True)
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "built.so")],
+                             capture_output=True, text=True, check=True).stdout
+    assert " fmi2DoStep" in symbols and " fmi2Instantiate" in symbols
+
+
+def test_cli_writes_the_fmu(tmp_path, capsys):
+    out = tmp_path / "controller.fmu"
+    assert main(["fmu", "--out", str(out)]) == 0
+    assert "FMI 2.0 co-simulation" in capsys.readouterr().out
+    assert validate_fmu(str(out)) == []
+    before = out.read_bytes()
+    assert main(["fmu", "--out", str(out)]) == 0
+    assert out.read_bytes() == before  # deterministic
