@@ -1,9 +1,12 @@
 """Outputs of a simulation: time series (NPZ), summary.json, the equivalents of the
-paper's Figs. 4-7 (PNG), a Monte Carlo histogram, and a markdown report."""
+paper's Figs. 4-7 and the commands against the limits (PNG), a Monte Carlo histogram, and a
+markdown report. A long flight's time series are shown whole (as envelopes) and over a late
+window; every figure says which span it shows."""
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,51 +37,233 @@ def _save(fig, path: Path) -> str:
     return path.name
 
 
-def _figures(result: SimulationResult, out: Path) -> list[str]:
+WINDOW_S = 20.0   # s, the readable window of a long flight
+LONG_S = 60.0     # s, flights longer than this get the whole flight and a window
+ENVELOPE_S = 10.0  # s per bin of a long flight's min-max envelope (wider than its oscillations)
+COLOURS = ("C0", "C1", "C2")
+
+
+def _figures(result: SimulationResult, design: Design, out: Path) -> list[str]:
+    return [_path_figure(result, design, out), _error_figure(result, design, out),
+            _velocity_figure(result, out), _disturbance_figure(result, out),
+            _command_figure(result, design, out)]
+
+
+@dataclass(frozen=True)
+class _Spans:
+    """The time spans a figure shows: the whole flight, and for a long one a late window."""
+
+    time: np.ndarray
+    columns: tuple[tuple[str, np.ndarray, bool], ...]  # (title, mask, as envelope)
+
+    @classmethod
+    def of(cls, time: np.ndarray) -> "_Spans":
+        whole = np.ones(time.shape, bool)
+        end = float(time[-1])
+        if end <= LONG_S:
+            return cls(time, ((f"0–{end:g} s", whole, False),))
+        start = end - WINDOW_S
+        return cls(time, ((f"whole flight, 0–{end:g} s (min–max per {ENVELOPE_S:g} s)", whole, True),
+                          (f"window {start:g}–{end:g} s", time >= start, False)))
+
+
+def _grid(plt, rows: int, spans: _Spans, title: str):
+    columns = len(spans.columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(7 + 4 * (columns - 1), 1.9 * rows + 1),
+                             sharex="col", squeeze=False,
+                             gridspec_kw={"width_ratios": [1.4, 1][:columns]})
+    for column, (label, _, _) in enumerate(spans.columns):
+        axes[0, column].set_title(label, fontsize=9)
+        axes[-1, column].set_xlabel("time (s)")
+    fig.suptitle(title)
+    return fig, axes
+
+
+def _envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Min and max of y over bins of ENVELOPE_S of t, as steps: (edges, lo, hi) with the last
+    value repeated at the last edge."""
+    bins = max(1, int(np.ceil((t[-1] - t[0]) / ENVELOPE_S)))
+    edges = np.linspace(t[0], t[-1], bins + 1)
+    index = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, bins - 1)
+    lo, hi = np.full(bins, np.inf), np.full(bins, -np.inf)
+    np.minimum.at(lo, index, y)
+    np.maximum.at(hi, index, y)
+    lo, hi = np.append(lo, lo[-1]), np.append(hi, hi[-1])
+    keep = np.isfinite(lo)
+    return edges[keep], lo[keep], hi[keep]
+
+
+def _trace(ax, t: np.ndarray, y: np.ndarray, envelope: bool, colour: str, label: str,
+           dashed: bool = False) -> None:
+    """A signal as a line, or as its min-max envelope: filled when solid, two dashed edges
+    when dashed (a truth drawn over its estimate)."""
+    style = "--" if dashed else "-"
+    if not envelope:
+        ax.plot(t, y, style, color=colour, lw=1.0 if dashed else 1.2, label=label)
+        return
+    edges, lo, hi = _envelope(t, y)
+    if dashed:
+        ax.step(edges, lo, style, where="post", color=colour, lw=0.9, label=label)
+        ax.step(edges, hi, style, where="post", color=colour, lw=0.9)
+    else:
+        ax.fill_between(edges, lo, hi, step="post", color=colour, alpha=0.45, lw=0.8, ec=colour,
+                        label=label)
+
+
+def _each_span(spans: _Spans, axes, draw, per_tick: bool = False) -> None:
+    """draw(ax_column, t, mask, envelope) for every column of spans; per_tick: the series
+    has one value per control period (K), not per instant (K + 1)."""
+    for column, (_, mask, envelope) in enumerate(spans.columns):
+        mask = mask[:-1] if per_tick else mask
+        time = spans.time[:-1] if per_tick else spans.time
+        draw(axes[:, column], time[mask], mask, envelope)
+
+
+def _reference_markers(ax, result: SimulationResult, design: Design) -> None:
+    """Points of the design's reference (a hover target, waypoints) and, for a reference
+    that does not move, its position: each as a marker, never as an invisible line."""
+    reference = design.reference
+    position = getattr(reference, "position", None)
+    points = getattr(reference, "points", None)
+    if points:
+        xy = np.asarray(points, float)
+        ax.plot(xy[:, 0], xy[:, 1], "s", ms=7, mfc="none", mec="k", mew=1.5, label="waypoints")
+        for k, (x, y) in enumerate(xy):
+            ax.annotate(str(k), (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
+    pd = result.reference[:, 0:2]
+    if position is not None or np.ptp(pd, axis=0).max() < 1e-9:
+        target = np.asarray(position if position is not None else pd[0], float)
+        ax.plot(*target, "X", ms=11, color="k", mec="w", label="hover target")
+
+
+def _path_figure(result: SimulationResult, design: Design, out: Path) -> str:
     plt = _pyplot()
-    t, x, est, ref = result.time, result.state, result.estimate, result.reference
+    t, x, ref = result.time, result.state, result.reference
     steady = t >= result.summary["steady_from_s"]
-    names = []
-    fig, ax = plt.subplots(figsize=(5.5, 5))
-    ax.plot(ref[steady, 0], ref[steady, 1], "k--", label="desired")
-    ax.plot(x[steady, 0], x[steady, 1], label="actual")
-    ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title="Path in steady state (Fig. 4)")
-    ax.legend()
-    names.append(_save(fig, out / "fig4_path.png"))
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-    for ax, name in zip(axes, ERRORS[:3]):
-        ax.plot(t, result.errors[name])
-        ax.set_ylabel(LABELS[name])
-    axes[0].set_title("Tracking errors (Fig. 5)")
-    axes[-1].set_xlabel("time (s)")
-    names.append(_save(fig, out / "fig5_errors.png"))
-    early = t <= min(20.0, t[-1])
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-    for i, ax in enumerate(axes[:2]):
-        ax.plot(t[early], x[early, 2 + i], label="true v")
-        ax.plot(t[early], est[early, 2 + i], "--", label="estimate v̂")
-        ax.set_ylabel(f"v_{'xy'[i]} (m/s)")
-    axes[0].legend()
-    axes[2].plot(t[early], result.errors["vtilde"][early])
+    fig, ax = plt.subplots(figsize=(6, 6))
+    if np.ptp(ref[:, 0:2], axis=0).max() > 0:
+        ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="desired p_d")
+    ax.plot(x[:, 0], x[:, 1], color="C0", lw=0.8, alpha=0.35,
+            label=f"actual, 0–{result.summary['steady_from_s']:g} s")
+    ax.plot(x[steady, 0], x[steady, 1], color="C0", lw=1.2,
+            label=f"actual, {result.summary['steady_from_s']:g}–{t[-1]:g} s")
+    ax.plot(*x[0, 0:2], "o", color="C2", ms=7, label="start")
+    ax.plot(*x[-1, 0:2], "s", color="C3", ms=6, label=f"end, {t[-1]:g} s")
+    _reference_markers(ax, result, design)
+    ax.set(xlabel="x (m)", ylabel="y (m)", title=f"Path, 0–{t[-1]:g} s (Fig. 4)")
+    _square(ax, np.concatenate([x[:, 0:2], ref[:, 0:2]]), 0.25)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return _save(fig, out / "fig4_path.png")
+
+
+def _square(ax, points: np.ndarray, half: float) -> None:
+    """Equal axes around the points, at least ±half wide, so a hover is not magnified to
+    its noise."""
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre, span = (low + high) / 2, max(float((high - low).max()) / 2 * 1.08, half)
+    ax.set_xlim(centre[0] - span, centre[0] + span)
+    ax.set_ylim(centre[1] - span, centre[1] + span)
+    ax.set_aspect("equal", adjustable="box")
+
+
+def _error_figure(result: SimulationResult, design: Design, out: Path) -> str:
+    plt = _pyplot()
+    spans = _Spans.of(result.time)
+    fig, axes = _grid(plt, 3, spans, "Tracking errors (Fig. 5)")
+    bound = result.summary["z1_neighbourhood_predicted"]
+
+    def draw(column, t, mask, envelope):
+        for ax, name, colour in zip(column, ERRORS[:3], COLOURS):
+            _trace(ax, t, result.errors[name][mask], envelope, colour, LABELS[name])
+            ax.set_ylabel(LABELS[name])
+            ax.grid(alpha=0.3)
+        column[0].axhline(bound, color="k", ls=":", lw=1, label=f"‖δ‖/k1 = {bound:.3f} m")
+        column[0].legend(fontsize=7, loc="upper right")
+
+    _each_span(spans, axes, draw)
+    return _save(fig, out / "fig5_errors.png")
+
+
+def _velocity_figure(result: SimulationResult, out: Path) -> str:
+    plt = _pyplot()
+    t, x, est = result.time, result.state, result.estimate
+    end = min(WINDOW_S, float(t[-1]))
+    early = t <= end
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6.5))
+    for i, (ax, colour) in enumerate(zip(axes[:2], COLOURS)):
+        ax.plot(t[early], est[early, 2 + i], color=colour, label=rf"estimate $\hat v_{'xy'[i]}$")
+        ax.plot(t[early], x[early, 2 + i], "--", color="k", lw=1, label=f"true $v_{'xy'[i]}$")
+        ax.set(ylabel=f"$v_{'xy'[i]}$ (m/s)", xlabel="time (s)")
+        ax.legend(fontsize=7, loc="best")
+        ax.grid(alpha=0.3)
+    axes[0].set_title(f"first {end:g} s", fontsize=9)
+    whole = _Spans.of(t).columns[0]
+    _trace(axes[2], t, result.errors["vtilde"], whole[2], "C3", LABELS["vtilde"])
     axes[2].set(ylabel=LABELS["vtilde"], xlabel="time (s)")
-    axes[0].set_title("Velocity estimate (Fig. 6)")
-    names.append(_save(fig, out / "fig6_velocity.png"))
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    axes[2].set_title(f"‖ṽ‖, {whole[0]}", fontsize=9)
+    axes[2].grid(alpha=0.3)
+    fig.suptitle("Velocity estimate (Fig. 6)")
+    return _save(fig, out / "fig6_velocity.png")
+
+
+def _disturbance_figure(result: SimulationResult, out: Path) -> str:
+    plt = _pyplot()
+    spans = _Spans.of(result.time)
+    x, est, truth = result.state, result.estimate, result.disturbance
     c, s = np.cos(x[:, 4]), np.sin(x[:, 4])
     body = np.stack([c * est[:, 4] + s * est[:, 5], -s * est[:, 4] + c * est[:, 5]], axis=1)
-    for i in range(2):
-        axes[0].plot(t, est[:, 4 + i], label=f"f̂_v,{'xy'[i]}")
-        axes[0].plot(t, result.disturbance[:, i], ":", label=f"f_v,{'xy'[i]}")
-        axes[1].plot(t, body[:, i], label=f"(Rᵀf̂_v)_{i + 1}")
-    axes[2].plot(t, est[:, 8], label="f̂_ω")
-    axes[2].plot(t, result.disturbance[:, 2], ":", label="f_ω")
-    for ax, unit in zip(axes, ("m/s²", "m/s²", "rad/s²")):
-        ax.set_ylabel(unit)
-        ax.legend(loc="upper right", fontsize=7)
-    axes[0].set_title("Disturbance estimates (Fig. 7)")
-    axes[-1].set_xlabel("time (s)")
-    names.append(_save(fig, out / "fig7_disturbance.png"))
-    return names
+    true_body = np.stack([c * truth[:, 0] + s * truth[:, 1], -s * truth[:, 0] + c * truth[:, 1]],
+                         axis=1)
+    fig, axes = _grid(plt, 3, spans, "Disturbance estimates (Fig. 7): estimate solid, truth dashed")
+    rows = (((est[:, 4], truth[:, 0], r"$\hat f_{v,x}$", r"$f_{v,x}$"),
+             (est[:, 5], truth[:, 1], r"$\hat f_{v,y}$", r"$f_{v,y}$")),
+            ((body[:, 0], true_body[:, 0], r"$(R^\top \hat f_v)_1$", r"$(R^\top f_v)_1$"),
+             (body[:, 1], true_body[:, 1], r"$(R^\top \hat f_v)_2$", r"$(R^\top f_v)_2$")),
+            ((est[:, 8], truth[:, 2], r"$\hat f_\omega$", r"$f_\omega$"),))
+    units = ("inertial (m/s²)", "body (m/s²)", "yaw (rad/s²)")
+
+    def draw(column, t, mask, envelope):
+        for ax, pairs, unit in zip(column, rows, units):
+            for (estimate, true, label, true_label), colour in zip(pairs, COLOURS):
+                _trace(ax, t, estimate[mask], envelope, colour, label)
+                _trace(ax, t, true[mask], envelope, colour, true_label, dashed=True)
+            ax.set_ylabel(unit)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="upper right", ncol=2)
+
+    _each_span(spans, axes, draw)
+    return _save(fig, out / "fig7_disturbance.png")
+
+
+def _command_figure(result: SimulationResult, design: Design, out: Path) -> str:
+    plt = _pyplot()
+    spans = _Spans.of(result.time)
+    limits = design.limits
+    command, status = result.command, result.status.astype(int)
+    fig, axes = _grid(plt, 2, spans, "Commands against the actuator limits "
+                      f"(saturated on {100 * result.summary['saturated_fraction']:.1f} % of the ticks)")
+    rows = ((0, "T (N)", (limits.thrust_min, limits.thrust_max), 1),
+            (1, "τ (N m)", (-limits.torque_max, limits.torque_max), 2))
+
+    def draw(column, t, mask, envelope):
+        for ax, (i, label, bounds, flag) in zip(column, rows):
+            _trace(ax, t, command[mask, i], envelope, COLOURS[i], label.split()[0])
+            for bound in bounds:
+                if np.isfinite(bound):
+                    ax.axhline(bound, color="C3", ls="--", lw=1)
+            clipped = (status[mask] & flag) != 0
+            if clipped.any():
+                ax.plot(t[clipped], command[mask, i][clipped], "|", color="C3", ms=6,
+                        label="saturated")
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="upper right")
+        column[0].plot([], [], "--", color="C3", lw=1, label="limits")
+        column[0].legend(fontsize=7, loc="upper right")
+
+    _each_span(spans, axes, draw, per_tick=True)
+    return _save(fig, out / "fig8_commands.png")
 
 
 def _histogram(result: SimulationResult, out: Path) -> list[str]:
@@ -138,7 +323,8 @@ def write_outputs(result: SimulationResult, design: Design, out: Path) -> list[s
                    "status": result.status, "reference": result.reference,
                    "disturbance": result.disturbance}
     np.savez_compressed(out / "timeseries.npz", **series)
-    figures = _figures(result, out) if result.state is not None else _histogram(result, out)
+    figures = (_figures(result, design, out) if result.state is not None
+               else _histogram(result, out))
     summary = {k: v for k, v in result.summary.items() if not k.endswith("_runs")}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "report.md").write_text(_report(result, design, figures))
