@@ -68,13 +68,14 @@ def test_progress_off_a_terminal_prints_coarse_lines():
         for k in range(15):
             progress.update(1, f"row {k}")
     lines = stream.getvalue().splitlines()
-    assert len(lines) == 15 and lines[-1].startswith("compare: 15/15 flights")
+    assert len(lines) == 16 and lines[0] == "compare: 0/15 flights"
+    assert lines[-1].startswith("compare: 15/15 flights") and lines[-1].endswith("(row 14)")
     stream = io.StringIO()
     with Progress("tune", 200, "candidates", stream=stream) as progress:
         for _ in range(200):
             progress.update(1)
     lines = stream.getvalue().splitlines()
-    assert len(lines) == 10 and lines[0].startswith("tune: 20/200 candidates")
+    assert len(lines) == 11 and lines[1].startswith("tune: 20/200 candidates")
 
 
 def test_simulate_reports_progress_when_asked(tmp_path, capsys):

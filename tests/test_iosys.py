@@ -68,3 +68,15 @@ def test_controller_output_and_update_are_the_step(design):
 def test_heading_measurement_is_wrapped(design):
     y = plant_system(design).output(0.0, [0, 0, 0, 0, 7.0, 0], np.zeros(5))
     assert y[2] == pytest.approx(7.0 - 2 * np.pi)
+
+
+def test_readme_example_runs(capsys, monkeypatch):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    monkeypatch.chdir(root)
+    readme = (root / "README.md").read_text()
+    section = readme.split("## The controller in python-control", 1)[1].split("\n## ", 1)[0]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(code, "README.md", "exec"), {})
+    assert capsys.readouterr().out.startswith("|T| at most ")

@@ -22,8 +22,8 @@ import numpy as np
 import sympy as sp
 
 from ..design import Design
+from ..simulation.controller import controller_for
 from ..simulation.plant import load_plant
-from ..simulation.sim import controller_for
 from ..symbolic.model import plant_rhs, symbols
 
 __all__ = ["PLANT_STATES", "PLANT_INPUTS", "MEASUREMENT", "COMMAND", "REFERENCE",

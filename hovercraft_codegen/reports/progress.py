@@ -25,6 +25,8 @@ class Progress:
             from tqdm import tqdm
 
             self._bar = tqdm(total=total, unit=unit, desc=label, file=self.stream, leave=False)
+        else:
+            print(f"{label}: 0/{total} {unit}", file=self.stream, flush=True)
 
     def update(self, n: int = 1, note: str = "") -> None:
         """`n` more units done; `note` says what was just finished."""
