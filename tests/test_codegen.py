@@ -19,7 +19,7 @@ import sympy as sp
 from hovercraft_codegen.analysis.discretise import discretise
 from hovercraft_codegen.analysis.values import symbol_values
 from hovercraft_codegen.design import DesignError, load_design
-from hovercraft_codegen.emit.codegen import generate, render, step_input_check, uncarried_inputs
+from hovercraft_codegen.emit.codegen import generate, render, uncarried_inputs, unchecked_lvalues
 from hovercraft_codegen.emit.kernels import _compact, build_kernels
 from hovercraft_codegen.symbolic.backstepping import control_law
 from hovercraft_codegen.symbolic.model import symbols
@@ -361,6 +361,4 @@ def test_inputs_that_may_be_dropped_get_an_explicit_test():
                        ["u", "u_applied", "xhat_next"])
     uncarried = uncarried_inputs(step, ("u", "xhat_next"))
     assert uncarried == [("r", 6), ("r", 7)]
-    check = step_input_check(uncarried, "hovercraft")
-    assert re.findall(r"isfinite\(([^)]*)\)", check) == ["ref->pd3[0]", "ref->pd3[1]"]
-    assert "return HOVERCRAFT_INVALID_INPUT;" in check
+    assert unchecked_lvalues(uncarried) == [("ref", "pd3[0]"), ("ref", "pd3[1]")]

@@ -17,6 +17,7 @@ import numpy as np
 import sympy as sp
 
 from ..design import Design
+from ..layout import OBSERVER
 from ..symbolic.model import symbols
 from ..symbolic.observer import error_dynamics
 from ..symbolic.observer_form import observer_form
@@ -81,20 +82,24 @@ def _continuous_poles(design: Design) -> dict[str, np.ndarray]:
     return {name: np.linalg.eigvals(_numeric(f"drift_{name}")(values)) for name in ("v", "omega")}
 
 
+# Each channel's chain of integrators in the observer state: position, rate, disturbance.
+_CHAINS = {"v": ("p_hat", "v_hat", "fv_hat"), "omega": ("psi_hat", "omega_hat", "fomega_hat")}
+
+
 def discretise(design: Design, scheme: str | None = None) -> DiscreteObserver:
     """The sampled observer of the design at its loop rate (scheme from the design by default)."""
     scheme = scheme or design.loop.discretisation
     values, h = parameter_values(design), design.loop.period
     A, B, L_c, H = (_numeric(name)(values) for name in ("A", "B", "L", "H"))
     if scheme == "euler":
-        return DiscreteObserver(scheme, h, np.eye(9) + h * A, h * B, h * L_c, H)
+        return DiscreteObserver(scheme, h, np.eye(OBSERVER.size) + h * A, h * B, h * L_c, H)
     if scheme != "exact":
         raise ValueError(f"unknown discretisation {scheme!r}; expected 'euler' or 'exact'")
     Phi, Gamma = _nilpotent_exponential(A, B, h)
-    L = np.zeros((9, 3))
+    L = np.zeros((OBSERVER.size, 3))
     poles = _continuous_poles(design)
     for column, channel in enumerate(("v", "v", "omega")):
-        rows = [column, column + 2, column + 4] if channel == "v" else [6, 7, 8]
+        rows = [OBSERVER.offset(name) + (column if channel == "v" else 0) for name in _CHAINS[channel]]
         block = Phi[np.ix_(rows, rows)]
         gain = control.acker(block.T, np.array([[1.0], [0.0], [0.0]]), np.exp(poles[channel] * h))
         L[rows, column] = np.asarray(gain).ravel()

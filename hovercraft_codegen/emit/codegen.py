@@ -1,5 +1,6 @@
-"""C emission: CasADi's code generator for the kernels, templates for the API and the
-Python binding, a manifest, and an atomic write of the whole `generated/` folder."""
+"""C emission: the stability gate, CasADi's code generator for the kernels, the Jinja2
+templates of the API and the Python binding, a manifest, and an atomic write of the whole
+`generated/` folder."""
 
 from __future__ import annotations
 
@@ -13,24 +14,50 @@ import re
 import shutil
 import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass
-from importlib import resources
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from string import Template
 
 import casadi as ca
 
 from .._version import __version__
-from ..analysis.discretise import discretise
+from ..analysis.discretise import DiscreteObserver, discretise
 from ..design import Design, DesignError
-from ..layout import VARIANTS, Variant
+from ..layout import LAW_INPUTS, LAYOUT, REFERENCE_EXTRA, Struct, Variant, variants
+from ..toolchain import BuildConfig
+from .casadi_output import DEFAULT_OPTIONS, api_kernels
 from .kernels import Kernels, build_kernels
+from .rendering import render_template
 
-__all__ = ["Variant", "VARIANTS", "GeneratedFiles", "render", "generate", "emit_casadi", "template"]
+__all__ = ["EmitConfig", "GeneratedFiles", "render", "generate", "check_stable",
+           "uncarried_inputs", "kernel_calls"]
 
 
-MATH = ("sin", "cos", "tan", "atan2", "atan", "sqrt", "fabs", "floor", "fmod", "fmin", "fmax",
-        "exp", "log", "pow")
+@dataclass(frozen=True)
+class EmitConfig:
+    """What `render` emits: the C prefix, the precisions (a variant each: "double" as
+    `prefix`, "single" as `prefix_f32`), whether the CPython binding is written, and the
+    options handed to CasADi's code generator (beside the real type and the prefix, which
+    follow the variant)."""
+
+    prefix: str = "hovercraft"
+    precisions: tuple[str, ...] = ("double", "single")
+    binding: bool = True
+    casadi: tuple[tuple[str, object], ...] = DEFAULT_OPTIONS
+
+    def __post_init__(self) -> None:
+        if not re.fullmatch(r"[a-z_][a-z0-9_]*", self.prefix):
+            raise ValueError(f"prefix = {self.prefix!r}: expected a lower-case C identifier")
+        if not self.precisions or set(self.precisions) - {"double", "single"} or len(
+                set(self.precisions)) != len(self.precisions):
+            raise ValueError(f"precisions = {self.precisions!r}: expected distinct values "
+                             "of 'double' and 'single'")
+
+    @property
+    def variants(self) -> tuple[Variant, ...]:
+        return variants(self.prefix, self.precisions)
+
+    def manifest(self) -> dict:
+        return asdict(self) | {"casadi": dict(self.casadi)}
 
 
 @dataclass(frozen=True)
@@ -53,23 +80,36 @@ def _functions(kernels: Kernels) -> list[ca.Function]:
     return [kernels.init, kernels.control_law, kernels.step, kernels.reference]
 
 
-# The C structs behind the kernels' vector arguments: (field, length) in storage order.
-_OBSERVER_FIELDS = (("p_hat", 2), ("v_hat", 2), ("fv_hat", 2), ("psi_hat", 1), ("omega_hat", 1),
-                    ("fomega_hat", 1))
-STRUCT_FIELDS: dict[str, tuple[tuple[str, int], ...]] = {
-    "y": (("p", 2), ("psi", 1), ("omega", 1)),
-    "xhat": _OBSERVER_FIELDS,
-    "xhat_next": _OBSERVER_FIELDS,
-    "r": (("pd", 2), ("pd1", 2), ("pd2", 2), ("pd3", 2)),
-}
-# The C variable of the API functions each kernel argument is bound to.
+# The structs behind the kernels' vector arguments, and the C variable of the API functions
+# each kernel argument is bound to.
+STRUCTS: dict[str, Struct] = {"y": LAYOUT.measurement, "xhat": LAYOUT.observer,
+                              "xhat_next": LAYOUT.observer, "r": LAYOUT.reference}
 _BINDINGS = {"y": "y", "xhat": "observer", "xhat_next": "next", "r": "ref", "u": "u",
              "u_applied": "applied", "t": "&t", "derivatives": "derivatives"}
 
 
+@dataclass(frozen=True)
+class Binding:
+    """A kernel argument as the API passes it: a field of a struct variable, or a variable."""
+
+    variable: str
+    field: str | None = None
+    width: int = 1
+
+
+@dataclass(frozen=True)
+class KernelCall:
+    """What the template needs to call one kernel (split by `_for_c`)."""
+
+    name: str
+    ins: tuple[Binding, ...]
+    outs: tuple[Binding, ...]
+
+
 def _fields(name: str, length: int) -> tuple[tuple[str, int], ...]:
     """The struct fields behind kernel argument `name`, or the argument itself."""
-    return STRUCT_FIELDS.get(name, ((name, length),))
+    struct = STRUCTS.get(name)
+    return tuple(zip(struct.names, struct.widths)) if struct else ((name, length),)
 
 
 def _field_name(name: str, field: str) -> str:
@@ -94,41 +134,30 @@ def _for_c(function: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, inputs, outputs, names_in, names_out)
 
 
-def _pointers(names: list[str]) -> list[str]:
-    """The C pointers the kernel arguments split from `names` are bound to."""
-    pointers = []
+def _bindings(names: list[str]) -> tuple[Binding, ...]:
+    """How the API passes the kernel arguments split from `names`."""
+    bound: list[Binding] = []
     for name in names:
-        variable = _BINDINGS[name]
-        if name in STRUCT_FIELDS:
-            pointers += [f"{variable}->{field}" if n > 1 else f"&{variable}->{field}"
-                         for field, n in STRUCT_FIELDS[name]]
+        struct = STRUCTS.get(name)
+        if struct is None:
+            bound.append(Binding(_BINDINGS[name]))
         else:
-            pointers.append(variable)
-    return pointers
+            bound += [Binding(_BINDINGS[name], f.name, f.width) for f in struct.fields]
+    return tuple(bound)
 
 
-def kernel_call(function: ca.Function, prefix: str) -> str:
-    """The C statements with which the API calls the kernel of `function` (split by
-    `_for_c`): its arguments pointed at the API's structs and arrays, then the call."""
-    ins, outs = _pointers(function.name_in()), _pointers(function.name_out())
-    lines = [f"const real *arg[{len(ins)}];", f"real *res[{len(outs)}];"]
-    lines += [f"arg[{i}] = {p};" for i, p in enumerate(ins)]
-    lines += [f"res[{i}] = {p};" for i, p in enumerate(outs)]
-    lines.append(f"{prefix}_kernel_{function.name()}(arg, res, NULL, NULL, 0);")
-    return "\n".join(f"    {line}" for line in lines)
+def kernel_calls(kernels: Kernels) -> dict[str, KernelCall]:
+    """The API's call of each kernel, by kernel name."""
+    return {f.name(): KernelCall(f.name(), _bindings(f.name_in()), _bindings(f.name_out()))
+            for f in _functions(kernels)}
 
 
-def _elements(name: str) -> list[str]:
-    """C lvalues of the struct bound to kernel argument `name`, element by element."""
-    variable = _BINDINGS[name]
-    return [f"{variable}->{field}" + (f"[{i}]" if n > 1 else "")
-            for field, n in STRUCT_FIELDS[name] for i in range(n)]
+def lvalues(variable: str, struct: Struct) -> list[tuple[str, str]]:
+    """(variable, element) of every real of `struct` behind pointer `variable`."""
+    return [(variable, element) for element in struct.elements()]
 
 
-def finite_test(elements: list[str]) -> str:
-    """A C expression true when every one of `elements` is finite."""
-    return " &&\n           ".join(f"isfinite({e})" for e in elements)
-
+# --- the graph analysis --------------------------------------------------------------
 
 # Operations whose result is non-finite whenever one of the listed arguments is:
 # ∞ - ∞ = ∞ · 0 = sin ∞ = NaN, and the inline floor returns a non-finite argument as it is.
@@ -161,159 +190,69 @@ def uncarried_inputs(function: ca.Function, outputs: Sequence[str]) -> list[tupl
             for j in range(function.numel_in(i)) if not reached >> (offsets[i] + j) & 1]
 
 
-def step_input_check(uncarried: list[tuple[str, int]], prefix: str) -> str:
-    """The C test of the step inputs `uncarried` (from `uncarried_inputs`), which the checked
-    outputs may not reveal; none for the paper's law."""
-    if not uncarried:
-        return ""
-    elements = [_elements(name)[index] for name, index in uncarried]
-    return (f"    if (!({finite_test(elements)})) {{\n        safe_command(command);\n"
-            f"        return {prefix.upper()}_INVALID_INPUT;\n    }}\n")
+def unchecked_lvalues(uncarried: list[tuple[str, int]]) -> list[tuple[str, str]]:
+    """The C lvalues of the step inputs `uncarried` (from `uncarried_inputs`), which the
+    checked outputs may not reveal and the API tests before the kernel; none for the paper's law."""
+    return [lvalues(_BINDINGS[name], STRUCTS[name])[index] for name, index in uncarried]
 
 
-def emit_casadi(functions: list[ca.Function], name: str, variant: Variant) -> tuple[str, str]:
-    """`functions` through CasADi's code generator, as (C source of name.c, header)."""
-    options = {"casadi_real": variant.real, "casadi_int": "int", "with_header": True,
-               "prefix": f"{variant.prefix}_casadi_", "with_export": False}
-    generator = ca.CodeGenerator(f"{name}.c", options)
-    for function in functions:
-        generator.add(function)
-    with tempfile.TemporaryDirectory() as scratch:
-        generator.generate(scratch + "/")
-        source = Path(scratch, f"{name}.c").read_text()
-        header = Path(scratch, f"{name}.h").read_text()
-    if re.search(r"\b(w|iw)\[", source):
-        raise RuntimeError("the kernels use work memory; the API passes none")
-    return _normalise(source, variant), _normalise(header, variant)
+# --- the stability gate --------------------------------------------------------------
 
-
-def _casadi_kernels(kernels: Kernels, variant: Variant) -> str:
-    """The design's kernels through CasADi's code generator, for inclusion in the API's
-    translation unit: static entry points, so the compiler inlines them into the API."""
-    functions = [_for_c(f, f"{variant.prefix}_kernel_{f.name()}") for f in _functions(kernels)]
-    source, _ = emit_casadi(functions, f"{variant.prefix}_kernels", variant)
-    source = _without_metadata(source)
-    return _sub(r"^int (\w+_kernel_\w+\(const casadi_real\*\* arg, )", r"static int \1", source)
-
-
-_METADATA = re.compile(
-    r"^[^\n]*\b\w+_(?:checkout|release|incref|decref|n_in|n_out|default_in|name_in|name_out|"
-    r"sparsity_in|sparsity_out|work|work_bytes|casadi_version|casadi_int_size|casadi_real_size)"
-    r"\([^\n]*\{", re.MULTILINE)
-
-
-def _without_metadata(source: str) -> str:
-    """Drop CasADi's introspection functions and sparsity patterns: they serve callers of
-    its own calling convention, and the API is the only caller of these kernels."""
-    kept, start = [], 0
-    while (match := _METADATA.search(source, start)) is not None:
-        kept.append(source[start:match.start()])
-        start = _block_end(source, match.end() - 1)
-    text = "".join(kept) + source[start:]
-    text = _sub(r"^static const casadi_int casadi_s\d+\[\d+\] = \{[^}\n]*\};\n", "", text)
-    text = _sub(r"^#define casadi_s\d+ CASADI_PREFIX\(s\d+\)\n", "", text)
-    text = _sub(r"^/\* Configuration this file was compiled with \*/\n", "", text)
-    return re.sub(r"\n{3,}", "\n\n", text)
-
-
-def _block_end(text: str, opening: int) -> int:
-    """The index just past the line that closes the brace at `opening`."""
-    depth = 0
-    for index in range(opening, len(text)):
-        depth += {"{": 1, "}": -1}.get(text[index], 0)
-        if depth == 0:
-            return text.index("\n", index) + 1
-    raise RuntimeError("CasADi output changed: unbalanced braces")
-
-
-def _sub(pattern: str, replacement: str, text: str, *, required: bool = True) -> str:
-    result, count = re.subn(pattern, replacement, text, flags=re.MULTILINE)
-    if required and count == 0:
-        raise RuntimeError(f"CasADi output changed: no match for {pattern!r}")
-    return result
-
-
-def _normalise(text: str, variant: Variant) -> str:
-    """Make CasADi's output build warning-free under -Wall -Wextra -pedantic (and, for
-    float, -Wdouble-promotion): mark unused parameters, use single-precision math."""
-    text = _sub(r"^(static int \w+\(const casadi_real\*\* arg, casadi_real\*\* res, "
-                r"casadi_int\* iw, casadi_real\* w, int mem\) \{)$",
-                r"\1\n  (void)iw; (void)w; (void)mem;", text, required=False)
-    text = _sub(r"^(void \w+_release\(int mem\) \{)$", r"\1\n  (void)mem;", text, required=False)
-    text = _sub(r"^(casadi_real \w+_default_in\(casadi_int i\) \{)$", r"\1\n  (void)i;", text,
-                required=False)
-    if variant.single:
-        text = re.sub(r"\b(" + "|".join(MATH) + r")\(", r"\1f(", text)
-        text = re.sub(r"(?<![\w.])(\d+\.\d*(?:e[+-]?\d+)?|\d+e[+-]?\d+)(?![\w.])", r"\1F", text)
-    return _inline_floor(text, variant)
-
-
-def _inline_floor(text: str, variant: Variant) -> str:
-    """Replace the libm floor by an inline one: x86-64 before SSE4.1 and the Cortex-M4 have
-    no rounding instruction, and the call was a sixth of the step's time."""
-    call = "floorf(" if variant.single else "floor("
-    anchor = f"#define casadi_real {variant.real}\n#endif\n"
-    if call not in text or anchor not in text:
-        return text
-    integral, cast, fabs = (("8388608.0F", "long", "fabsf") if variant.single else
-                            ("4503599627370496.0", "long long", "fabs"))
-    helper = (f"\n/* floor(x): beyond 2^{23 if variant.single else 52} every {variant.real} is "
-              "integral, and a non-finite x is returned as it is */\n"
-              f"static casadi_real {variant.prefix}_floor(casadi_real x) {{\n"
-              f"  casadi_real t;\n  if (!({fabs}(x) < {integral})) return x;\n"
-              f"  t = (casadi_real)({cast})x;\n  return t > x ? t - 1 : t;\n}}\n")
-    text = text.replace(call, f"{variant.prefix}_floor(")
-    return text.replace(anchor, anchor + helper, 1)
-
-
-def _literal(value: float, variant: Variant) -> str:
-    if value == float("inf"):
-        return "(INFINITY)"
-    if value == float("-inf"):
-        return "(-INFINITY)"
-    return repr(float(value)) + ("F" if variant.single else "")
-
-
-def template(name: str) -> Template:
-    return Template(resources.files(__package__).joinpath("templates", name).read_text())
-
-
-def render(design: Design) -> dict[str, str]:
-    """Every generated file's name and content, in memory."""
+def check_stable(design: Design) -> DiscreteObserver:
+    """The design's sampled observer, refused when it is unstable at the loop rate."""
     observer = discretise(design)
     if not observer.stable:
         raise DesignError(
             f"{design.source}: the {observer.scheme} observer is unstable at "
             f"{design.loop.rate_hz:g} Hz (discrete spectral radius {observer.spectral_radius:.6f} "
             "≥ 1); lower σ, raise the rate or choose another discretisation")
-    kernels = build_kernels(design)
-    stamp = _stamp(design, kernels)
-    uncarried = uncarried_inputs(kernels.step, ("u", "xhat_next"))
-    files: dict[str, str] = {}
-    for variant in VARIANTS:
-        values = dict(
-            stamp=stamp, prefix=variant.prefix, PREFIX=variant.prefix.upper(), real=variant.real,
-            guard=f"{variant.prefix.upper()}_H", rate_hz=f"{design.loop.rate_hz:g}",
-            scheme=observer.scheme, rate_literal=_literal(design.loop.rate_hz, variant),
-            thrust_min=_literal(design.limits.thrust_min, variant),
-            thrust_max=_literal(design.limits.thrust_max, variant),
-            torque_max=_literal(design.limits.torque_max, variant),
-            zero="0.0F" if variant.single else "0.0", module=variant.module,
-            format=variant.buffer_format, digest=design.digest,
-            kernels=_casadi_kernels(kernels, variant),
-            measurement_finite=finite_test(_elements("y")),
-            observer_finite=finite_test(_elements("xhat")),
-            step_input_check=step_input_check(uncarried, variant.prefix),
-            **{f"{f.name()}_call": kernel_call(f, variant.prefix) for f in _functions(kernels)})
-        values["buffers"] = template("buffers.c").substitute(values)
-        files[f"{variant.prefix}.h"] = template("api.h").substitute(values)
-        files[f"{variant.prefix}.c"] = template("api.c").substitute(values)
-        files[f"{variant.prefix}_python.c"] = template("python_module.c").substitute(values)
-    files["manifest.json"] = json.dumps(_manifest(design, kernels, files), indent=2) + "\n"
+    return observer
+
+
+# --- the text ------------------------------------------------------------------------
+
+def _casadi_kernels(kernels: Kernels, variant: Variant, config: EmitConfig) -> str:
+    functions = [_for_c(f, f"{variant.prefix}_kernel_{f.name()}") for f in _functions(kernels)]
+    return api_kernels(functions, f"{variant.prefix}_kernels", variant, dict(config.casadi))
+
+
+def _variant_files(design: Design, kernels: Kernels, variant: Variant, config: EmitConfig,
+                   values: dict) -> dict[str, str]:
+    """The header, the source and (if configured) the binding of one precision."""
+    values = values | dict(
+        prefix=variant.prefix, PREFIX=variant.prefix.upper(), real=variant.real,
+        single=variant.single, guard=f"{variant.prefix.upper()}_H", module=variant.module,
+        format=variant.buffer_format, kernels=_casadi_kernels(kernels, variant, config))
+    values["buffers"] = render_template("buffers.c", **values)
+    files = {f"{variant.prefix}.h": render_template("api.h", **values),
+             f"{variant.prefix}.c": render_template("api.c", **values)}
+    if config.binding:
+        files[f"{variant.prefix}_python.c"] = render_template("python_module.c", **values)
     return files
 
 
-def _manifest(design: Design, kernels: Kernels, files: dict[str, str]) -> dict:
+def render(design: Design, config: EmitConfig | None = None,
+           build: BuildConfig | None = None) -> dict[str, str]:
+    """Every generated file's name and content, in memory."""
+    config, build = config or EmitConfig(), build or BuildConfig()
+    observer = check_stable(design)
+    kernels = build_kernels(design)
+    values = dict(
+        stamp=_stamp(design, kernels), layout=LAYOUT, columns=LAW_INPUTS, extra=REFERENCE_EXTRA,
+        local={"measurement": "y", "observer": "obs", "reference": "ref"}, lvalues=lvalues,
+        rate_hz=design.loop.rate_hz, scheme=observer.scheme, limits=design.limits,
+        digest=design.digest, calls=kernel_calls(kernels),
+        unchecked=unchecked_lvalues(uncarried_inputs(kernels.step, ("u", "xhat_next"))))
+    files: dict[str, str] = {}
+    for variant in config.variants:
+        files |= _variant_files(design, kernels, variant, config, values)
+    manifest = _manifest(design, kernels, files, config, build)
+    files["manifest.json"] = json.dumps(manifest, indent=2) + "\n"
+    return files
+
+
+def _manifest(design: Design, kernels: Kernels, files: dict[str, str], config: EmitConfig,
+              build: BuildConfig) -> dict:
     schemes = {}
     for scheme in ("euler", "exact"):
         schemes[scheme] = round(discretise(design, scheme).spectral_radius, 9)
@@ -323,6 +262,7 @@ def _manifest(design: Design, kernels: Kernels, files: dict[str, str]) -> dict:
         "discretisation": design.loop.discretisation,
         "spectral_radius": schemes,
         "instructions": {f.name(): f.n_instructions() for f in _functions(kernels)},
+        "emit_config": config.manifest(), "build_config": build.manifest(),
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
 
@@ -336,12 +276,13 @@ def _check_replaceable(out: Path) -> None:
                           "manifest.json); refusing to replace it")
 
 
-def generate(design: Design, out_dir: str | Path) -> GeneratedFiles:
+def generate(design: Design, out_dir: str | Path, *, config: EmitConfig | None = None,
+             build: BuildConfig | None = None) -> GeneratedFiles:
     """Render everything, then replace `out_dir` in one step: on any failure the previous
     contents stay as they were."""
     out = Path(out_dir).resolve()
     _check_replaceable(out)
-    files = render(design)
+    files = render(design, config, build)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
     retired = out.parent / f".{out.name}.old-{staging.name.rsplit('-', 1)[-1]}"

@@ -1,8 +1,8 @@
 """Numeric stage: the design's control law, sampled observer and reference as CasADi Functions.
 
-Arguments are flat vectors, split into the C header's struct fields at code generation:
-y = (p_x, p_y, ψ, ω), x̂ = OBSERVER_STATE, r = (p_d, ṗ_d, p̈_d, p⃛_d); the reference's
-derivatives add p_d⁽⁴⁾.
+Arguments are flat vectors in the order of the C layout (`hovercraft_codegen.layout`), split
+into the header's struct fields at code generation: y the measurement (p, ψ, ω), x̂ the
+observer state, r the reference (p_d, ṗ_d, p̈_d, p⃛_d); the reference's derivatives add p_d⁽⁴⁾.
 """
 
 from __future__ import annotations
@@ -16,9 +16,10 @@ import sympy as sp
 from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.values import reference_expressions, symbol_values
 from ..design import Design
+from ..layout import COMMAND, MEASUREMENT, OBSERVER, REFERENCE
 from ..symbolic.backstepping import control_law as derived_law
-from ..symbolic.model import symbols
-from ..symbolic.observer_form import observer_form, state_symbols
+from ..symbolic.model import field_symbols, symbols
+from ..symbolic.observer_form import observer_form
 from .casadi_bridge import to_casadi
 
 __all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
@@ -41,13 +42,13 @@ class Kernels:
 
 
 def _environment(y: ca.SX, xhat: ca.SX, r: ca.SX) -> dict[sp.Symbol, ca.SX]:
+    """The symbols of the law and the observer bound to the kernel arguments' elements."""
     x = symbols()
-    env = {x.p[0]: y[0], x.p[1]: y[1], x.psi: y[2], x.w: y[3],
-           x.c: ca.cos(y[2]), x.s: ca.sin(y[2])}
-    env |= dict(zip(state_symbols(), ca.vertsplit(xhat)))
-    for k in range(4):
-        env |= {x.pd[k][0]: r[2 * k], x.pd[k][1]: r[2 * k + 1]}
-    return env
+    env = {}
+    for struct, vector in ((MEASUREMENT, y), (OBSERVER, xhat), (REFERENCE, r)):
+        env |= dict(zip(field_symbols(struct), ca.vertsplit(vector)))
+    psi = y[MEASUREMENT.offset("psi")]
+    return env | {x.c: ca.cos(psi), x.s: ca.sin(psi)}
 
 
 def _rounded(matrix: np.ndarray) -> np.ndarray:
@@ -120,16 +121,50 @@ def _step_graph(design: Design, obs: DiscreteObserver, y: ca.SX, xhat: ca.SX, r:
                          _clamp(command[1], -limits.torque_max, limits.torque_max))
     env_applied = env | {x.T: applied[0], x.tau: applied[1]}
     w = ca.vertcat(*(to_casadi(e.subs(values), env_applied) for e in observer_form().w))
-    innovation = ca.vertcat(y[0] - xhat[0], y[1] - xhat[1], wrap_angle(y[2] - xhat[6]))
+    innovation = ca.vertcat(*_innovation(y, xhat))
     nxt = ca.mtimes(_constant(obs.Phi), xhat) + ca.mtimes(_constant(obs.Gamma), w) \
         + ca.mtimes(L, innovation)
-    nxt = ca.vertcat(nxt[:6], wrap_angle(nxt[6]), nxt[7:])
+    nxt = _wrapped(nxt)
     shared = ca.cse(ca.vertcat(command, applied, nxt))  # one elimination over all outputs
-    return shared[0:2], shared[2:4], shared[4:13]
+    n = COMMAND.size
+    return shared[0:n], shared[n:2 * n], shared[2 * n:2 * n + OBSERVER.size]
+
+
+def _innovation(y: ca.SX, xhat: ca.SX) -> list[ca.SX]:
+    """y - H x̂ of the observer's outputs (p, ψ), angles wrapped: each measured field
+    minus its estimate, for the fields the observer form injects (all but ω)."""
+    out = []
+    for name in ("p_hat", "psi_hat"):
+        field = OBSERVER.field(name)
+        for i, j in zip(range(*MEASUREMENT.slice(field.measured).indices(MEASUREMENT.size)),
+                        range(*OBSERVER.slice(name).indices(OBSERVER.size))):
+            out.append(wrap_angle(y[i] - xhat[j]) if field.angle else y[i] - xhat[j])
+    return out
+
+
+def _wrapped(xhat: ca.SX) -> ca.SX:
+    """The observer state with its angle fields in [-π, π)."""
+    angles = set(OBSERVER.indices([f.name for f in OBSERVER.fields if f.angle]))
+    return ca.vertcat(*(wrap_angle(xhat[i]) if i in angles else xhat[i]
+                        for i in range(OBSERVER.size)))
+
+
+def _first_estimate(y: ca.SX) -> ca.SX:
+    """x̂ from a first measurement: each estimate of a measured field starts there (angles
+    wrapped), the rest at zero."""
+    parts = []
+    for field in OBSERVER.fields:
+        if field.measured is None:
+            parts += [0] * field.width
+        else:
+            measured = y[MEASUREMENT.slice(field.measured)]
+            parts += ca.vertsplit(wrap_angle(measured) if field.angle else measured)
+    return ca.vertcat(*parts)
 
 
 def _symbols_in() -> tuple[ca.SX, ca.SX, ca.SX]:
-    return ca.SX.sym("y", 4), ca.SX.sym("xhat", 9), ca.SX.sym("r", 8)
+    return (ca.SX.sym("y", MEASUREMENT.size), ca.SX.sym("xhat", OBSERVER.size),
+            ca.SX.sym("r", REFERENCE.size))
 
 
 def build_kernels(design: Design) -> Kernels:
@@ -141,7 +176,7 @@ def build_kernels(design: Design) -> Kernels:
     ref_exprs = [e for m in reference_expressions(design) for e in m]
     ref = ca.vertcat(*(to_casadi(e, {t_sym: t}) for e in ref_exprs))
     names = dict(input_names=["y", "xhat", "r"])
-    first = ca.vertcat(y[0], y[1], 0, 0, 0, 0, wrap_angle(y[2]), y[3], 0)
+    first = _first_estimate(y)
     return Kernels(
         init=ca.Function("init", [y], [first], ["y"], ["xhat"]),
         control_law=ca.Function("control_law", [y, xhat, r], [command], *names.values(), ["u"]),

@@ -21,6 +21,7 @@ import control
 import numpy as np
 import sympy as sp
 
+from .. import layout
 from ..design import Design
 from ..simulation.controller import controller_for
 from ..simulation.plant import load_plant
@@ -30,14 +31,13 @@ __all__ = ["PLANT_STATES", "PLANT_INPUTS", "MEASUREMENT", "COMMAND", "REFERENCE"
            "OBSERVER_STATES", "DISTURBANCE", "plant_system", "sampled_plant_system",
            "controller_system", "reference_system", "closed_loop", "initial_state"]
 
-PLANT_STATES = ("p_x", "p_y", "v_x", "v_y", "psi", "omega")
+PLANT_STATES = layout.PLANT.element_names()
 COMMAND = ("T", "tau")
 DISTURBANCE = ("f_v_x", "f_v_y", "f_omega")
 PLANT_INPUTS = COMMAND + DISTURBANCE
-MEASUREMENT = ("p_x", "p_y", "psi", "omega")
-REFERENCE = tuple(f"{name}_{axis}" for name in ("pd", "pd1", "pd2", "pd3") for axis in "xy")
-OBSERVER_STATES = ("p_hat_x", "p_hat_y", "v_hat_x", "v_hat_y", "fv_hat_x", "fv_hat_y",
-                   "psi_hat", "omega_hat", "fomega_hat")
+MEASUREMENT = layout.MEASUREMENT.element_names()
+REFERENCE = layout.REFERENCE.element_names()
+OBSERVER_STATES = layout.OBSERVER.element_names()
 _MEASURED = [PLANT_STATES.index(name) for name in MEASUREMENT]
 
 

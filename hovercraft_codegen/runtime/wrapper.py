@@ -12,14 +12,14 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import BuildError
-from ..layout import VARIANTS
+from ..layout import COMMAND, MEASUREMENT, OBSERVER, REFERENCE, REFERENCE_EXTRA, VARIANTS
 from ..paths import default_generated
 from .build import build_extension, load_extension
 
 __all__ = ["GeneratedController", "Reference", "load_generated", "DEFAULT_GENERATED"]
 
 DEFAULT_GENERATED = default_generated()
-STATE_SIZE = 9
+STATE_SIZE = OBSERVER.size
 
 
 class Reference(NamedTuple):
@@ -66,7 +66,7 @@ class GeneratedController:
         if _is_scalar(psi):
             return self._c.control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
         n = len(psi)
-        out = np.empty((n, 2), self.dtype)
+        out = np.empty((n, COMMAND.size), self.dtype)
         columns = (p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
         self._c.control_law_columns(out, *(np.ascontiguousarray(c, self.dtype) for c in columns))
         return out[:, 0], out[:, 1]
@@ -76,9 +76,10 @@ class GeneratedController:
         times = np.atleast_1d(np.asarray(t, dtype=self.dtype))
         if not np.all(np.isfinite(times)):
             raise ValueError("reference: t must be finite")
-        out = np.empty((times.size, 10), self.dtype)
+        width = REFERENCE.size + REFERENCE_EXTRA
+        out = np.empty((times.size, width), self.dtype)
         self._c.reference_batch(np.ascontiguousarray(times), out)
-        parts = [out[:, 2 * k:2 * k + 2] for k in range(5)]
+        parts = [out[:, k:k + REFERENCE_EXTRA] for k in range(0, width, REFERENCE_EXTRA)]
         return Reference(*(part[0] for part in parts) if _is_scalar(t) else parts)
 
     def init(self, p, psi, omega) -> np.ndarray:
@@ -86,7 +87,8 @@ class GeneratedController:
         n = 1 if _is_scalar(psi) else len(psi)
         state = np.empty((n, STATE_SIZE), self.dtype)
         status = np.empty(n, self.dtype)
-        self._c.init_batch(state, _pack(n, self.dtype, (p, 2), (psi, 1), (omega, 1)), status)
+        self._c.init_batch(state, _pack(n, self.dtype, *zip((p, psi, omega), MEASUREMENT.widths)),
+                           status)
         if np.any(status.astype(int) & self.INVALID_INPUT):
             raise ValueError("init: the first measurement is not finite")
         return state[0] if _is_scalar(psi) else state
@@ -100,11 +102,11 @@ class GeneratedController:
             raise ValueError(f"state must have shape ({STATE_SIZE},) or (N, {STATE_SIZE}), "
                              f"found {state.shape}")
         n = 1 if state.ndim == 1 else state.shape[0]
-        y = _pack(n, self.dtype, (p, 2), (psi, 1), (omega, 1))
-        r = _pack(n, self.dtype, (pd, 2), (pd1, 2), (pd2, 2), (pd3, 2))
+        y = _pack(n, self.dtype, *zip((p, psi, omega), MEASUREMENT.widths))
+        r = _pack(n, self.dtype, *zip((pd, pd1, pd2, pd3), REFERENCE.widths))
         if state.ndim == 1:
             return self._c.step(state, y, r)
-        out = np.empty((n, 2), self.dtype)
+        out = np.empty((n, COMMAND.size), self.dtype)
         status = np.empty(n, self.dtype)
         self.step_rows(state, y, r, out, status)
         return out[:, 0], out[:, 1], status.astype(np.int32)

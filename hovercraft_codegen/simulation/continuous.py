@@ -12,8 +12,8 @@ from scipy.integrate import solve_ivp
 
 from ..analysis.values import parameter_values, reference_expressions, symbol_values
 from ..design import Design
-from ..symbolic.model import extended_observer_rhs, plant_rhs, symbols
-from ..symbolic.observer_form import state_symbols
+from ..layout import LAW_INPUTS, OBSERVER, PLANT, REFERENCE
+from ..symbolic.model import extended_observer_rhs, field_symbols, plant_rhs, symbols
 from .controller import controller_for
 from .scenario import disturbance, draw_disturbance, initial_state
 from .tracking import error_gains, error_norms
@@ -26,8 +26,7 @@ def _field(values_key: tuple):
     """d/dt of (plant state, observer state) as a compiled function of (state, T, τ, f)."""
     x, values = symbols(), dict(values_key)
     field = plant_rhs(x) | extended_observer_rhs(x)
-    plant = [*x.p, *x.v, x.psi, x.w]
-    order = plant + state_symbols()
+    order = field_symbols(PLANT) + field_symbols(OBSERVER)
     trig = {x.c: sp.cos(x.psi), x.s: sp.sin(x.psi)}
     rates = [field[s].subs(trig).subs(values) for s in order]
     args = [*order, x.T, x.tau, *x.f_v, x.f_w]
@@ -48,19 +47,44 @@ def continuous_errors(design: Design, scenario_name: str, duration: float) -> di
     law, limits = controller_for(design).control_law, design.limits
     draw = draw_disturbance(scenario, 1, np.random.default_rng(design.simulation.seed))
 
+    columns = _law_columns()
+
     def rhs(t: float, z: np.ndarray) -> list[float]:
         r = reference(t)
-        T, tau = law((z[0], z[1]), z[4], z[5], (z[8], z[9]), (z[10], z[11]), z[14],
-                     r[0:2], r[2:4], r[4:6], r[6:8])
+        sources = {"plant": z, "reference": r}
+        T, tau = law(*(sources[s][i] if isinstance(i, int) else tuple(sources[s][i])
+                       for s, i in columns))
         T = min(max(T, limits.thrust_min), limits.thrust_max)
         tau = min(max(tau, -limits.torque_max), limits.torque_max)
         f = disturbance(scenario, np.array([[t]]), draw)[0, 0]
         return field(*z, T, tau, *f)
 
     x0 = initial_state(scenario, np.array(reference(0.0)[0:2]), 1)[0]
-    z0 = np.concatenate([x0, [x0[0], x0[1], 0, 0, 0, 0, x0[4], x0[5], 0]])
+    z0 = np.concatenate([x0, _first_estimate(x0)])
     grid = np.arange(int(round(duration * design.loop.rate_hz)) + 1) / design.loop.rate_hz
     z = solve_ivp(rhs, (0.0, grid[-1]), z0, method="DOP853", t_eval=grid, rtol=1e-9,
                   atol=1e-9).y.T
     ref = np.array([reference(t) for t in grid])
-    return error_norms(error_gains(design), z[:, None, :6], z[:, None, 6:], ref[:, None, :])
+    return error_norms(error_gains(design), z[:, None, :PLANT.size], z[:, None, PLANT.size:],
+                       ref[:, None, :])
+
+
+def _law_columns() -> list[tuple[str, int | slice]]:
+    """Where control_law's arguments sit in (plant state, observer state) and the reference;
+    the measured fields are read from the true plant."""
+    columns: list[tuple[str, int | slice]] = []
+    for struct, field in LAW_INPUTS:
+        source = {"measurement": PLANT, "observer": OBSERVER, "reference": REFERENCE}[struct.name]
+        start = source.offset(field.name) + (PLANT.size if source is OBSERVER else 0)
+        where = start if field.width == 1 else slice(start, start + field.width)
+        columns.append(("reference" if source is REFERENCE else "plant", where))
+    return columns
+
+
+def _first_estimate(x0: np.ndarray) -> np.ndarray:
+    """The continuous observer's start: estimates of measured fields at the true values."""
+    estimate = np.zeros(OBSERVER.size)
+    for field in OBSERVER.fields:
+        if field.measured is not None:
+            estimate[OBSERVER.slice(field.name)] = x0[PLANT.slice(field.measured)]
+    return estimate

@@ -10,16 +10,17 @@ import casadi as ca
 import numpy as np
 
 from ..emit.casadi_bridge import to_casadi
-from ..emit.codegen import emit_casadi, template
-from ..layout import Variant
+from ..emit.casadi_output import emit_casadi
+from ..emit.rendering import render_template
+from ..layout import COMMAND, PLANT, Variant
 from ..paths import cache_root
 from ..runtime.build import build_extension_from, load_extension
-from ..symbolic.model import plant_rhs, symbols
+from ..symbolic.model import field_symbols, plant_rhs, symbols
 
 __all__ = ["PLANT_STATE", "stage_fractions", "plant_function", "Plant", "load_plant",
            "PLANT_ROOT"]
 
-PLANT_STATE = ("p_x", "p_y", "v_x", "v_y", "psi", "omega")
+PLANT_STATE = PLANT.element_names()
 PLANT_ROOT = cache_root() / "plant"
 _VARIANT = Variant("plant", "double", "d")
 
@@ -31,18 +32,18 @@ def stage_fractions(substeps: int) -> np.ndarray:
 
 def _rate(state: ca.SX, u: ca.SX, theta: ca.SX, disturbance: ca.SX) -> ca.SX:
     x = symbols()
-    env = {x.p[0]: state[0], x.p[1]: state[1], x.v[0]: state[2], x.v[1]: state[3],
-           x.psi: state[4], x.w: state[5], x.c: ca.cos(state[4]), x.s: ca.sin(state[4]),
-           x.T: u[0], x.tau: u[1], x.m: theta[0], x.J: theta[1],
-           x.f_v[0]: disturbance[0], x.f_v[1]: disturbance[1], x.f_w: disturbance[2]}
+    order, psi = field_symbols(PLANT), state[PLANT.offset("psi")]
+    env = dict(zip(order, ca.vertsplit(state))) | dict(zip(field_symbols(COMMAND), ca.vertsplit(u)))
+    env |= {x.c: ca.cos(psi), x.s: ca.sin(psi), x.m: theta[0], x.J: theta[1],
+            x.f_v[0]: disturbance[0], x.f_v[1]: disturbance[1], x.f_w: disturbance[2]}
     field = plant_rhs(x)
-    order = [x.p[0], x.p[1], x.v[0], x.v[1], x.psi, x.w]
     return ca.vertcat(*(to_casadi(field[s], env) for s in order))
 
 
 def plant_function(substeps: int, period: float) -> ca.Function:
     """x(t + h) from x(t), command u, (m, J) and the disturbance at the stage times."""
-    state, u, theta = ca.SX.sym("x", 6), ca.SX.sym("u", 2), ca.SX.sym("theta", 2)
+    state, u = ca.SX.sym("x", PLANT.size), ca.SX.sym("u", COMMAND.size)
+    theta = ca.SX.sym("theta", 2)
     d = ca.SX.sym("d", 3 * (2 * substeps + 1))
     at = [d[3 * j:3 * j + 3] for j in range(2 * substeps + 1)]
     h, x = period / substeps, state
@@ -75,9 +76,10 @@ def load_plant(substeps: int, period: float) -> Plant:
     source, header = emit_casadi([function], "plant_kernels", _VARIANT)
     values = dict(stamp=f"/* simulation plant, RK4 with {substeps} substeps of {period:.17g}/"
                         f"{substeps} s */", module="_plant", format="d", real="double",
-                  substeps=substeps, disturbance_width=3 * (2 * substeps + 1))
-    values["buffers"] = template("buffers.c").substitute(values)
+                  substeps=substeps, disturbance_width=3 * (2 * substeps + 1), nx=PLANT.size,
+                  nu=COMMAND.size)
+    values["buffers"] = render_template("buffers.c", **values)
     files = {"plant_kernels.c": source, "plant_kernels.h": header,
-             "plant_python.c": template("plant_module.c").substitute(values)}
+             "plant_python.c": render_template("plant_module.c", **values)}
     library = build_extension_from(files, "_plant", PLANT_ROOT)
     return Plant(load_extension(library, "_plant"), substeps, period)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..design import Scenario
+from ..layout import PLANT
 
 __all__ = ["DisturbanceDraw", "RANDOM_COMPONENTS", "draw_disturbance", "disturbance",
            "initial_state"]
@@ -61,15 +62,16 @@ def disturbance(scenario: Scenario, times: np.ndarray, draw: DisturbanceDraw) ->
 
 def initial_state(scenario: Scenario, pd0: np.ndarray, runs: int,
                   rng: np.random.Generator | None = None) -> np.ndarray:
-    """(runs, 6) plant states at t = 0: the scenario's offsets from p_d(0), and random
-    offsets of position, velocity and heading when `rng` is given."""
-    x = np.zeros((runs, 6))
-    x[:, 0:2] = pd0 + np.array(scenario.p_offset)
-    x[:, 2:4] = scenario.v0
-    x[:, 4] = scenario.psi0
-    x[:, 5] = scenario.omega0
+    """(runs, PLANT.size) plant states at t = 0: the scenario's offsets from p_d(0), and
+    random offsets of position, velocity and heading when `rng` is given."""
+    x = np.zeros((runs, PLANT.size))
+    p, v, psi = PLANT.slice("p"), PLANT.slice("v"), PLANT.offset("psi")
+    x[:, p] = pd0 + np.array(scenario.p_offset)
+    x[:, v] = scenario.v0
+    x[:, psi] = scenario.psi0
+    x[:, PLANT.offset("omega")] = scenario.omega0
     if rng is not None:
-        x[:, 0:2] += rng.uniform(-0.5, 0.5, (runs, 2))
-        x[:, 2:4] += rng.uniform(-0.3, 0.3, (runs, 2))
-        x[:, 4] += rng.uniform(-np.pi, np.pi, runs)
+        x[:, p] += rng.uniform(-0.5, 0.5, (runs, 2))
+        x[:, v] += rng.uniform(-0.3, 0.3, (runs, 2))
+        x[:, psi] += rng.uniform(-np.pi, np.pi, runs)
     return x

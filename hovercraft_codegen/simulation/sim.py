@@ -15,14 +15,15 @@ from typing import Protocol
 import numpy as np
 
 from ..design import Design, DesignError, Scenario, load_design
+from ..layout import COMMAND, INVALID_INPUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE, SATURATED
 from .controller import controller_for
 from .plant import load_plant, stage_fractions
 from .scenario import disturbance, draw_disturbance, initial_state
-from .tracking import error_gains, error_norms, predicted_neighbourhood, steady_window
+from .tracking import ERRORS, error_gains, error_norms, predicted_neighbourhood, steady_window
 
 __all__ = ["SimulationResult", "simulate", "run", "BatchController"]
 
-MEASURED = [0, 1, 4, 5]  # p_x, p_y, ψ, ω in the plant state
+MEASURED = PLANT.indices(MEASUREMENT.names)  # where p, ψ, ω sit in the plant state
 ROW_BUDGET = 4_000_000  # values of disturbance held in memory at once
 MEMORY_LIMIT = 8 * 2**30  # bytes of recorded time series
 
@@ -43,20 +44,6 @@ class SimulationResult:
 
 
 # --- the loop ----------------------------------------------------------------
-
-def _initial_state(scenario: Scenario, pd0: np.ndarray, runs: int, rng: np.random.Generator,
-                   randomize: bool) -> np.ndarray:
-    x = np.zeros((runs, 6))
-    x[:, 0:2] = pd0 + np.array(scenario.p_offset)
-    x[:, 2:4] = scenario.v0
-    x[:, 4] = scenario.psi0
-    x[:, 5] = scenario.omega0
-    if randomize:
-        x[:, 0:2] += rng.uniform(-0.5, 0.5, (runs, 2))
-        x[:, 2:4] += rng.uniform(-0.3, 0.3, (runs, 2))
-        x[:, 4] += rng.uniform(-np.pi, np.pi, runs)
-    return x
-
 
 def _progress(total: int, progress):
     """A tqdm bar of the ticks (progress True), none (False), or the caller's own object with
@@ -91,8 +78,8 @@ class _Flight:
 
     @classmethod
     def empty(cls, ticks: int, runs: int) -> "_Flight":
-        return cls(np.empty((ticks + 1, runs, 6)), np.empty((ticks + 1, runs, 9)),
-                   np.empty((ticks, runs, 2)), np.empty((ticks, runs)))
+        return cls(np.empty((ticks + 1, runs, PLANT.size)), np.empty((ticks + 1, runs, OBSERVER.size)),
+                   np.empty((ticks, runs, COMMAND.size)), np.empty((ticks, runs)))
 
 
 def _measure(state: np.ndarray, noise: np.ndarray, y: np.ndarray, wrap_heading: bool) -> None:
@@ -100,7 +87,7 @@ def _measure(state: np.ndarray, noise: np.ndarray, y: np.ndarray, wrap_heading: 
     np.take(state, MEASURED, axis=1, out=y)
     y += noise
     if wrap_heading:
-        heading = y[:, 2]
+        heading = y[:, MEASUREMENT.offset("psi")]
         heading += np.pi
         np.remainder(heading, 2 * np.pi, out=heading)
         heading -= np.pi
@@ -111,7 +98,7 @@ def _fly(ctrl: BatchController, plant, flight: _Flight, ticks: range, r: np.ndar
          wrap_heading: bool) -> None:
     """Advance every vehicle over `ticks`: measure, one controller tick, the plant held."""
     runs = flight.states.shape[1]
-    y, r_rows = np.empty((runs, 4)), np.empty((runs, 8))
+    y, r_rows = np.empty((runs, MEASUREMENT.size)), np.empty((runs, REFERENCE.size))
     for j, k in enumerate(ticks):
         _measure(flight.states[max(k - delay, 0)], noise[j], y, wrap_heading)
         if runs == 1:
@@ -137,7 +124,7 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
     rng = np.random.default_rng(seed)
     plant = load_plant(sim.substeps, h)
     reference = np.concatenate(ctrl.reference(time), axis=1).astype(float)  # (K+1, 10)
-    r = np.ascontiguousarray(reference[:, :8])
+    r = np.ascontiguousarray(reference[:, :REFERENCE.size])
     theta = np.tile([scenario.mass or design.vehicle.mass,
                      scenario.inertia or design.vehicle.inertia], (runs, 1))
     randomize = runs > 1 if randomize is None else randomize
@@ -145,7 +132,8 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
     sigma = np.array([scenario.noise_p, scenario.noise_p, scenario.noise_psi, scenario.noise_omega])
     flight = _Flight.empty(ticks, runs)
     flight.states[0] = x = initial_state(scenario, reference[0, :2], runs, rng if randomize else None)
-    flight.estimates[0] = ctrl.init(x[:, 0:2], x[:, 4], x[:, 5])
+    flight.estimates[0] = ctrl.init(*(x[:, PLANT.slice(f.name)] if f.width > 1 else
+                                      x[:, PLANT.offset(f.name)] for f in MEASUREMENT.fields))
     frac = stage_fractions(sim.substeps) * h
     chunk = max(1, ROW_BUDGET // (runs * frac.size * 3))
     bar = _progress(ticks, progress)
@@ -154,7 +142,7 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
         times = np.broadcast_to(time[start:stop, None] + frac, (runs, stop - start, frac.size))
         d = np.broadcast_to(disturbance(scenario, times[: draw.scale.shape[0]], draw),
                             (runs, stop - start, frac.size, 3)).reshape(runs, stop - start, -1)
-        noise = rng.standard_normal((stop - start, runs if randomize else 1, 4)) * sigma
+        noise = rng.standard_normal((stop - start, runs if randomize else 1, MEASUREMENT.size)) * sigma
         _fly(ctrl, plant, flight, range(start, stop), r, theta, d, noise, scenario.delay,
              wrap_heading)
         if bar is not None:
@@ -196,8 +184,8 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
     summary |= {
         "peak_thrust": float(np.abs(commands[..., 0]).max()),
         "peak_torque": float(np.abs(commands[..., 1]).max()),
-        "saturated_fraction": float(np.mean(flags & 3 != 0)),
-        "invalid_fraction": float(np.mean(flags & 4 != 0)),
+        "saturated_fraction": float(np.mean(flags & SATURATED != 0)),
+        "invalid_fraction": float(np.mean(flags & INVALID_INPUT != 0)),
         "finite": bool(np.all(np.isfinite(states)) and all(np.all(np.isfinite(v)) for v in errors.values())),
         "max_z1_steady": float(np.median(errors["z1"][window].max(axis=0))),
         "z1_neighbourhood_predicted": predicted_neighbourhood(design),
@@ -224,7 +212,8 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
         raise DesignError(f"runs = {runs!r}: must be a whole number ≥ 1")
     if not (math.isfinite(duration) and duration > 0):
         raise DesignError(f"duration = {duration!r}: must be a finite number > 0")
-    needed = (duration * design.loop.rate_hz + 1) * runs * 8 * (6 + 9 + 3 + 4)
+    needed = (duration * design.loop.rate_hz + 1) * runs * 8 * (PLANT.size + OBSERVER.size + COMMAND.size + 1
+                                                     + len(ERRORS))
     if needed > MEMORY_LIMIT:
         raise DesignError(f"{runs} run(s) of {duration:g} s would hold {needed / 2**30:.1f} GiB of "
                           f"time series (limit {MEMORY_LIMIT / 2**30:.0f} GiB); shorten the "

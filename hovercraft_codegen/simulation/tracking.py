@@ -11,6 +11,7 @@ import numpy as np
 import sympy as sp
 
 from ..design import Design
+from ..layout import OBSERVER, PLANT, REFERENCE
 from ..symbolic.backstepping import control_law as derived_law
 from ..symbolic.model import symbols
 
@@ -43,12 +44,15 @@ def error_norms(gains: np.ndarray, state: np.ndarray, estimate: np.ndarray,
                 ref: np.ndarray) -> dict[str, np.ndarray]:
     """‖z1‖, ‖z2‖, |z3|, ‖ṽ‖ from the true state and the estimates (leading dims kept);
     gains (4,) or (N, 4) for the runs along the last leading dimension."""
-    psi = state[..., 4]
-    z = _error_function()(state[..., 0], state[..., 1], np.cos(psi), np.sin(psi), state[..., 5],
-                          estimate[..., 2], estimate[..., 3], estimate[..., 4], estimate[..., 5],
-                          *(ref[..., i] for i in range(6)), *np.moveaxis(gains, -1, 0))
+    p, v = state[..., PLANT.slice("p")], state[..., PLANT.slice("v")]
+    psi, omega = state[..., PLANT.offset("psi")], state[..., PLANT.offset("omega")]
+    v_hat, fv_hat = estimate[..., OBSERVER.slice("v_hat")], estimate[..., OBSERVER.slice("fv_hat")]
+    pd = ref[..., :REFERENCE.offset("pd3")]  # p_d, ṗ_d, p̈_d
+    z = _error_function()(p[..., 0], p[..., 1], np.cos(psi), np.sin(psi), omega,
+                          v_hat[..., 0], v_hat[..., 1], fv_hat[..., 0], fv_hat[..., 1],
+                          *np.moveaxis(pd, -1, 0), *np.moveaxis(gains, -1, 0))
     z = [np.broadcast_to(v, psi.shape) for v in z]
-    vt = estimate[..., 2:4] - state[..., 2:4]
+    vt = v_hat - v
     return {"z1": np.hypot(z[0], z[1]), "z2": np.hypot(z[2], z[3]), "z3": np.abs(z[4]),
             "vtilde": np.hypot(vt[..., 0], vt[..., 1])}
 

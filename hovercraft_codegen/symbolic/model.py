@@ -12,7 +12,9 @@ from functools import cache
 
 import sympy as sp
 
-__all__ = ["Symbols", "symbols", "rotation", "S", "U1", "U2", "time_derivative",
+from ..layout import Struct
+
+__all__ = ["Symbols", "symbols", "field_symbols", "rotation", "S", "U1", "U2", "time_derivative",
            "on_unit_circle", "is_zero", "solve_linear", "plant_rhs", "observer_rhs",
            "extended_observer_rhs", "REFERENCE_ORDER"]
 
@@ -95,6 +97,22 @@ def symbols() -> Symbols:
         f_w_hat=sp.Symbol("fhat_omega", real=True),
         pd=tuple(_vec(f"pd{k}") for k in range(REFERENCE_ORDER)),
     )
+
+
+def field_symbols(struct: Struct) -> list[sp.Symbol]:
+    """The symbols held by the reals of a struct of the C layout, in storage order."""
+    x, found = symbols(), []
+    for field in struct.fields:
+        name, _, index = field.symbol.partition("[")
+        value = getattr(x, name)
+        if index:
+            value = value[int(index.rstrip("]"))]
+        reals = list(value) if isinstance(value, sp.MatrixBase) else [value]
+        if len(reals) != field.width:
+            raise ValueError(f"{struct.name}.{field.name}: {field.symbol} holds {len(reals)} "
+                             f"values, the field {field.width}")
+        found += reals
+    return found
 
 
 def rotation(c: sp.Expr, s: sp.Expr) -> sp.Matrix:

@@ -9,7 +9,8 @@ from functools import cache
 
 import sympy as sp
 
-from .model import extended_observer_rhs, symbols
+from ..layout import OBSERVER
+from .model import extended_observer_rhs, field_symbols, symbols
 
 __all__ = ["OBSERVER_STATE", "state_symbols", "LinearObserverForm", "observer_form"]
 
@@ -26,12 +27,11 @@ class LinearObserverForm:
 
 
 def state_symbols() -> list[sp.Symbol]:
-    x = symbols()
-    return [*x.p_hat, *x.v_hat, *x.f_v_hat, x.psi_hat, x.w_hat, x.f_w_hat]
+    """The observer state in the C layout's order."""
+    return field_symbols(OBSERVER)
 
 
-OBSERVER_STATE = ("p_hat_x", "p_hat_y", "v_hat_x", "v_hat_y", "fv_hat_x", "fv_hat_y",
-                  "psi_hat", "omega_hat", "fomega_hat")
+OBSERVER_STATE = OBSERVER.element_names()
 
 
 @cache
@@ -46,10 +46,11 @@ def observer_form() -> LinearObserverForm:
     H = sp.Matrix([*x.p_hat, x.psi_hat]).jacobian(xhat)  # the measured part of the state
     A = rhs.jacobian(xhat) + L * H
     inputs = sp.expand(rhs - A * xhat - L * (y - H * xhat))
-    rows = [i for i in range(9) if inputs[i] != 0]
-    B = sp.Matrix(9, len(rows), lambda i, j: 1 if i == rows[j] else 0)
+    n = len(xhat)
+    rows = [i for i in range(n) if inputs[i] != 0]
+    B = sp.Matrix(n, len(rows), lambda i, j: 1 if i == rows[j] else 0)
     w = sp.Matrix([inputs[i] for i in rows])
-    if sp.expand(inputs - B * w) != sp.zeros(9, 1) or (A.free_symbols | L.free_symbols) & (
+    if sp.expand(inputs - B * w) != sp.zeros(n, 1) or (A.free_symbols | L.free_symbols) & (
             set(xhat) | set(y) | {x.T, x.tau, x.c, x.s}):
         raise ValueError("the observer field is not of the linear form")
     return LinearObserverForm(A, B, L, H, w)

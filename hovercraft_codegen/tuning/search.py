@@ -26,6 +26,7 @@ from ..analysis.lyapunov import lambda_max_closed_form
 from ..analysis.values import certificate_values
 from ..design import Design, DesignError
 from ..emit.kernels import build_kernels, tuning_parameters, tuning_step
+from ..layout import COMMAND, LAYOUT
 from ..simulation.sim import run
 from ..simulation.tracking import error_gains
 from . import MIN_BUDGET
@@ -101,7 +102,9 @@ class CandidateBatch:
         u, applied = np.array(u).T, np.array(applied).T
         state[:] = np.array(nxt).T
         out[:] = applied
-        status[:] = (u[:, 0] != applied[:, 0]) * 1 + (u[:, 1] != applied[:, 1]) * 2
+        clipped = u != applied
+        status[:] = sum(clipped[:, COMMAND.offset(flag.saturates)] * flag.bit
+                        for flag in LAYOUT.saturation_flags)
 
 
 @cache

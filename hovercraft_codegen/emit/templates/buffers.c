@@ -40,9 +40,9 @@ static inline int open_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t *rows, 
         return -1;
     }
     if (view->itemsize != (Py_ssize_t)sizeof(real) || view->format == NULL ||
-        view->format[0] != '${format}' || view->format[1] != '\0') {
+        view->format[0] != '{{ format }}' || view->format[1] != '\0') {
         PyBuffer_Release(view);
-        PyErr_SetString(PyExc_TypeError, "expected a contiguous array of ${real}");
+        PyErr_SetString(PyExc_TypeError, "expected a contiguous array of {{ real }}");
         return -1;
     }
     count = view->len / (Py_ssize_t)sizeof(real);
