@@ -7,8 +7,9 @@ DESIGN ?= design/hovercraft.toml
 CLI := $(BIN)/hovercraft-codegen
 ARM_CC := arm-none-eabi-gcc
 QEMU := qemu-system-arm
-STRICT := -std=c99 -Wall -Wextra -Werror -pedantic -O2
-CORTEX_M4 := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Wdouble-promotion
+# The compiler flags live in one place, hovercraft_codegen.toolchain.BuildConfig (read once
+# the venv exists, hence `=`).
+FLAGS = $(shell $(BIN)/python -m hovercraft_codegen.runtime.build --flags $(1))
 
 .PHONY: all verify generate build simulate-demo test bench toolchain pil clean
 
@@ -43,8 +44,8 @@ generate: $(STAMP)
 # The generated C under the strict flags, and the float32 variant for a Cortex-M4F.
 build: generate toolchain
 	mkdir -p build/c
-	gcc $(STRICT) -c generated/hovercraft.c -o build/c/hovercraft.o
-	$(ARM_CC) $(STRICT) $(CORTEX_M4) -fstack-usage -c generated/hovercraft_f32.c -o build/c/hovercraft_f32.o
+	gcc $(call FLAGS,strict) -c generated/hovercraft.c -o build/c/hovercraft.o
+	$(ARM_CC) $(call FLAGS,embedded) -fstack-usage -c generated/hovercraft_f32.c -o build/c/hovercraft_f32.o
 	arm-none-eabi-size build/c/hovercraft_f32.o
 
 simulate-demo: $(STAMP)

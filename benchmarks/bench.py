@@ -23,10 +23,13 @@ import numpy as np
 from bench_import import import_rows
 from bench_sim import simulation_rows
 
+from hovercraft_codegen.runtime.build import BuildConfig
+
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"
 DESIGN = ROOT / "design" / "hovercraft.toml"
 BENCH_C = Path(__file__).resolve().parent / "c" / "bench_step.c"
+BUILD = BuildConfig()
 
 C_STEPS = 1_000_000   # per timing, in C
 C_REPEATS = 21
@@ -56,7 +59,7 @@ def c_timings(generated: Path = GENERATED, steps: int = C_STEPS, repeats: int = 
     `runs` runs of the binary pinned to one core (best of all, median of the medians)."""
     with tempfile.TemporaryDirectory() as scratch:
         binary = Path(scratch) / "bench_step"
-        subprocess.run(["gcc", "-std=c99", "-O2", f"-I{generated}", str(BENCH_C),
+        subprocess.run([BUILD.compiler, *BUILD.benchmark, f"-I{generated}", str(BENCH_C),
                         str(generated / "hovercraft.c"), "-lm", "-o", str(binary)], check=True)
         core = max(os.sched_getaffinity(0))
         samples: dict[str, list[tuple[float, float]]] = {}

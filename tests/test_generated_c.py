@@ -11,12 +11,12 @@ import subprocess
 import pytest
 
 from hovercraft_codegen.layout import VARIANTS
-from hovercraft_codegen.runtime.build import STRICT_FLAGS, c_sources
+from hovercraft_codegen.runtime.build import BuildConfig, c_sources
 
-ARM_CC = "arm-none-eabi-gcc"
-CORTEX_M4 = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-mcpu=cortex-m4",
-             "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-Wdouble-promotion",
-             "-fstack-usage")
+BUILD = BuildConfig()
+STRICT_FLAGS = BUILD.strict
+ARM_CC = BUILD.cross_compiler
+CORTEX_M4 = (*BUILD.flags("embedded"), "-fstack-usage")
 SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g")
 STACK_LIMIT = 512  # bytes per function on the Cortex-M4F: the step must fit a small task
 VARIANT_IDS = [v.prefix for v in VARIANTS]
@@ -37,7 +37,7 @@ def compiler(name: str) -> str:
 
 @pytest.mark.parametrize("variant", VARIANTS, ids=VARIANT_IDS)
 def test_strict_c99(variant, tmp_path, generated_dir):
-    gcc = compiler("gcc")
+    gcc = compiler(BUILD.compiler)
     extra = ("-Wdouble-promotion",) if variant.single else ()
     for source in c_sources(generated_dir, variant):
         run([gcc, *STRICT_FLAGS, *extra, "-c", str(source), "-o", str(tmp_path / "out.o")])
@@ -124,9 +124,9 @@ def harness_binaries(tmp_path_factory, design, root, generated_dir):
     for variant in VARIANTS:
         binary = folder / f"harness_{variant.prefix}"
         define = ["-DHARNESS_F32"] if variant.single else []
-        command = [gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1",
-                   *SANITIZE, *define, *macros, f"-I{generated_dir}", str(harness),
-                   *map(str, c_sources(generated_dir, variant)), "-lm", "-pthread",
+        strict = [f for f in STRICT_FLAGS if not f.startswith("-O")]
+        command = [gcc, *strict, "-O1", *SANITIZE, *define, *macros, f"-I{generated_dir}",
+                   str(harness), *map(str, c_sources(generated_dir, variant)), "-lm", "-pthread",
                    "-o", str(binary)]
         jobs[variant.prefix] = (binary, command, subprocess.Popen(
             command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))

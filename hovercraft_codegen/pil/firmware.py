@@ -4,20 +4,19 @@ flags and linked against newlib (nano) and its libm; built once per content."""
 
 from __future__ import annotations
 
-import re
 import shutil
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 
 from ..errors import BuildError
-from ..paths import cache_root, checkout_root
-from ..runtime.build import STRICT_FLAGS, _content_key, compile_shared
+from ..paths import cache_root
+from ..runtime.build import STRICT_FLAGS, BuildConfig, _content_key, compile_shared
 
 __all__ = ["ARM_CC", "FIRMWARE_SOURCES", "Firmware", "build_firmware", "cortex_m4_flags",
            "link_flags"]
 
-ARM_CC = "arm-none-eabi-gcc"
+BUILD = BuildConfig()
+ARM_CC = BUILD.cross_compiler
 FIRMWARE_SOURCES = Path(__file__).resolve().parent / "firmware"
 LINKER_SCRIPT = FIRMWARE_SOURCES / "mps2_an386.ld"
 TARGET_SOURCES = ("startup.c", "pil_main.c")
@@ -25,18 +24,9 @@ CONTROLLER = "hovercraft_f32"
 FIRMWARE_ROOT = cache_root() / "pil"
 
 
-@cache
 def cortex_m4_flags() -> tuple[str, ...]:
-    """The embedded target's flags: the Makefile's CORTEX_M4, the one place they are written."""
-    root = checkout_root()
-    makefile = root / "Makefile" if root is not None else None
-    if makefile is None or not makefile.is_file():
-        raise BuildError("the Cortex-M4 flags live in the checkout's Makefile (CORTEX_M4); "
-                         "run from a checkout")
-    found = re.search(r"^CORTEX_M4\s*:?=\s*(.+)$", makefile.read_text(), re.MULTILINE)
-    if found is None:
-        raise BuildError(f"{makefile}: no CORTEX_M4 variable")
-    return tuple(found.group(1).split())
+    """The embedded target's flags: BuildConfig's cortex_m4, the one place they are written."""
+    return BUILD.cortex_m4
 
 
 def link_flags(linker_script: Path = LINKER_SCRIPT) -> tuple[str, ...]:

@@ -1,7 +1,13 @@
-"""Build stage: compile generated C with explicit paths and flags, cached by content."""
+"""Build stage: compile generated C with explicit paths and flags, cached by content.
+
+The flags are `BuildConfig`'s (hovercraft_codegen.toolchain), the one copy:
+`python -m hovercraft_codegen.runtime.build --flags strict|extension|cortex_m4|embedded|benchmark`
+prints one set for the Makefile and other scripts.
+"""
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -16,12 +22,14 @@ from types import ModuleType
 from ..errors import BuildError
 from ..layout import Variant
 from ..paths import cache_root
+from ..toolchain import FLAG_SETS, BuildConfig
 
-__all__ = ["BuildError", "compile_shared", "build_extension", "build_extension_from",
-           "load_extension", "STRICT_FLAGS", "c_sources"]
+__all__ = ["BuildConfig", "BuildError", "compile_shared", "build_extension",
+           "build_extension_from", "load_extension", "STRICT_FLAGS", "c_sources", "main"]
 
-STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
-EXTENSION_FLAGS = ("-O2", "-fPIC", "-shared", "-Wall")
+BUILD = BuildConfig()
+STRICT_FLAGS = BUILD.strict
+EXTENSION_FLAGS = BUILD.extension
 
 
 def c_sources(generated: Path, variant: Variant) -> list[Path]:
@@ -99,3 +107,16 @@ def load_extension(library: Path, name: str) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     loader.exec_module(module)
     return module
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print one set of BuildConfig's flags, space-separated (for the Makefile)."""
+    parser = argparse.ArgumentParser(prog="python -m hovercraft_codegen.runtime.build",
+                                     description=main.__doc__)
+    parser.add_argument("--flags", choices=FLAG_SETS, required=True)
+    print(" ".join(BUILD.flags(parser.parse_args(argv).flags)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
