@@ -11,10 +11,15 @@
  * of vehicles can run in one process, from any number of threads.
  * Units: m, rad, s, N, N m. Frames: p, v, references inertial; psi from inertial x.
  * Build hovercraft.c with IEEE arithmetic (no -ffast-math / -ffinite-math-only): the
- * rejection of non-finite input relies on NaN and infinities propagating.
+ * rejection of non-finite input relies on NaN and infinities propagating; the check
+ * below stops such a build.
  */
 #ifndef HOVERCRAFT_H
 #define HOVERCRAFT_H
+
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__ > 0)
+#error "hovercraft.h needs IEEE arithmetic: under -ffast-math or -ffinite-math-only the compiler may assume no NaN or infinity and remove the rejection of non-finite input; build without them"
+#endif
 
 #include <math.h>
 #include <stddef.h>

@@ -43,6 +43,20 @@ def test_strict_c99(variant, tmp_path, generated_dir):
         run([gcc, *STRICT_FLAGS, *extra, "-c", str(source), "-o", str(tmp_path / "out.o")])
 
 
+@pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
+@pytest.mark.parametrize("variant", VARIANTS, ids=VARIANT_IDS)
+def test_fast_math_stops_the_build(variant, flag, tmp_path):
+    """The NaN guard would silently vanish under these flags: the header refuses them."""
+    gcc = compiler(BUILD.compiler)
+    for source in c_sources(GENERATED, variant):
+        command = [gcc, *STRICT_FLAGS, flag, "-c", str(source), "-o", str(tmp_path / "out.o")]
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
+        assert result.returncode != 0, f"{' '.join(command)} compiled"
+        errors = [line for line in result.stderr.splitlines() if ": error:" in line]
+        assert len(errors) == 1 and "#error" in errors[0], result.stderr
+        assert f"{variant.prefix}.h needs IEEE arithmetic" in errors[0]
+
+
 @pytest.mark.parametrize("variant", VARIANTS, ids=VARIANT_IDS)
 def test_cplusplus(variant, tmp_path, generated_dir):
     gxx = compiler("g++")
