@@ -45,10 +45,10 @@ def test_strict_c99(variant, tmp_path, generated_dir):
 
 @pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
 @pytest.mark.parametrize("variant", VARIANTS, ids=VARIANT_IDS)
-def test_fast_math_stops_the_build(variant, flag, tmp_path):
+def test_fast_math_stops_the_build(variant, flag, tmp_path, generated_dir):
     """The NaN guard would silently vanish under these flags: the header refuses them."""
     gcc = compiler(BUILD.compiler)
-    for source in c_sources(GENERATED, variant):
+    for source in c_sources(generated_dir, variant):
         command = [gcc, *STRICT_FLAGS, flag, "-c", str(source), "-o", str(tmp_path / "out.o")]
         result = subprocess.run(command, capture_output=True, text=True, check=False)
         assert result.returncode != 0, f"{' '.join(command)} compiled"
