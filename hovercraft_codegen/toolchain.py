@@ -20,7 +20,8 @@ class BuildConfig:
     extension: the CPython extensions that `load_generated` builds;
     cortex_m4: added to `strict` for the float variant on a Cortex-M4F (single-precision
     FPU, hard-float ABI; any double promotion is an error);
-    benchmark: the timing build of the C step.
+    benchmark: the timing build of the C step;
+    fmu: the shared library inside the FMU (only the FMI entry points exported).
     """
 
     compiler: str = "gcc"
@@ -30,6 +31,8 @@ class BuildConfig:
     cortex_m4: tuple[str, ...] = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard",
                                   "-mfpu=fpv4-sp-d16", "-Wdouble-promotion")
     benchmark: tuple[str, ...] = ("-std=c99", "-O2")
+    fmu: tuple[str, ...] = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall",
+                            "-Wextra", "-Werror")
 
     def flags(self, name: str) -> tuple[str, ...]:
         """One set of flags by name (FLAG_SETS); `embedded` is strict + cortex_m4."""
@@ -44,4 +47,4 @@ class BuildConfig:
                 for key, value in asdict(self).items()}
 
 
-FLAG_SETS = ("strict", "extension", "cortex_m4", "benchmark", "embedded")
+FLAG_SETS = ("strict", "extension", "cortex_m4", "benchmark", "fmu", "embedded")

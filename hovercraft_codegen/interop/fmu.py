@@ -22,15 +22,14 @@ from xml.etree import ElementTree
 
 from ..design import Design
 from ..errors import BuildError
-from ..runtime.build import compile_shared
+from ..runtime.build import BuildConfig, compile_shared
 from ..simulation.controller import generated_for
 
 __all__ = ["Variable", "VARIABLES", "MODEL_IDENTIFIER", "FmuResult", "write_fmu", "fmi_headers"]
 
 MODEL_IDENTIFIER = "hovercraft"
 HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
-         "-Werror")
+FLAGS = BuildConfig().fmu
 
 
 @dataclass(frozen=True)
