@@ -1,7 +1,7 @@
 """Build stage: compile generated C with explicit paths and flags, cached by content.
 
 The flags are `BuildConfig`'s (hovercraft_codegen.toolchain), the one copy:
-`python -m hovercraft_codegen.runtime.build --flags strict|extension|cortex_m4|embedded|benchmark`
+`python -m hovercraft_codegen.runtime.build --flags strict|extension|cortex_m4|embedded|benchmark|fmu`
 prints one set for the Makefile and other scripts.
 """
 
