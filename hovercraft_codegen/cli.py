@@ -71,12 +71,23 @@ def _simulate(args: argparse.Namespace) -> int:
         s = result.summary
         print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady "
               f"state from {s['steady_from_s']:g} s: RMSE ‖z1‖ {s['rmse_z1']:.4f} m, ‖z2‖ "
-              f"{s['rmse_z2']:.4f} m/s, |z3| {s['rmse_z3']:.4f} rad/s, ‖ṽ‖ {s['rmse_vtilde']:.4f} m/s")
+              f"{s['rmse_z2']:.4f} m/s, |z3| {s['rmse_z3']:.4f} rad/s, ‖ṽ‖ {s['rmse_vtilde']:.4f} "
+              f"m/s; saturated {100 * s['steady_saturated_fraction']:.2f} % of the steady ticks; "
+              + _verdict_text(s))
         print(f"wrote {', '.join(written)} to {out}")
         results.append(result)
     if len(names) > 1:
         print(f"wrote {write_scenario_table(results, design, Path(args.out))}")
-    return 0 if all(r.summary["finite"] for r in results) else 1
+    return 0 if all(r.summary["verdict"] == "pass" for r in results) else 1
+
+
+def _verdict_text(summary: dict) -> str:
+    """pass, or FAIL and why (for a Monte Carlo, the fraction of runs that fail)."""
+    if summary["verdict"] == "pass":
+        return "pass"
+    runs = (f" ({100 * summary['failed_fraction']:.1f} % of {summary['runs']} runs)"
+            if summary["runs"] > 1 else "")
+    return f"FAIL{runs}: " + "; ".join(summary["reasons"])
 
 
 def _compare(args: argparse.Namespace) -> int:

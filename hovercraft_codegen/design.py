@@ -101,6 +101,7 @@ class Simulation:
     steady_from: float = 100.0  # s, statistics over [steady_from, duration]
     substeps: int = 8         # RK4 steps of the plant per control period
     seed: int = 0
+    max_saturated_fraction: float = 0.01  # of the steady-state ticks, for a flight to pass
 
 
 @dataclass(frozen=True)
@@ -241,8 +242,11 @@ SCHEMA: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
     "reference": (Reference, {"kind": one_of(*REFERENCE_KINDS), "dx": ANY, "dy": ANY,
                               "rx": ANY, "ry": ANY, "center": pair(ANY)}, frozenset()),
     "simulation": (Simulation, {"duration": POSITIVE, "steady_from": NONNEGATIVE,
-                                "substeps": integer(1), "seed": integer(0)},
-                   frozenset({"duration", "steady_from", "substeps", "seed"})),
+                                "substeps": integer(1), "seed": integer(0),
+                                "max_saturated_fraction": number(0.0, 1.0, open_low=False,
+                                                                 open_high=False)},
+                   frozenset({"duration", "steady_from", "substeps", "seed",
+                              "max_saturated_fraction"})),
 }
 SCENARIO_KEYS: dict[str, Check] = {
     "disturbance": one_of(*DISTURBANCES), "fv": pair(ANY), "fomega": ANY, "frequency": POSITIVE,

@@ -23,7 +23,7 @@ from ..symbolic.observer_form import observer_form
 from .casadi_bridge import to_casadi
 
 __all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
-           "wrap_angle"]
+           "wrap_angle", "ObserverMatrices", "step_graph"]
 
 def wrap_angle(angle: ca.SX) -> ca.SX:
     """The representative of `angle` in [-π, π) (a product by 1/2π, not a division)."""
@@ -108,10 +108,12 @@ def _clamp(value: ca.SX, low: float, high: float) -> ca.SX:
     return value
 
 
-def _step_graph(design: Design, obs: DiscreteObserver, y: ca.SX, xhat: ca.SX, r: ca.SX,
-                gains: dict[sp.Symbol, ca.SX], L: ca.SX | ca.DM) -> tuple[ca.SX, ca.SX, ca.SX]:
+def _step_graph(design: Design, obs: DiscreteObserver | ObserverMatrices, y: ca.SX, xhat: ca.SX,
+                r: ca.SX, gains: dict[sp.Symbol, ca.SX],
+                L: ca.SX | ca.DM) -> tuple[ca.SX, ca.SX, ca.SX]:
     """(command, applied command, next estimate) of one tick; `gains` maps the symbols
-    left free (the rest take the design's values), L is the observer's injection gain."""
+    left free (the rest take the design's values), L is the observer's injection gain;
+    Φ, Γ are the observer's (constants), or symbols of an `ObserverMatrices`."""
     x, law = symbols(), derived_law()
     values = {k: v for k, v in symbol_values(design).items() if k not in gains}
     env = _environment(y, xhat, r) | gains
@@ -122,7 +124,8 @@ def _step_graph(design: Design, obs: DiscreteObserver, y: ca.SX, xhat: ca.SX, r:
     env_applied = env | {x.T: applied[0], x.tau: applied[1]}
     w = ca.vertcat(*(to_casadi(e.subs(values), env_applied) for e in observer_form().w))
     innovation = ca.vertcat(*_innovation(y, xhat))
-    nxt = ca.mtimes(_constant(obs.Phi), xhat) + ca.mtimes(_constant(obs.Gamma), w) \
+    Phi, Gamma = (m if isinstance(m, ca.SX) else _constant(m) for m in (obs.Phi, obs.Gamma))
+    nxt = ca.mtimes(Phi, xhat) + ca.mtimes(Gamma, w) \
         + ca.mtimes(L, innovation)
     nxt = _wrapped(nxt)
     shared = ca.cse(ca.vertcat(command, applied, nxt))  # one elimination over all outputs
@@ -160,6 +163,20 @@ def _first_estimate(y: ca.SX) -> ca.SX:
             measured = y[MEASUREMENT.slice(field.measured)]
             parts += ca.vertsplit(wrap_angle(measured) if field.angle else measured)
     return ca.vertcat(*parts)
+
+
+@dataclass(frozen=True)
+class ObserverMatrices:
+    """Φ, Γ of a sampled observer as symbols (inputs of a Function valid at every rate)."""
+
+    Phi: ca.SX
+    Gamma: ca.SX
+
+
+def step_graph(design: Design, obs: ObserverMatrices, L: ca.SX, y: ca.SX, xhat: ca.SX,
+               r: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(command, applied command, next estimate) of one tick, the observer's matrices free."""
+    return _step_graph(design, obs, y, xhat, r, {}, L)
 
 
 def _symbols_in() -> tuple[ca.SX, ca.SX, ca.SX]:

@@ -301,8 +301,12 @@ def _report(result: SimulationResult, design: Design, figures: list[str]) -> str
              f"{s['z1_neighbourhood_predicted']:.4f} m; the simulated steady-state maximum is "
              f"{s['max_z1_steady']:.4f} m.", "",
              f"Peak |T| = {s['peak_thrust']:.3f} N, peak |τ| = {s['peak_torque']:.4f} N m, "
-             f"saturated on {100 * s['saturated_fraction']:.2f} % of the ticks; "
-             f"all values finite: {s['finite']}.", ""]
+             f"saturated on {100 * s['saturated_fraction']:.2f} % of the ticks "
+             f"({100 * s['steady_saturated_fraction']:.2f} % in steady state); "
+             f"all values finite: {s['finite']}.", "",
+             f"Verdict: **{s['verdict']}**" + (f" ({100 * s['failed_fraction']:.1f} % of the runs "
+                                                "fail)" if s["runs"] > 1 else "")
+             + "".join(f"; {r}" for r in s["reasons"]) + ".", ""]
     if s["runs"] > 1:
         lines += ["| error | p5 | p25 | p50 | p75 | p95 |", "|---|---|---|---|---|---|"]
         for name in ERRORS:

@@ -17,7 +17,7 @@ from ..paths import cache_root
 from ..runtime.build import build_extension_from, load_extension
 from ..symbolic.model import field_symbols, plant_rhs, symbols
 
-__all__ = ["PLANT_STATE", "stage_fractions", "plant_function", "Plant", "load_plant",
+__all__ = ["PLANT_STATE", "stage_fractions", "plant_function", "rk4", "Plant", "load_plant",
            "PLANT_ROOT"]
 
 PLANT_STATE = PLANT.element_names()
@@ -30,21 +30,28 @@ def stage_fractions(substeps: int) -> np.ndarray:
     return np.arange(2 * substeps + 1) / (2 * substeps)
 
 
-def _rate(state: ca.SX, u: ca.SX, theta: ca.SX, disturbance: ca.SX) -> ca.SX:
+@cache
+def _rate_function() -> ca.Function:
+    """ẋ of the plant (1)-(2) from the SymPy model: (x, u, (m, J), (f_v, f_ω))."""
+    state, u, theta, disturbance = (ca.SX.sym(n, k) for n, k in (("x", PLANT.size), ("u", COMMAND.size),
+                                                                  ("theta", 2), ("f", 3)))
     x = symbols()
     order, psi = field_symbols(PLANT), state[PLANT.offset("psi")]
     env = dict(zip(order, ca.vertsplit(state))) | dict(zip(field_symbols(COMMAND), ca.vertsplit(u)))
     env |= {x.c: ca.cos(psi), x.s: ca.sin(psi), x.m: theta[0], x.J: theta[1],
             x.f_v[0]: disturbance[0], x.f_v[1]: disturbance[1], x.f_w: disturbance[2]}
     field = plant_rhs(x)
-    return ca.vertcat(*(to_casadi(field[s], env) for s in order))
+    rate = ca.vertcat(*(to_casadi(field[s], env) for s in order))
+    return ca.Function("plant_rate", [state, u, theta, disturbance], [rate])
 
 
-def plant_function(substeps: int, period: float) -> ca.Function:
-    """x(t + h) from x(t), command u, (m, J) and the disturbance at the stage times."""
-    state, u = ca.SX.sym("x", PLANT.size), ca.SX.sym("u", COMMAND.size)
-    theta = ca.SX.sym("theta", 2)
-    d = ca.SX.sym("d", 3 * (2 * substeps + 1))
+def _rate(state: ca.SX, u: ca.SX, theta: ca.SX, disturbance: ca.SX) -> ca.SX:
+    return _rate_function()(state, u, theta, disturbance)
+
+
+def rk4(state: ca.SX, u: ca.SX, theta: ca.SX, d: ca.SX, substeps: int,
+        period: float | ca.SX) -> ca.SX:
+    """x(t + h) by RK4 in M substeps with the command held; `period` may be symbolic."""
     at = [d[3 * j:3 * j + 3] for j in range(2 * substeps + 1)]
     h, x = period / substeps, state
     for j in range(substeps):
@@ -53,6 +60,15 @@ def plant_function(substeps: int, period: float) -> ca.Function:
         k3 = _rate(x + h / 2 * k2, u, theta, at[2 * j + 1])
         k4 = _rate(x + h * k3, u, theta, at[2 * j + 2])
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+def plant_function(substeps: int, period: float) -> ca.Function:
+    """x(t + h) from x(t), command u, (m, J) and the disturbance at the stage times."""
+    state, u = ca.SX.sym("x", PLANT.size), ca.SX.sym("u", COMMAND.size)
+    theta = ca.SX.sym("theta", 2)
+    d = ca.SX.sym("d", 3 * (2 * substeps + 1))
+    x = rk4(state, u, theta, d, substeps, period)
     return ca.Function("plant_step", [state, u, theta, d], [x], ["x", "u", "theta", "d"], ["x_next"])
 
 

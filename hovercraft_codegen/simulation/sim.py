@@ -20,6 +20,7 @@ from .controller import controller_for
 from .plant import load_plant, stage_fractions
 from .scenario import disturbance, draw_disturbance, initial_state
 from .tracking import ERRORS, error_gains, error_norms, predicted_neighbourhood, steady_window
+from .verdict import flight_verdicts
 
 __all__ = ["SimulationResult", "simulate", "run", "BatchController"]
 
@@ -181,14 +182,28 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
             summary[f"rmse_{name}_percentiles"] = {
                 f"p{q}": float(np.percentile(rmse, q)) for q in (5, 25, 50, 75, 95)}
     flags = statuses.astype(int)
+    saturated = (flags & 3 != 0)[window[:-1]].mean(axis=0)          # (N,) steady-state ticks
+    finite = np.all(np.isfinite(states), axis=(0, 2)) & np.all(
+        [np.all(np.isfinite(v), axis=0) for v in errors.values()], axis=0)
+    max_z1 = errors["z1"][window].max(axis=0)
+    verdicts = flight_verdicts(design, finite, max_z1, saturated)
+    failed = [v for v in verdicts if not v.passed]
     summary |= {
         "peak_thrust": float(np.abs(commands[..., 0]).max()),
         "peak_torque": float(np.abs(commands[..., 1]).max()),
         "saturated_fraction": float(np.mean(flags & SATURATED != 0)),
+        "steady_saturated_fraction": float(np.median(saturated)),
         "invalid_fraction": float(np.mean(flags & INVALID_INPUT != 0)),
-        "finite": bool(np.all(np.isfinite(states)) and all(np.all(np.isfinite(v)) for v in errors.values())),
-        "max_z1_steady": float(np.median(errors["z1"][window].max(axis=0))),
+        "finite": bool(finite.all()),
+        "max_z1_steady": float(np.median(max_z1)),
         "z1_neighbourhood_predicted": predicted_neighbourhood(design),
+        "verdict": "fail" if failed else "pass",
+        "reasons": sorted({r for v in failed for r in v.reasons}) if runs > 1 else
+        list(verdicts[0].reasons),
+        "failed_fraction": len(failed) / runs,
+        "verdict_runs": [v.word for v in verdicts],
+        "steady_saturated_fraction_runs": saturated.tolist(),
+        "max_z1_steady_runs": max_z1.tolist(),
     }
     return summary
 

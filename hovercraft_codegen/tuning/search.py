@@ -1,6 +1,6 @@
 """Certified gain tuning: search k1, k2, k3, σ_v, σ_ω, ζ_v, ζ_ω for gains that carry
 Theorem 3's certificate (the re-derived conditions), have a stable sampled observer, and
-stay within the actuator limits in closed-loop simulation.
+whose closed-loop flights pass the simulation verdict (`simulation.verdict`).
 
 Candidates are flown many at once: the CasADi step kernel with the gains as inputs, mapped
 over the candidates, in the simulation loop of :mod:`sim`. Evaluation runs in chunks,
@@ -70,13 +70,15 @@ class Candidate:
         return self.spectral_radius < 1.0
 
     @property
-    def within_limits(self) -> bool:
-        return bool(self.simulated) and all(s["steady_saturation"] == 0 and s["finite"]
+    def flies(self) -> bool:
+        """Every scenario's flight passes the simulation verdict (finite, not diverged,
+        steady-state saturation within [simulation] max_saturated_fraction)."""
+        return bool(self.simulated) and all(s["verdict"] == "pass"
                                             for s in self.simulated.values())
 
     @property
     def eligible(self) -> bool:
-        return self.feasible and self.stable and self.within_limits
+        return self.feasible and self.stable and self.flies
 
 
 class CandidateBatch:
@@ -133,18 +135,15 @@ def _simulate(design: Design, rows: list[Design]) -> list[dict[str, dict[str, fl
         ctrl = CandidateBatch(design, params)
         res = run(timing, design.scenario(name), ctrl, SIM_DURATION, len(rows),
                   design.simulation.seed, randomize=False, gains=gains)
-        late = res.time[:-1] >= steady_from
-        n = len(rows)
-        command, status = res.command.reshape(-1, n, 2), res.status.reshape(-1, n)
-        z1 = res.errors["z1"].reshape(-1, n)
+        command, summary = res.command.reshape(-1, len(rows), 2), res.summary
         for i, out in enumerate(results):
             out[name] = {
-                "rmse_z1": float(res.summary["rmse_z1_runs"][i]),
-                "rmse_vtilde": float(res.summary["rmse_vtilde_runs"][i]),
+                "rmse_z1": float(summary["rmse_z1_runs"][i]),
+                "rmse_vtilde": float(summary["rmse_vtilde_runs"][i]),
                 "peak_thrust": float(np.abs(command[:, i, 0]).max()),
                 "peak_torque": float(np.abs(command[:, i, 1]).max()),
-                "steady_saturation": float(np.mean(status[late, i] != 0)),
-                "finite": bool(np.isfinite(z1[:, i]).all()),
+                "steady_saturation": float(summary["steady_saturated_fraction_runs"][i]),
+                "verdict": summary["verdict_runs"][i],
             }
     return results
 

@@ -11,10 +11,12 @@ from ..symbolic import paper
 from ..symbolic.backstepping import lyapunov_analysis
 from ..symbolic.certificate import NORMS
 from .claims import paper_findings
+from .sampled import certify_sampled, limits_entry, render_sampled, sampled_entry
 
 __all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
 
 AGREEMENT = 1e-9  # closed-form Q vs python-control, relative
+THEOREM3_ASSUMES = "the continuous-time loop: no sampling, no saturation"
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,14 @@ def verify(design: Design, eps: float | None = None) -> dict:
     zetas = {"Q_v": experiment.observer.zeta_v, "Q_ω": experiment.observer.zeta_omega}
     findings = paper_findings(zetas, experiment_cert.conditions)
     checks = _checks(cert, lyap.identity, eps is not None)
+    flying = certify_sampled(design)
+    sampled, limits = sampled_entry(flying), limits_entry(design, flying)
+    checks += [Check("sampled.stable", f"largest exponent {sampled['exponent_per_s']} /s",
+                     sampled["stable"], "the sampled, saturated loop is locally stable along "
+                     "its steady nominal flight"),
+               Check("limits.within", f"peak |T| {limits['peak_thrust']}, |τ| "
+                     f"{limits['peak_torque']}", limits["within"],
+                     "the steady nominal flight's commands are within [limits]")]
     return {
         "design": {"source": design.source, "digest": design.digest},
         "observer": {"v": _observer_entry(cert.q_v, design.observer.zeta_v),
@@ -85,7 +95,9 @@ def verify(design: Design, eps: float | None = None) -> dict:
         "lyapunov": {"V1_dot_form": lyap.V1_dot_form, "V2_dot_form": lyap.V2_dot_form,
                      "V3_dot_form": lyap.V3_dot_form, "omega1": str(lyap.omega1),
                      "omega2": str(lyap.omega2)},
-        "conditions": _conditions_entry(cert.conditions),
+        "conditions": _conditions_entry(cert.conditions) | {"assumes": THEOREM3_ASSUMES},
+        "sampled": sampled,
+        "limits": limits,
         "checks": [asdict(c) for c in checks],
         "findings": [f.as_dict() for f in findings],
         "passed": all(c.passed for c in checks),
@@ -112,6 +124,8 @@ def render_table(report: dict) -> str:
                   f"would claim {c['paper_bound']:.4g})"]
     else:
         lines += ["  no certificate: Theorem 3 gives no bound for these gains"]
+    lines += [f"  Theorem 3's certificate assumes {THEOREM3_ASSUMES}; the loop that flies is "
+              "certified below", "", *render_sampled(report["sampled"], report["limits"])]
     lines += ["", "the paper's claims:"]
     for f in report["findings"]:
         lines += [f"  [{'holds' if f['holds'] else 'DOES NOT HOLD'}] {f['claim']}",

@@ -1,0 +1,413 @@
+"""The certificate of the loop that flies: local stability of the sampled, saturated loop
+along its steady nominal flight, its margins (rate, delay, plant mass and inertia) and the
+commands that flight needs against the actuator limits.
+
+Stability is the largest Lyapunov exponent of the product of tick Jacobians along the
+steady flight (QR re-orthonormalisation, window by window, until the estimate moves by less
+than TOLERANCE): the flight is locally stable when it reaches a steady state and that
+exponent is negative. A window is one period of the reference when it is periodic, else
+WINDOW_S seconds. Margins reuse the same compiled tick (period, observer matrices and plant
+ratios are its inputs), warm-started from the steady flight of the design.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import sympy as sp
+
+from ..analysis.values import reference_expressions
+from ..design import Design
+from ..simulation.scenario import initial_state
+from ..simulation.verdict import divergence_bound
+from .loops import (
+    DIRECTIONS,
+    MEASURED,
+    LoopMap,
+    continuous_loop,
+    continuous_step,
+    sampled_loop,
+    sampled_observer,
+    sampled_parameters,
+)
+
+__all__ = ["SampledCertificate", "Outcome", "certify_sampled", "reference_period", "TOLERANCE",
+           "sampled_entry", "limits_entry", "render_sampled",
+           "MAX_RATE_HZ", "RATIO_SPAN", "MAX_DELAY"]
+
+TOLERANCE = 1e-3          # 1/s: the exponent is converged when a window moves it less
+MAX_RATE_HZ = 1000.0      # highest rate tried when the design's own rate is unstable
+RATE_RESOLUTION_HZ = 0.1
+RATIO_SPAN = 10.0         # plant mass and inertia ratios searched in [1/10, 10]
+RATIO_RESOLUTION = 1.02   # ratio between the bracket's ends when the search stops
+MAX_DELAY = 64            # samples
+WINDOW_S = 10.0           # window of a reference that is not periodic
+SETTLE_CHANGE = 0.01      # steady: RMS ‖z1‖ moves by less than 1% from one window to the next
+MEASURE_WINDOWS = 40      # at most, after the steady state is reached
+TRANSIENT_FACTOR = 100.0  # a transient beyond 100 × the steady-state bound is lost already
+SEED = 12
+
+
+def reference_period(design: Design) -> float | None:
+    """The common period of the reference, or None when it has none (or is not known)."""
+    ref = design.reference
+    if ref.kind != "ellipse":
+        return None
+    rates = [abs(r) for r, d in ((ref.rx, ref.dx), (ref.ry, ref.dy)) if r != 0 and d != 0]
+    if not rates:
+        return None
+    ratio = Fraction(rates[0] / rates[-1]).limit_denominator(16)
+    if abs(ratio - rates[0] / rates[-1]) > 1e-9 * ratio:
+        return None
+    return 2 * math.pi * ratio.numerator / rates[0]
+
+
+@dataclass
+class _Start:
+    s: np.ndarray
+    t: float
+
+
+@dataclass
+class _Flight:
+    """A loop flown window by window from a start."""
+
+    loop: LoopMap
+    params: np.ndarray
+    h: float
+    s: np.ndarray
+    t: float
+
+    def window(self, ticks: int, kind: str = "tick",
+               frame: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None,
+                                                         np.ndarray | None]:
+        """Fly `ticks` ticks: the outputs (3 × ticks), the frame after them and, for the
+        tangent, the log stretches (k × ticks)."""
+        times = self.t + np.arange(ticks) * self.h
+        states, frame, outputs, logs = self.loop.advance(self.s, frame, times, self.params, kind)
+        self.s, self.t = states[:, -1], self.t + ticks * self.h
+        return outputs, frame, logs
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one flight of a loop shows."""
+
+    stable: bool
+    reason: str
+    exponents: tuple[float, ...]   # leading Lyapunov exponents, 1/s (empty if not steady)
+    converged: bool
+    horizon_s: float               # of the exponent's measurement
+    window_exponents: tuple[float, ...] = ()  # log|eig| / window of one window's product
+    peak_thrust: float = math.nan
+    peak_torque: float = math.nan
+    thrust_range: tuple[float, float] = (math.nan, math.nan)
+
+    @property
+    def exponent(self) -> float:
+        return self.exponents[0] if self.exponents else math.inf
+
+
+def _boundaries(h: float, window: float, count: int) -> np.ndarray:
+    """Ticks per window: whole windows of the reference, at least one tick each."""
+    ends, last = [], 0
+    for j in range(1, count + 1):
+        last = max(last + 1, int(round(j * window / h)))
+        ends.append(last)
+    return np.diff([0, *ends])
+
+
+def _lost(why: str) -> Outcome:
+    return Outcome(False, f"the flight is lost: {why}", (), False, 0.0)
+
+
+def _check(out: np.ndarray, t: float, bound: float) -> str | None:
+    if not np.all(np.isfinite(out)):
+        return f"non-finite values by t = {t:.4g} s"
+    if out[0].max() > bound:
+        return f"‖z1‖ reaches {out[0].max():.3g} m by t = {t:.4g} s (bound {bound:.3g} m)"
+    return None
+
+
+def _settle(flight: _Flight, lengths: np.ndarray, settle: tuple[int, int],
+            bound: float) -> tuple[str | None, int]:
+    """Fly until RMS ‖z1‖ of successive windows agree within SETTLE_CHANGE (at least
+    settle[0] windows, at most settle[1]); None or why not, and the windows flown. The
+    transient is held to TRANSIENT_FACTOR times the steady-state bound only."""
+    rms: list[float] = []
+    for j in range(settle[1]):
+        out = flight.window(int(lengths[j]))[0]
+        problem = _check(out, flight.t, TRANSIENT_FACTOR * bound)
+        if problem:
+            return f"the flight is lost: {problem}", j + 1
+        rms.append(float(np.sqrt(np.mean(out[0] ** 2))))
+        if j + 1 >= settle[0] and abs(rms[-1] - rms[-2]) <= SETTLE_CHANGE * rms[-1] + 1e-9:
+            return None, j + 1
+    return (f"the flight never reaches a steady state: RMS ‖z1‖ per window still moves "
+            f"{rms[-2]:.4g} → {rms[-1]:.4g} m after {flight.t:.4g} s"), settle[1]
+
+
+def _window_product(flight: _Flight, ticks: int, bound: float) -> tuple[str | None, np.ndarray,
+                                                                         np.ndarray]:
+    """The product of the tick Jacobians over one window: its eigenvalues (by modulus,
+    descending) and an orthonormal basis of its leading invariant subspace (n × k)."""
+    n = flight.loop.size
+    out, M, _ = flight.window(ticks, "product", np.eye(n))
+    problem = _check(out, flight.t, bound)
+    if problem or not np.all(np.isfinite(M)):
+        return f"the flight is lost: {problem or 'non-finite Jacobians'}", np.empty(0), out
+    values, vectors = np.linalg.eig(M)
+    order = np.argsort(-np.abs(values))
+    k = min(DIRECTIONS, n)
+    leading = vectors[:, order[:k]]
+    basis = np.linalg.qr(np.hstack([leading.real, leading.imag]))[0]
+    frame = basis[:, :k] if np.linalg.matrix_rank(basis[:, :k]) == k else _frame(n)
+    return None, values[order], frame
+
+
+def _fly(loop: LoopMap, params: np.ndarray, h: float, start: _Start, window: float, bound: float,
+         *, settle: tuple[int, int], sign_only: bool = False) -> Outcome:
+    """Fly until steady, take the product of the tick Jacobians over one window (its
+    leading invariant subspace is the starting frame), then re-orthonormalise the frame
+    window by window until the running mean of the exponents moves by less than TOLERANCE.
+    sign_only (margin searches) stops at the window product."""
+    flight = _Flight(loop, params, h, start.s, start.t)
+    lengths = _boundaries(h, window, settle[1] + MEASURE_WINDOWS + 1)
+    problem, used = _settle(flight, lengths, settle, bound)
+    if problem:
+        return Outcome(False, problem, (), False, 0.0)
+    problem, multipliers, frame = _window_product(flight, int(lengths[used]), bound)
+    if problem:
+        return Outcome(False, problem, (), False, 0.0)
+    floquet = tuple(float(v) for v in np.log(np.abs(multipliers[:DIRECTIONS])) / window)
+    if sign_only:
+        return Outcome(floquet[0] < 0, "", floquet, True, window, floquet)
+    rates, outs, converged = [], [], False
+    for ticks in lengths[used + 1:used + 1 + MEASURE_WINDOWS]:
+        out, frame, logs = flight.window(int(ticks), "tangent", frame)
+        problem = _check(out, flight.t, bound) or (None if np.all(np.isfinite(logs)) else
+                                                   "non-finite Jacobians")
+        if problem:
+            return _lost(problem)
+        outs.append(out)
+        rates.append(logs.sum(axis=1) / (ticks * h))
+        mean = np.mean(rates, axis=0)
+        if len(rates) >= 2 and abs(mean[0] - np.mean(rates[:-1], axis=0)[0]) < TOLERANCE:
+            converged = True
+            break
+    exponents = tuple(float(v) for v in np.sort(mean)[::-1])
+    out = np.hstack(outs)
+    horizon = len(rates) * window
+    reason = (f"steady flight, largest Lyapunov exponent {exponents[0]:.4g} /s "
+              f"({'converged' if converged else 'not converged'} over {horizon:.4g} s)")
+    return Outcome(exponents[0] < 0, reason, exponents, converged, horizon, floquet,
+                   float(np.abs(out[1]).max()), float(np.abs(out[2]).max()),
+                   (float(out[1].min()), float(out[1].max())))
+
+
+def _frame(n: int) -> np.ndarray:
+    """A fixed, generic orthonormal frame (n × k)."""
+    return np.linalg.qr(np.random.default_rng(SEED).standard_normal((n, min(DIRECTIONS, n))))[0]
+
+
+def _nominal_start(design: Design, size: int) -> _Start:
+    """The nominal scenario's first state: plant at its start, estimate from the first
+    measurement (as the generated init), measurement history filled with it."""
+    t = sp.Symbol("t", real=True)
+    pd0 = np.array([float(e.subs(t, 0)) for e in reference_expressions(design)[0]])
+    x = initial_state(design.scenario("nominal"), pd0, 1)[0]
+    xhat = np.array([x[0], x[1], 0, 0, 0, 0, math.remainder(x[4], 2 * math.pi), x[5], 0])
+    past = np.tile(x[MEASURED], (size - 15) // 4)
+    return _Start(np.concatenate([x, xhat, past]), 0.0)
+
+
+@dataclass(frozen=True)
+class SampledCertificate:
+    """The loop that flies, certified along its steady nominal flight."""
+
+    rate_hz: float
+    discretisation: str
+    window_s: float
+    periodic: bool
+    nominal: Outcome
+    continuous: Outcome
+    min_rate_hz: float | None
+    max_rate_tried_hz: float
+    delay_margin_samples: int | None
+    mass_margin: tuple[float, float] | None
+    inertia_margin: tuple[float, float] | None
+    scenario_delays: dict[str, int]
+
+    @property
+    def stable(self) -> bool:
+        return self.nominal.stable
+
+
+class _Searches:
+    """Whether the nominal flight of the design with one thing changed (rate, delay, plant
+    mass or inertia) is kept and locally stable: flown from the nominal start, as
+    `simulate` flies it, its window product's spectral radius below one."""
+
+    def __init__(self, design: Design, window: float, bound: float):
+        self.design, self.window, self.bound = design, window, bound
+
+    def stable(self, *, rate_hz: float | None = None, delay: int = 0, mass: float = 1.0,
+               inertia: float = 1.0) -> bool:
+        rate = rate_hz or self.design.loop.rate_hz
+        params = sampled_parameters(sampled_observer(self.design, rate), mass, inertia)
+        return _fly(sampled_loop(self.design, delay), params, 1 / rate,
+                    _nominal_start(self.design, 15 + 4 * delay), self.window, self.bound,
+                    settle=_settle_windows(self.design, self.window), sign_only=True).stable
+
+    def min_rate(self, top: float) -> float:
+        good, bad = top, 0.0
+        while good - bad > RATE_RESOLUTION_HZ:
+            middle = (good + bad) / 2
+            good, bad = (middle, bad) if self.stable(rate_hz=middle) else (good, middle)
+        return good
+
+    def delay_margin(self) -> int:
+        good, bad = 0, None
+        while bad is None and good < MAX_DELAY:
+            trial = min(max(1, 2 * good), MAX_DELAY)
+            good, bad = (trial, None) if self.stable(delay=trial) else (good, trial)
+        while bad is not None and bad - good > 1:
+            middle = (good + bad) // 2
+            good, bad = (middle, bad) if self.stable(delay=middle) else (good, middle)
+        return good
+
+    def ratio_margin(self, name: str) -> tuple[float, float]:
+        ends = []
+        for far in (1 / RATIO_SPAN, RATIO_SPAN):
+            good, bad = 1.0, far
+            if self.stable(**{name: far}):
+                good = bad = far
+            while max(good, bad) / min(good, bad) > RATIO_RESOLUTION:
+                middle = math.sqrt(good * bad)
+                good, bad = (middle, bad) if self.stable(**{name: middle}) else (good, middle)
+            ends.append(good)
+        return ends[0], ends[1]
+
+
+def _window(design: Design) -> tuple[float, bool]:
+    period = reference_period(design)
+    return (period, True) if period else (WINDOW_S, False)
+
+
+def _settle_windows(design: Design, window: float) -> tuple[int, int]:
+    """At least 3 windows, at most the simulation's steady_from (or 3 windows) plus 3."""
+    return 3, max(3, math.ceil(design.simulation.steady_from / window)) + 3
+
+
+def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
+    params = sampled_parameters(sampled_observer(design, rate_hz))
+    return _fly(sampled_loop(design), params, 1 / rate_hz, _nominal_start(design, 15), window,
+                bound, settle=_settle_windows(design, window))
+
+
+def _continuous(design: Design, window: float, bound: float) -> Outcome:
+    step = continuous_step(design)
+    return _fly(continuous_loop(design, step), np.ones(2), step, _nominal_start(design, 15),
+                window, bound, settle=_settle_windows(design, window))
+
+
+def certify_sampled(design: Design) -> SampledCertificate:
+    """Local stability of the loop that flies, its margins and its steady commands."""
+    window, periodic = _window(design)
+    bound = divergence_bound(design)
+    rate = design.loop.rate_hz
+    nominal = _nominal(design, rate, window, bound)
+    continuous = _continuous(design, window, bound)
+    searches = _Searches(design, window, bound)
+    top = rate if nominal.stable else max(rate, MAX_RATE_HZ)
+    reachable = nominal.stable or (rate < MAX_RATE_HZ and searches.stable(rate_hz=MAX_RATE_HZ))
+    min_rate = searches.min_rate(top) if reachable else None
+    margins = (searches.delay_margin(), searches.ratio_margin("mass"),
+               searches.ratio_margin("inertia")) if nominal.stable else (None, None, None)
+    delays = {s.name: s.delay for s in design.scenarios if s.delay}
+    return SampledCertificate(rate, design.loop.discretisation, window, periodic, nominal,
+                              continuous, min_rate, top, *margins, delays)
+
+
+def _rounded(value: float | None, digits: int = 4) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(f"{value:.{digits}g}")
+
+
+def sampled_entry(cert: SampledCertificate) -> dict:
+    """The report's `sampled` section (JSON-ready)."""
+    n, c = cert.nominal, cert.continuous
+    pair = lambda m: None if m is None else [_rounded(v) for v in m]  # noqa: E731
+    return {
+        "stable": n.stable, "reason": n.reason, "rate_hz": cert.rate_hz,
+        "discretisation": cert.discretisation,
+        "exponent_per_s": _rounded(n.exponent), "exponents_per_s": [_rounded(v) for v in n.exponents],
+        "converged": n.converged, "tolerance_per_s": TOLERANCE, "horizon_s": _rounded(n.horizon_s),
+        "window_s": _rounded(cert.window_s), "reference_periodic": cert.periodic,
+        "continuous_exponent_per_s": _rounded(c.exponent), "continuous_reason": c.reason,
+        "min_rate_hz": _rounded(cert.min_rate_hz), "max_rate_tried_hz": cert.max_rate_tried_hz,
+        "delay_margin_samples": cert.delay_margin_samples,
+        "mass_margin": pair(cert.mass_margin), "inertia_margin": pair(cert.inertia_margin),
+        "ratio_span": [1 / RATIO_SPAN, RATIO_SPAN], "max_delay_tried": MAX_DELAY,
+        "scenario_delays": {name: {"samples": d, "within_margin": cert.delay_margin_samples
+                                   is not None and d <= cert.delay_margin_samples}
+                            for name, d in cert.scenario_delays.items()},
+    }
+
+
+def limits_entry(design: Design, cert: SampledCertificate) -> dict:
+    """The report's `limits` section: the steady nominal flight's commands against [limits]."""
+    n, lim = cert.nominal, design.limits
+    thrust_margin = min(lim.thrust_max - n.thrust_range[1], n.thrust_range[0] - lim.thrust_min)
+    torque_margin = lim.torque_max - n.peak_torque
+    known = n.stable and math.isfinite(n.peak_thrust)
+    return {
+        "peak_thrust": _rounded(n.peak_thrust), "peak_torque": _rounded(n.peak_torque),
+        "thrust_range": [_rounded(v) for v in n.thrust_range],
+        "thrust_limits": [_limit(lim.thrust_min), _limit(lim.thrust_max)],
+        "torque_limit": _limit(lim.torque_max),
+        "thrust_margin": _rounded(thrust_margin) if known else None,
+        "torque_margin": _rounded(torque_margin) if known else None,
+        "within": bool(known and thrust_margin >= 0 and torque_margin >= 0),
+    }
+
+
+def _limit(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def render_sampled(sampled: dict, limits: dict) -> list[str]:
+    """The report's lines for the loop that flies."""
+    s, lim = sampled, limits
+    head = (f"the loop that flies ({s['rate_hz']:g} Hz, {s['discretisation']} observer, RK4 plant "
+            f"with the command held, saturation), along its steady nominal flight:")
+    window = (f"over whole reference periods of {s['window_s']:g} s" if s["reference_periodic"]
+              else f"the reference is not periodic: over windows of {s['window_s']:g} s")
+    lines = [head, f"  locally stable: {'yes' if s['stable'] else 'NO'}; {s['reason']}"]
+    if s["exponent_per_s"] is not None:
+        lines += [f"  leading Lyapunov exponents {s['exponents_per_s']} /s ({window}); "
+                  f"continuous-time loop {s['continuous_exponent_per_s']} /s"]
+    rate = ("none up to " + f"{s['max_rate_tried_hz']:g} Hz" if s["min_rate_hz"] is None else
+            f"{s['min_rate_hz']:g} Hz (bisection to {RATE_RESOLUTION_HZ:g} Hz, "
+            f"{s['discretisation']} observer)")
+    lines += [f"  lowest stable rate: {rate}"]
+    if s["delay_margin_samples"] is not None:
+        delays = "; ".join(f"scenario {k}: {v['samples']}, "
+                           f"{'within' if v['within_margin'] else 'BEYOND'}"
+                           for k, v in s["scenario_delays"].items())
+        lines += [f"  measurement delay margin: {s['delay_margin_samples']} samples "
+                  f"({s['delay_margin_samples'] / s['rate_hz'] * 1e3:.0f} ms)"
+                  + (f"; {delays}" if delays else ""),
+                  f"  plant/design ratios kept stable, controller unchanged (searched in "
+                  f"[{1 / RATIO_SPAN:g}, {RATIO_SPAN:g}]): mass {s['mass_margin']}, inertia "
+                  f"{s['inertia_margin']}"]
+    if lim["thrust_margin"] is not None:
+        lines += [f"limits: steady T in {lim['thrust_range']} N against {lim['thrust_limits']} "
+                  f"(margin {lim['thrust_margin']:g} N), peak |τ| {lim['peak_torque']:g} N m "
+                  f"against {lim['torque_limit']} (margin {lim['torque_margin']:g} N m): "
+                  f"{'within' if lim['within'] else 'OUTSIDE'}"]
+    else:
+        lines += ["limits: unknown, the nominal flight has no steady state"]
+    return lines
