@@ -22,7 +22,7 @@ from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.values import reference_expressions, symbol_values
 from ..design import Design
 from ..emit.casadi_bridge import to_casadi
-from ..emit.kernels import ObserverMatrices, step_graph
+from ..emit.kernels import ObserverMatrices, step_graph, wrap_angle
 from ..simulation.plant import rk4
 from ..symbolic.backstepping import control_law as derived_law
 from ..symbolic.model import observer_rhs, plant_rhs, symbols
@@ -189,7 +189,7 @@ def sampled_loop(design: Design, delay: int = 0) -> LoopMap:
     L = ca.reshape(rest[81 + 9 * OBSERVER_INPUTS:-2], 9, 3)
     ratios = rest[-2:]
     x, xhat, past = s[:6], s[6:15], s[15:]
-    now = x[MEASURED]
+    now = ca.vertcat(x[0], x[1], wrap_angle(x[4]), x[5])  # the heading sensor's [-π, π)
     y = past[:4] if delay else now
     r = _reference(design, t)
     command, applied, xhat_next = _law(design)(y, xhat, r, Phi, Gamma, L)

@@ -21,11 +21,9 @@ import sympy as sp
 
 from ..analysis.values import reference_expressions
 from ..design import Design
-from ..simulation.scenario import initial_state
 from ..simulation.verdict import divergence_bound
 from .loops import (
     DIRECTIONS,
-    MEASURED,
     LoopMap,
     continuous_loop,
     continuous_step,
@@ -35,6 +33,7 @@ from .loops import (
 )
 
 __all__ = ["SampledCertificate", "Outcome", "certify_sampled", "reference_period", "TOLERANCE",
+           "reference_start",
            "sampled_entry", "limits_entry", "render_sampled",
            "MAX_RATE_HZ", "RATIO_SPAN", "MAX_DELAY"]
 
@@ -47,6 +46,7 @@ MAX_DELAY = 64            # samples
 WINDOW_S = 10.0           # window of a reference that is not periodic
 SETTLE_CHANGE = 0.01      # steady: RMS ‖z1‖ moves by less than 1% from one window to the next
 MEASURE_WINDOWS = 40      # at most, after the steady state is reached
+MIN_MEASURED = 4          # windows; converged when the last two don't move the mean by TOLERANCE
 TRANSIENT_FACTOR = 100.0  # a transient beyond 100 × the steady-state bound is lost already
 SEED = 12
 
@@ -195,7 +195,8 @@ def _fly(loop: LoopMap, params: np.ndarray, h: float, start: _Start, window: flo
         outs.append(out)
         rates.append(logs.sum(axis=1) / (ticks * h))
         mean = np.mean(rates, axis=0)
-        if len(rates) >= 2 and abs(mean[0] - np.mean(rates[:-1], axis=0)[0]) < TOLERANCE:
+        if len(rates) >= MIN_MEASURED and all(
+                abs(mean[0] - np.mean(rates[:-back], axis=0)[0]) < TOLERANCE for back in (1, 2)):
             converged = True
             break
     exponents = tuple(float(v) for v in np.sort(mean)[::-1])
@@ -213,15 +214,29 @@ def _frame(n: int) -> np.ndarray:
     return np.linalg.qr(np.random.default_rng(SEED).standard_normal((n, min(DIRECTIONS, n))))[0]
 
 
-def _nominal_start(design: Design, size: int) -> _Start:
-    """The nominal scenario's first state: plant at its start, estimate from the first
-    measurement (as the generated init), measurement history filled with it."""
+def reference_start(design: Design) -> np.ndarray:
+    """A plant state on the reference at t = 0, (p, v, ψ, ω): p = p_d, v = ṗ_d, the heading
+    of the feedforward thrust T R u1 = m p̈_d and its rate (along ṗ_d, ω = 0, where p̈_d = 0).
+    The nominal flight starts here, so that it settles on its steady flight by the local
+    dynamics rather than through a large transient of the initial errors."""
     t = sp.Symbol("t", real=True)
-    pd0 = np.array([float(e.subs(t, 0)) for e in reference_expressions(design)[0]])
-    x = initial_state(design.scenario("nominal"), pd0, 1)[0]
-    xhat = np.array([x[0], x[1], 0, 0, 0, 0, math.remainder(x[4], 2 * math.pi), x[5], 0])
-    past = np.tile(x[MEASURED], (size - 15) // 4)
-    return _Start(np.concatenate([x, xhat, past]), 0.0)
+    pd, pd1, pd2, pd3 = (np.array([float(e.subs(t, 0)) for e in m])
+                         for m in reference_expressions(design)[:4])
+    if np.hypot(*pd2) > 1e-9:
+        psi = math.atan2(pd2[1], pd2[0])
+        omega = (pd2[0] * pd3[1] - pd2[1] * pd3[0]) / (pd2 @ pd2)
+    else:
+        psi, omega = math.atan2(pd1[1], pd1[0]) if np.hypot(*pd1) > 0 else 0.0, 0.0
+    return np.array([*pd, *pd1, psi, omega])
+
+
+def _nominal_start(design: Design, size: int) -> _Start:
+    """The plant on the reference, the estimate exact (f̂ = f = 0), the measurement history
+    filled with the first measurement."""
+    x = reference_start(design)
+    xhat = np.array([x[0], x[1], x[2], x[3], 0, 0, math.remainder(x[4], 2 * math.pi), x[5], 0])
+    now = np.array([x[0], x[1], math.remainder(x[4], 2 * math.pi), x[5]])
+    return _Start(np.concatenate([x, xhat, np.tile(now, (size - 15) // 4)]), 0.0)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,149 @@
+"""The certificate of the loop that flies, checked against nonlinear flights: the lowest
+stable rate and the delay margin it reports separate flights that are kept from flights
+that are lost."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hovercraft_codegen.design import Scenario, load_design
+from hovercraft_codegen.emit.kernels import tuning_parameters
+from hovercraft_codegen.simulation.sim import run
+from hovercraft_codegen.tuning.search import CandidateBatch
+from hovercraft_codegen.verification.sampled import certify_sampled, reference_period, reference_start
+
+WIDE = {"thrust_min": -math.inf, "thrust_max": math.inf, "torque_max": math.inf}
+DURATION = 200.0  # s; the verdict judges t ≥ 100 s
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_design("design/hovercraft.toml")
+
+
+class _FromTheReference(CandidateBatch):
+    """The design's step graph (with its saturation), its estimate started exact, as the
+    certificate's nominal flight starts."""
+
+    def __init__(self, design, velocity: np.ndarray):
+        super().__init__(design, tuning_parameters(design)[None, :])
+        self.velocity = velocity
+
+    def init(self, p, psi, omega) -> np.ndarray:
+        state = super().init(p, psi, omega)
+        state[:, 2:4] = self.velocity
+        return state
+
+
+def _fly(design, *, delay: int = 0) -> dict:
+    """The nominal flight from the reference's start, the simulator's RK4 plant."""
+    x = reference_start(design)
+    scenario = Scenario(name="on_reference", v0=tuple(x[2:4]), psi0=float(x[4]),
+                        omega0=float(x[5]), delay=delay)
+    ctrl = _FromTheReference(design, x[2:4])
+    return run(design, scenario, ctrl, DURATION, 1, 0, randomize=False).summary
+
+
+@pytest.fixture(scope="module", params=["exact", "euler"])
+def wide(request, paper):
+    design = paper.replace(limits=WIDE, loop={"discretisation": request.param})
+    return design, certify_sampled(design)
+
+
+def test_the_lowest_stable_rate_separates_lost_from_kept_flights(wide):
+    design, cert = wide
+    assert cert.stable and cert.min_rate_hz is not None and cert.min_rate_hz < design.loop.rate_hz
+    slow = _fly(design.replace(loop={"rate_hz": 0.8 * cert.min_rate_hz}))
+    fast = _fly(design.replace(loop={"rate_hz": 1.25 * cert.min_rate_hz}))
+    assert slow["verdict"] == "fail" and slow["reasons"]
+    assert fast["verdict"] == "pass", fast["reasons"]
+
+
+def test_the_delay_margin_separates_lost_from_kept_flights(paper):
+    cert = certify_sampled(paper)
+    d = cert.delay_margin_samples
+    assert d is not None and d >= 1
+    assert _fly(paper, delay=d)["verdict"] == "pass"
+    assert _fly(paper, delay=d + 3)["verdict"] == "fail"
+
+
+def test_paper_design_is_locally_stable_and_the_exponent_matches_continuous_time(paper):
+    cert = certify_sampled(paper)
+    assert cert.stable and cert.nominal.converged
+    # the slowest mode is the f̂_ω observer's: σ_ω(-1 + (1-ζ_ω)^⅓) per second
+    slow = paper.observer.sigma_omega * (-1 + (1 - paper.observer.zeta_omega) ** (1 / 3))
+    assert cert.nominal.exponent == pytest.approx(slow, abs=1e-3)
+    assert cert.continuous.exponent == pytest.approx(slow, abs=1e-3)
+    low, high = cert.mass_margin
+    assert low < 1 < high
+    assert 0 < cert.nominal.peak_thrust < paper.limits.thrust_max
+
+
+def test_an_unstable_rate_is_reported_unstable(paper):
+    cert = certify_sampled(paper.replace(loop={"rate_hz": 3.0}))
+    assert not cert.stable and not cert.nominal.exponents
+    assert "lost" in cert.nominal.reason or "steady" in cert.nominal.reason
+
+
+def test_reference_period():
+    design = load_design("design/hovercraft.toml")
+    assert reference_period(design) == pytest.approx(2 * np.pi)
+    assert reference_period(design.replace(reference={"ry": 2.0})) == pytest.approx(2 * np.pi)
+    assert reference_period(design.replace(reference={"ry": np.sqrt(2)})) is None
+
+
+def test_verify_reports_the_loop_that_flies(capsys):
+    import json
+
+    from hovercraft_codegen.cli import main
+
+    assert main(["verify", "--json"]) == 1  # Theorem 3 fails; the loop that flies holds
+    data = json.loads(capsys.readouterr().out)
+    s, lim = data["sampled"], data["limits"]
+    assert s["stable"] is True and s["exponent_per_s"] < 0 and s["continuous_exponent_per_s"] < 0
+    assert 0 < s["min_rate_hz"] < 45 and s["delay_margin_samples"] >= 1
+    assert len(s["mass_margin"]) == 2 and len(s["inertia_margin"]) == 2
+    assert lim["within"] is True and 0 < lim["peak_thrust"] <= 2 and 0 < lim["peak_torque"] <= 0.2
+    checks = {c["name"]: c["passed"] for c in data["checks"]}
+    assert checks["sampled.stable"] and checks["limits.within"]
+    assert "no sampling, no saturation" in data["conditions"]["assumes"]
+
+
+def test_verify_fails_a_loop_that_is_lost_or_outside_its_limits(tmp_path, design_text, capsys):
+    import json
+
+    from hovercraft_codegen.cli import main
+
+    slow = tmp_path / "slow.toml"
+    slow.write_text(design_text.replace("rate_hz = 45.0", "rate_hz = 3.0"))
+    assert main(["verify", str(slow), "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["sampled"]["stable"] is False and data["sampled"]["min_rate_hz"] > 3
+    assert data["limits"]["within"] is False
+    tight = tmp_path / "tight.toml"
+    tight.write_text(design_text.replace("thrust_max = 2.0", "thrust_max = 0.6"))
+    assert main(["verify", str(tight), "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["limits"]["within"] is False  # the steady flight needs 0.62 N
+    assert data["limits"]["thrust_margin"] is None or data["limits"]["thrust_margin"] < 0
+
+
+def test_simulate_fails_a_lost_flight_and_says_why(tmp_path, design_text, capsys):
+    import json
+
+    from hovercraft_codegen.cli import main
+
+    slow = tmp_path / "slow.toml"
+    slow.write_text(design_text.replace("rate_hz = 45.0", "rate_hz = 3.0"))
+    out = tmp_path / "sim"
+    assert main(["simulate", str(slow), "--duration", "60", "--out", str(out)]) == 1
+    assert "FAIL" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verdict"] == "fail" and summary["reasons"]
+    assert main(["simulate", str(slow), "--duration", "20", "--runs", "3",
+                 "--out", str(tmp_path / "mc")]) == 1
+    line = capsys.readouterr().out
+    assert "100.0 % of 3 runs" in line and "saturated" in line
