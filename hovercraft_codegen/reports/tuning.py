@@ -70,7 +70,7 @@ def _pareto_plot(result: TuneResult, path: Path) -> None:
     front = pareto_front(result.candidates)
     fig, ax = plt.subplots(figsize=(6, 4.5))
     ax.scatter([c.bound for c in eligible], [c.simulated["nominal"]["rmse_z1"] for c in eligible],
-               s=12, alpha=0.5, label="certified, stable, within limits")
+               s=12, alpha=0.5, label="certified, stable, flights pass")
     ax.plot([c.bound for c in front], [c.simulated["nominal"]["rmse_z1"] for c in front], "r.-",
             label="Pareto front")
     if result.winner is not None:
@@ -105,8 +105,8 @@ def write_tuned(design: Design, result: TuneResult, out: Path, seed: int, budget
               sum(c.eligible for c in result.candidates))
     lines = [f"# Tuning of `{design.source}`", "",
              f"{len(result.candidates)} candidates evaluated ({result.executor}): {counts[0]} "
-             f"certified, {counts[1]} with a stable sampled observer, {counts[2]} also within "
-             f"the actuator limits in simulation. Winner re-checked with `verify` (exit 0) and "
+             f"certified, {counts[1]} with a stable sampled observer, {counts[2]} whose flights "
+             f"also pass the simulation verdict. Winner re-checked with `verify` (exit 0) and "
              f"accepted by `generate`.", "",
              *side_by_side(design, tuned), "",
              f"![Pareto front]({plot.name})", ""]

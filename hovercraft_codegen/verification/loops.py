@@ -24,7 +24,6 @@ from ..design import Design
 from ..emit.casadi_bridge import to_casadi
 from ..emit.kernels import ObserverMatrices, step_graph, wrap_angle
 from ..simulation.plant import rk4
-from ..symbolic.backstepping import control_law as derived_law
 from ..symbolic.model import observer_rhs, plant_rhs, symbols
 from ..symbolic.observer_form import state_symbols
 
@@ -202,16 +201,17 @@ def sampled_loop(design: Design, delay: int = 0) -> LoopMap:
 
 
 def _continuous_field(design: Design, s: ca.SX, t: ca.SX, ratios: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """d/dt (x, x̂) of the continuous-time loop and the unsaturated command (T, τ)."""
-    x, law = symbols(), derived_law()
+    """d/dt (x, x̂) of the continuous-time loop and the unsaturated command (T, τ): the
+    generated step's law (its first output does not depend on the observer's matrices)."""
+    x = symbols()
     values = symbol_values(design)
-    r = _reference(design, t)
+    y = ca.vertcat(s[0], s[1], s[4], s[5])
+    command = _law(design)(y, s[6:15], _reference(design, t), ca.DM.zeros(9, 9),
+                           ca.DM.zeros(9, OBSERVER_INPUTS), ca.DM.zeros(9, 3))[0]
     env = {x.p[0]: s[0], x.p[1]: s[1], x.v[0]: s[2], x.v[1]: s[3], x.psi: s[4], x.w: s[5],
-           x.c: ca.cos(s[4]), x.s: ca.sin(s[4])}
+           x.c: ca.cos(s[4]), x.s: ca.sin(s[4]), x.T: command[0], x.tau: command[1],
+           x.f_v[0]: 0, x.f_v[1]: 0, x.f_w: 0}
     env |= dict(zip(state_symbols(), ca.vertsplit(s[6:15])))
-    env |= {x.pd[k][i]: r[2 * k + i] for k in range(4) for i in range(2)}
-    command = ca.vertcat(*(to_casadi(e.subs(values), env) for e in (law.T, law.tau)))
-    env |= {x.T: command[0], x.tau: command[1], x.f_v[0]: 0, x.f_v[1]: 0, x.f_w: 0}
     true_plant = env | {x.m: design.vehicle.mass * ratios[0], x.J: design.vehicle.inertia * ratios[1]}
     plant, observer = plant_rhs(x), observer_rhs(x, a=3, b=3, zeta_v=x.zeta_v, zeta_w=x.zeta_w)
     rates = [to_casadi(plant[v], true_plant) for v in (*x.p, *x.v, x.psi, x.w)]

@@ -41,7 +41,7 @@ TOLERANCE = 1e-3          # 1/s: the exponent is converged when a window moves i
 MAX_RATE_HZ = 1000.0      # highest rate tried when the design's own rate is unstable
 RATE_RESOLUTION_HZ = 0.1
 RATIO_SPAN = 10.0         # plant mass and inertia ratios searched in [1/10, 10]
-RATIO_RESOLUTION = 1.02   # ratio between the bracket's ends when the search stops
+RATIO_RESOLUTION = 1.03   # ratio between the bracket's ends when the search stops
 MAX_DELAY = 64            # samples
 WINDOW_S = 10.0           # window of a reference that is not periodic
 SETTLE_CHANGE = 0.01      # steady: RMS ‖z1‖ moves by less than 1% from one window to the next
@@ -393,6 +393,13 @@ def _limit(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
+def _span(margin: list[float]) -> str:
+    """[low, high], an end of the search marked as a bound (≤ low, ≥ high)."""
+    low, high = margin
+    return (f"[{'≤ ' if low <= 1 / RATIO_SPAN else ''}{low:g}, "
+            f"{'≥ ' if high >= RATIO_SPAN else ''}{high:g}]")
+
+
 def render_sampled(sampled: dict, limits: dict) -> list[str]:
     """The report's lines for the loop that flies."""
     s, lim = sampled, limits
@@ -416,8 +423,8 @@ def render_sampled(sampled: dict, limits: dict) -> list[str]:
                   f"({s['delay_margin_samples'] / s['rate_hz'] * 1e3:.0f} ms)"
                   + (f"; {delays}" if delays else ""),
                   f"  plant/design ratios kept stable, controller unchanged (searched in "
-                  f"[{1 / RATIO_SPAN:g}, {RATIO_SPAN:g}]): mass {s['mass_margin']}, inertia "
-                  f"{s['inertia_margin']}"]
+                  f"[{1 / RATIO_SPAN:g}, {RATIO_SPAN:g}]): mass {_span(s['mass_margin'])}, "
+                  f"inertia {_span(s['inertia_margin'])}"]
     if lim["thrust_margin"] is not None:
         lines += [f"limits: steady T in {lim['thrust_range']} N against {lim['thrust_limits']} "
                   f"(margin {lim['thrust_margin']:g} N), peak |τ| {lim['peak_torque']:g} N m "
