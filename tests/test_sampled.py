@@ -47,6 +47,11 @@ def _fly(design, *, delay: int = 0) -> dict:
     return run(design, scenario, ctrl, DURATION, 1, 0, randomize=False).summary
 
 
+@pytest.fixture(scope="module")
+def paper_cert(paper):
+    return certify_sampled(paper)
+
+
 @pytest.fixture(scope="module", params=["exact", "euler"])
 def wide(request, paper):
     design = paper.replace(limits=WIDE, loop={"discretisation": request.param})
@@ -62,16 +67,15 @@ def test_the_lowest_stable_rate_separates_lost_from_kept_flights(wide):
     assert fast["verdict"] == "pass", fast["reasons"]
 
 
-def test_the_delay_margin_separates_lost_from_kept_flights(paper):
-    cert = certify_sampled(paper)
-    d = cert.delay_margin_samples
+def test_the_delay_margin_separates_lost_from_kept_flights(paper, paper_cert):
+    d = paper_cert.delay_margin_samples
     assert d is not None and d >= 1
     assert _fly(paper, delay=d)["verdict"] == "pass"
     assert _fly(paper, delay=d + 3)["verdict"] == "fail"
 
 
-def test_paper_design_is_locally_stable_and_the_exponent_matches_continuous_time(paper):
-    cert = certify_sampled(paper)
+def test_paper_design_is_locally_stable_and_the_exponent_matches_continuous_time(paper, paper_cert):
+    cert = paper_cert
     assert cert.stable and cert.nominal.converged
     # the slowest mode is the f̂_ω observer's: σ_ω(-1 + (1-ζ_ω)^⅓) per second
     slow = paper.observer.sigma_omega * (-1 + (1 - paper.observer.zeta_omega) ** (1 / 3))
