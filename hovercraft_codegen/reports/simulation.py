@@ -12,11 +12,19 @@ from pathlib import Path
 import numpy as np
 
 from ..design import Design
+from ..layout import COMMAND, LAYOUT, OBSERVER, PLANT, REFERENCE
 from ..simulation.sim import SimulationResult
 from ..simulation.tracking import ERRORS
 from ..symbolic import paper
 
 __all__ = ["write_outputs", "write_scenario_table"]
+
+# The columns of the recorded series, read from the C layout.
+P, V, PSI = PLANT.slice("p"), PLANT.slice("v"), PLANT.offset("psi")
+V_HAT, FV_HAT = OBSERVER.slice("v_hat"), OBSERVER.slice("fv_hat")
+FOMEGA_HAT = OBSERVER.offset("fomega_hat")
+PD = REFERENCE.slice("pd")
+SATURATES = {flag.saturates: flag.bit for flag in LAYOUT.saturation_flags}  # command field → bit
 
 LABELS = {"z1": "‖z1‖ (m)", "z2": "‖z2‖ (m/s)", "z3": "|z3| (rad/s)", "vtilde": "‖ṽ‖ (m/s)"}
 
@@ -130,7 +138,7 @@ def _reference_markers(ax, result: SimulationResult, design: Design) -> None:
         ax.plot(xy[:, 0], xy[:, 1], "s", ms=7, mfc="none", mec="k", mew=1.5, label="waypoints")
         for k, (x, y) in enumerate(xy):
             ax.annotate(str(k), (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
-    pd = result.reference[:, 0:2]
+    pd = result.reference[:, PD]
     if position is not None or np.ptp(pd, axis=0).max() < 1e-9:
         target = np.asarray(position if position is not None else pd[0], float)
         ax.plot(*target, "X", ms=11, color="k", mec="w", label="hover target")
@@ -141,17 +149,18 @@ def _path_figure(result: SimulationResult, design: Design, out: Path) -> str:
     t, x, ref = result.time, result.state, result.reference
     steady = t >= result.summary["steady_from_s"]
     fig, ax = plt.subplots(figsize=(6, 6))
-    if np.ptp(ref[:, 0:2], axis=0).max() > 0:
-        ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="desired p_d")
-    ax.plot(x[:, 0], x[:, 1], color="C0", lw=0.8, alpha=0.35,
+    p, pd = x[:, P], ref[:, PD]
+    if np.ptp(pd, axis=0).max() > 0:
+        ax.plot(*pd.T, "k--", lw=1.2, label="desired p_d")
+    ax.plot(*p.T, color="C0", lw=0.8, alpha=0.35,
             label=f"actual, 0–{result.summary['steady_from_s']:g} s")
-    ax.plot(x[steady, 0], x[steady, 1], color="C0", lw=1.2,
+    ax.plot(*p[steady].T, color="C0", lw=1.2,
             label=f"actual, {result.summary['steady_from_s']:g}–{t[-1]:g} s")
-    ax.plot(*x[0, 0:2], "o", color="C2", ms=7, label="start")
-    ax.plot(*x[-1, 0:2], "s", color="C3", ms=6, label=f"end, {t[-1]:g} s")
+    ax.plot(*p[0], "o", color="C2", ms=7, label="start")
+    ax.plot(*p[-1], "s", color="C3", ms=6, label=f"end, {t[-1]:g} s")
     _reference_markers(ax, result, design)
     ax.set(xlabel="x (m)", ylabel="y (m)", title=f"Path, 0–{t[-1]:g} s (Fig. 4)")
-    _square(ax, np.concatenate([x[:, 0:2], ref[:, 0:2]]), 0.25)
+    _square(ax, np.concatenate([p, pd]), 0.25)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     return _save(fig, out / "fig4_path.png")
@@ -187,13 +196,13 @@ def _error_figure(result: SimulationResult, design: Design, out: Path) -> str:
 
 def _velocity_figure(result: SimulationResult, out: Path) -> str:
     plt = _pyplot()
-    t, x, est = result.time, result.state, result.estimate
+    t, v, v_hat = result.time, result.state[:, V], result.estimate[:, V_HAT]
     end = min(WINDOW_S, float(t[-1]))
     early = t <= end
     fig, axes = plt.subplots(3, 1, figsize=(7, 6.5))
     for i, (ax, colour) in enumerate(zip(axes[:2], COLOURS)):
-        ax.plot(t[early], est[early, 2 + i], color=colour, label=rf"estimate $\hat v_{'xy'[i]}$")
-        ax.plot(t[early], x[early, 2 + i], "--", color="k", lw=1, label=f"true $v_{'xy'[i]}$")
+        ax.plot(t[early], v_hat[early, i], color=colour, label=rf"estimate $\hat v_{'xy'[i]}$")
+        ax.plot(t[early], v[early, i], "--", color="k", lw=1, label=f"true $v_{'xy'[i]}$")
         ax.set(ylabel=f"$v_{'xy'[i]}$ (m/s)", xlabel="time (s)")
         ax.legend(fontsize=7, loc="best")
         ax.grid(alpha=0.3)
@@ -210,17 +219,19 @@ def _velocity_figure(result: SimulationResult, out: Path) -> str:
 def _disturbance_figure(result: SimulationResult, out: Path) -> str:
     plt = _pyplot()
     spans = _Spans.of(result.time)
-    x, est, truth = result.state, result.estimate, result.disturbance
-    c, s = np.cos(x[:, 4]), np.sin(x[:, 4])
-    body = np.stack([c * est[:, 4] + s * est[:, 5], -s * est[:, 4] + c * est[:, 5]], axis=1)
+    psi, truth = result.state[:, PSI], result.disturbance
+    fv_hat, fomega_hat = result.estimate[:, FV_HAT], result.estimate[:, FOMEGA_HAT]
+    c, s = np.cos(psi), np.sin(psi)
+    body = np.stack([c * fv_hat[:, 0] + s * fv_hat[:, 1], -s * fv_hat[:, 0] + c * fv_hat[:, 1]],
+                    axis=1)
     true_body = np.stack([c * truth[:, 0] + s * truth[:, 1], -s * truth[:, 0] + c * truth[:, 1]],
                          axis=1)
     fig, axes = _grid(plt, 3, spans, "Disturbance estimates (Fig. 7): estimate solid, truth dashed")
-    rows = (((est[:, 4], truth[:, 0], r"$\hat f_{v,x}$", r"$f_{v,x}$"),
-             (est[:, 5], truth[:, 1], r"$\hat f_{v,y}$", r"$f_{v,y}$")),
+    rows = (((fv_hat[:, 0], truth[:, 0], r"$\hat f_{v,x}$", r"$f_{v,x}$"),
+             (fv_hat[:, 1], truth[:, 1], r"$\hat f_{v,y}$", r"$f_{v,y}$")),
             ((body[:, 0], true_body[:, 0], r"$(R^\top \hat f_v)_1$", r"$(R^\top f_v)_1$"),
              (body[:, 1], true_body[:, 1], r"$(R^\top \hat f_v)_2$", r"$(R^\top f_v)_2$")),
-            ((est[:, 8], truth[:, 2], r"$\hat f_\omega$", r"$f_\omega$"),))
+            ((fomega_hat, truth[:, 2], r"$\hat f_\omega$", r"$f_\omega$"),))
     units = ("inertial (m/s²)", "body (m/s²)", "yaw (rad/s²)")
 
     def draw(column, t, mask, envelope):
@@ -243,8 +254,10 @@ def _command_figure(result: SimulationResult, design: Design, out: Path) -> str:
     command, status = result.command, result.status.astype(int)
     fig, axes = _grid(plt, 2, spans, "Commands against the actuator limits "
                       f"(saturated on {100 * result.summary['saturated_fraction']:.1f} % of the ticks)")
-    rows = ((0, "T (N)", (limits.thrust_min, limits.thrust_max), 1),
-            (1, "τ (N m)", (-limits.torque_max, limits.torque_max), 2))
+    rows = ((COMMAND.offset("thrust"), "T (N)", (limits.thrust_min, limits.thrust_max),
+             SATURATES["thrust"]),
+            (COMMAND.offset("torque"), "τ (N m)", (-limits.torque_max, limits.torque_max),
+             SATURATES["torque"]))
 
     def draw(column, t, mask, envelope):
         for ax, (i, label, bounds, flag) in zip(column, rows):
