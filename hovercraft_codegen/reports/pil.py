@@ -9,10 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..layout import COMMAND, PLANT, REFERENCE
 from ..pil.flight import PilResult
 from .simulation import _pyplot, _save
 
 __all__ = ["write_pil", "render_table"]
+
+P, PD = PLANT.slice("p"), REFERENCE.slice("pd")
+THRUST, TORQUE = COMMAND.offset("thrust"), COMMAND.offset("torque")
 
 
 def render_table(summary: dict) -> str:
@@ -53,27 +57,27 @@ def _figure(result: PilResult, out: Path) -> str:
     t = target.time
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
     ax = axes[0, 0]
-    ax.plot(host.reference[:, 0], host.reference[:, 1], "k:", lw=1, label="reference")
-    ax.plot(host.state[:, 0], host.state[:, 1], lw=2.5, alpha=0.5, label="host double build")
-    ax.plot(target.state[:, 0], target.state[:, 1], "--", lw=1, label="Cortex-M4F (QEMU)")
+    ax.plot(*host.reference[:, PD].T, "k:", lw=1, label="reference")
+    ax.plot(*host.state[:, P].T, lw=2.5, alpha=0.5, label="host double build")
+    ax.plot(*target.state[:, P].T, "--", lw=1, label="Cortex-M4F (QEMU)")
     ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title="The two flights")
     ax.legend(fontsize=8)
     ax = axes[0, 1]
     scale = np.maximum(np.abs(host.command), 1.0)
-    for i, name in enumerate(("T", "τ")):
+    for i, name in ((THRUST, "T"), (TORQUE, "τ")):
         ax.semilogy(t[1:], np.maximum(np.abs(target.command[:, i] - host.command[:, i]) / scale[:, i],
                                       1e-12), lw=0.5, alpha=0.7, label=f"{name}, relative")
-    position = np.hypot(*(target.state[:, :2] - host.state[:, :2]).T)
+    position = np.hypot(*(target.state[:, P] - host.state[:, P]).T)
     ax.semilogy(t, np.maximum(position, 1e-12), "k", lw=1.5, label="‖p_target − p_host‖ (m)")
     ax.axhline(result.summary["tolerances"]["position_m"], color="r", ls=":", lw=1.5,
                label="tolerance (both)")
     ax.set(xlabel="time (s)", title="Target minus host", ylim=(1e-10, 1e-2))
     ax.legend(fontsize=8, loc="lower right")
     ax = axes[1, 0]
-    ax.plot(t[1:], host.command[:, 0], lw=2.5, alpha=0.5, label="T host")
-    ax.plot(t[1:], target.command[:, 0], "--", lw=1, label="T target")
-    ax.plot(t[1:], 10 * host.command[:, 1], lw=2.5, alpha=0.5, label="10 τ host")
-    ax.plot(t[1:], 10 * target.command[:, 1], "--", lw=1, label="10 τ target")
+    ax.plot(t[1:], host.command[:, THRUST], lw=2.5, alpha=0.5, label="T host")
+    ax.plot(t[1:], target.command[:, THRUST], "--", lw=1, label="T target")
+    ax.plot(t[1:], 10 * host.command[:, TORQUE], lw=2.5, alpha=0.5, label="10 τ host")
+    ax.plot(t[1:], 10 * target.command[:, TORQUE], "--", lw=1, label="10 τ target")
     ax.set(xlabel="time (s)", ylabel="N, N m", title="Commands")
     ax.legend(fontsize=8, ncol=2)
     ax = axes[1, 1]
