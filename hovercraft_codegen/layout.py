@@ -95,6 +95,12 @@ class Struct:
         """The indices of the reals of fields `names`, in that order."""
         return [i for name in names for i in range(*self.slice(name).indices(self.size))]
 
+    def split(self, reals):
+        """`reals` (this struct's, in storage order) field by field: a slice for a field of
+        more than one real, the real itself for one (the wrapper's arguments)."""
+        return tuple(reals[self.slice(f.name)] if f.width > 1 else reals[self.offset(f.name)]
+                     for f in self.fields)
+
     def elements(self) -> list[str]:
         """Each real as `field` or `field[i]` (the C lvalue after `struct.`)."""
         return [f.name + (f"[{i}]" if f.width > 1 else "") for f in self.fields for i in range(f.width)]

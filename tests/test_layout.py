@@ -106,3 +106,9 @@ def test_unknown_fields_are_named():
     with pytest.raises(KeyError, match="observer has no field 'speed'"):
         OBSERVER.offset("speed")
     assert np.array_equal(np.arange(9)[OBSERVER.slice("v_hat")], [2, 3])
+
+
+def test_split_gives_the_fields_as_the_wrapper_takes_them():
+    p, psi, omega = MEASUREMENT.split(np.arange(4.0))
+    assert np.array_equal(p, [0.0, 1.0]) and (psi, omega) == (2.0, 3.0)
+    assert [np.size(f) for f in OBSERVER.split(np.zeros(OBSERVER.size))] == list(OBSERVER.widths)
