@@ -12,10 +12,20 @@ from fmpy.validation import validate_fmu  # noqa: E402
 
 from hovercraft_codegen.cli import main  # noqa: E402
 from hovercraft_codegen.interop.fmu import write_fmu  # noqa: E402
+from hovercraft_codegen.layout import (  # noqa: E402
+    INVALID_INPUT,
+    LAYOUT,
+    MEASUREMENT,
+    OBSERVER,
+    REFERENCE,
+)
+from hovercraft_codegen.runtime.build import BuildConfig  # noqa: E402
 from hovercraft_codegen.simulation.controller import controller_for  # noqa: E402
 from hovercraft_codegen.simulation.sim import simulate  # noqa: E402
 
 DURATION = 20.0
+INPUTS = MEASUREMENT.element_names()  # the FMU's inputs: p_x, p_y, psi, omega
+PSI = MEASUREMENT.offset("psi")
 
 
 @pytest.fixture(scope="module")
@@ -26,24 +36,24 @@ def fmu(design, tmp_path_factory):
 def _recorded_inputs(design) -> np.ndarray:
     """The measurements of a nominal flight, with noise, wrapped as a heading sensor does."""
     flight = simulate(design, duration=DURATION)
-    y = flight.state[:, [0, 1, 4, 5]] + np.random.default_rng(3).normal(0, 0.01, (len(flight.time), 4))
-    y[:, 2] = np.remainder(y[:, 2] + np.pi, 2 * np.pi) - np.pi
-    signals = np.zeros(len(flight.time), dtype=[(n, float) for n in
-                                                ("time", "p_x", "p_y", "psi", "omega")])
+    y = flight.state[:, LAYOUT.measured] + np.random.default_rng(3).normal(0, 0.01, (len(flight.time),
+                                                                                      len(INPUTS)))
+    y[:, PSI] = np.remainder(y[:, PSI] + np.pi, 2 * np.pi) - np.pi
+    signals = np.zeros(len(flight.time), dtype=[(n, float) for n in ("time", *INPUTS)])
     signals["time"] = flight.time
-    for i, name in enumerate(("p_x", "p_y", "psi", "omega")):
+    for i, name in enumerate(INPUTS):
         signals[name] = y[:, i]
     return signals
 
 
 def _wrapper_commands(design, signals) -> np.ndarray:
     ctrl = controller_for(design)
-    y = np.stack([signals[n] for n in ("p_x", "p_y", "psi", "omega")], axis=1)
-    state = ctrl.init(y[0, 0:2], y[0, 2], y[0, 3])
+    y = np.stack([signals[n] for n in INPUTS], axis=1)
+    state = ctrl.init(*MEASUREMENT.split(y[0]))
     out = []
     for t, row in zip(signals["time"][:-1], y[:-1]):
         ref = ctrl.reference(t)
-        out.append(ctrl.step(state, row[0:2], row[2], row[3], ref.pd, ref.pd1, ref.pd2, ref.pd3))
+        out.append(ctrl.step(state, *MEASUREMENT.split(row), ref.pd, ref.pd1, ref.pd2, ref.pd3))
     return np.array(out)
 
 
@@ -89,14 +99,29 @@ def _instance(fmu, tmp_path):
 
 def test_non_finite_input_gives_the_safe_command_and_a_wrong_step_is_refused(fmu, tmp_path):
     slave, vr = _instance(fmu, tmp_path)
-    slave.setReal([vr["p_x"], vr["p_y"], vr["psi"], vr["omega"]], [float("nan"), 0.0, 0.0, 0.0])
-    assert slave.getInteger([vr["status"]]) == [4]
+    slave.setReal([vr[n] for n in INPUTS], [float("nan"), 0.0, 0.0, 0.0])
+    assert slave.getInteger([vr["status"]]) == [INVALID_INPUT]
     assert slave.getReal([vr["T"], vr["tau"]]) == [0.0, 0.0]
     slave.doStep(0.0, 1 / 45)  # not initialised from a NaN: waits for a finite measurement
-    slave.setReal([vr["p_x"], vr["p_y"], vr["psi"], vr["omega"]], [1.0, -0.2, 0.0, 0.0])
-    assert slave.getInteger([vr["status"]])[0] & 4 == 0
+    slave.setReal([vr[n] for n in INPUTS], [1.0, -0.2, 0.0, 0.0])
+    assert slave.getInteger([vr["status"]])[0] & INVALID_INPUT == 0
     with pytest.raises(FMICallException):
         slave.doStep(1 / 45, 2 / 45)
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_locals_are_the_observer_state_and_the_reference(design, fmu, tmp_path):
+    slave, vr = _instance(fmu, tmp_path)
+    y = np.array([0.4, -0.3, 0.2, 0.1])
+    slave.setReal([vr[n] for n in INPUTS], list(y))
+    slave.doStep(0.0, design.loop.period)
+    ctrl = controller_for(design)
+    state = ctrl.init(*MEASUREMENT.split(y))
+    ctrl.step(state, *MEASUREMENT.split(y), *ctrl.reference(0.0)[:4])
+    assert np.array_equal(slave.getReal([vr[n] for n in OBSERVER.element_names()]), state)
+    pd = [vr[n] for n in REFERENCE.element_names()[REFERENCE.slice("pd")]]
+    assert np.array_equal(slave.getReal(pd), ctrl.reference(design.loop.period).pd)
     slave.terminate()
     slave.freeInstance()
 
@@ -105,9 +130,9 @@ def test_sources_build_on_their_own(fmu, tmp_path):
     with zipfile.ZipFile(fmu) as archive:
         archive.extractall(tmp_path)
     sources = [str(tmp_path / "sources" / n) for n in ("fmu.c", "hovercraft.c")]
-    subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fPIC",
-                    "-shared", f"-I{tmp_path / 'sources'}", *sources, "-o",
-                    str(tmp_path / "built.so"), "-lm"], check=True)
+    build = BuildConfig()
+    subprocess.run([build.compiler, *build.strict, "-fPIC", "-shared", f"-I{tmp_path / 'sources'}",
+                    *sources, "-o", str(tmp_path / "built.so"), "-lm"], check=True)
     symbols = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "built.so")],
                              capture_output=True, text=True, check=True).stdout
     assert " fmi2DoStep" in symbols and " fmi2Instantiate" in symbols

@@ -14,14 +14,15 @@ import sys
 import tempfile
 import uuid
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
-from string import Template
 from xml.etree import ElementTree
 
 from ..design import Design
+from ..emit.rendering import environment
 from ..errors import BuildError
+from ..layout import COMMAND, LAYOUT, MEASUREMENT, OBSERVER, REFERENCE, Struct
 from ..runtime.build import BuildConfig, compile_shared
 from ..simulation.controller import generated_for
 
@@ -43,24 +44,38 @@ class Variable:
     description: str
 
 
-_OBSERVER = [("p_hat_x", "m", "estimated position x"), ("p_hat_y", "m", "estimated position y"),
-             ("v_hat_x", "m/s", "estimated velocity x"), ("v_hat_y", "m/s", "estimated velocity y"),
-             ("fv_hat_x", "m/s2", "estimated disturbance f_v x"),
-             ("fv_hat_y", "m/s2", "estimated disturbance f_v y"),
-             ("psi_hat", "rad", "estimated heading"), ("omega_hat", "rad/s", "estimated yaw rate"),
-             ("fomega_hat", "rad/s2", "estimated disturbance f_omega")]
+# The unit and description of each real the FMU shows, by name. Inputs and locals are
+# named by the C layout's elements, outputs by the command's signal names.
+_DOCS = {
+    "p_x": ("m", "measured position x (inertial)"), "p_y": ("m", "measured position y (inertial)"),
+    "psi": ("rad", "measured heading (any branch)"), "omega": ("rad/s", "measured yaw rate"),
+    "T": ("N", "thrust along the body x axis, saturated"), "tau": ("N.m", "yaw torque, saturated"),
+    "p_hat_x": ("m", "estimated position x"), "p_hat_y": ("m", "estimated position y"),
+    "v_hat_x": ("m/s", "estimated velocity x"), "v_hat_y": ("m/s", "estimated velocity y"),
+    "fv_hat_x": ("m/s2", "estimated disturbance f_v x"),
+    "fv_hat_y": ("m/s2", "estimated disturbance f_v y"),
+    "psi_hat": ("rad", "estimated heading"), "omega_hat": ("rad/s", "estimated yaw rate"),
+    "fomega_hat": ("rad/s2", "estimated disturbance f_omega"),
+    "pd_x": ("m", "reference position x at the FMU's time"),
+    "pd_y": ("m", "reference position y at the FMU's time"),
+}
+_SIGNALS = {"thrust": "T", "torque": "tau"}  # command field → output name
+
+
+def _reals(struct: Struct) -> list[tuple[str, str]]:
+    """(name, C lvalue after `struct.`) of each real of `struct`, in storage order."""
+    return list(zip(struct.element_names(), struct.elements()))
+
+
+INPUTS = _reals(MEASUREMENT)
+OUTPUTS = [(_SIGNALS[name], name) for name in COMMAND.names]
+ESTIMATES = _reals(OBSERVER)
+REFERENCE_SHOWN = _reals(replace(REFERENCE, fields=(REFERENCE.field("pd"),)))  # p_d only
 VARIABLES = (
-    Variable("p_x", "Real", "input", "m", "measured position x (inertial)"),
-    Variable("p_y", "Real", "input", "m", "measured position y (inertial)"),
-    Variable("psi", "Real", "input", "rad", "measured heading (any branch)"),
-    Variable("omega", "Real", "input", "rad/s", "measured yaw rate"),
-    Variable("T", "Real", "output", "N", "thrust along the body x axis, saturated"),
-    Variable("tau", "Real", "output", "N.m", "yaw torque, saturated"),
-    *(Variable(n, "Real", "local", u, d) for n, u, d in _OBSERVER),
-    Variable("pd_x", "Real", "local", "m", "reference position x at the FMU's time"),
-    Variable("pd_y", "Real", "local", "m", "reference position y at the FMU's time"),
-    Variable("status", "Integer", "output", None,
-             "1 thrust saturated, 2 torque saturated, 4 non-finite input (safe command)"),
+    *(Variable(name, "Real", "input", *_DOCS[name]) for name, _ in INPUTS),
+    *(Variable(name, "Real", "output", *_DOCS[name]) for name, _ in OUTPUTS),
+    *(Variable(name, "Real", "local", *_DOCS[name]) for name, _ in ESTIMATES + REFERENCE_SHOWN),
+    Variable("status", "Integer", "output", None, ", ".join(f"{f.bit}: {f.doc}" for f in LAYOUT.flags)),
 )
 UNITS = {"m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
          "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
@@ -98,11 +113,11 @@ def _guid(design: Design) -> str:
 
 
 def _wrapper(design: Design, guid: str) -> str:
-    refs = _value_references()
-    defines = "\n".join(f"#define VR_{name.upper()} {ref}" for name, ref in refs.items())
-    text = resources.files(__package__).joinpath("templates", "fmu.c").read_text()
-    return Template(text).substitute(digest=design.digest, guid=guid, value_references=defines,
-                                     period_text=f'"1/{design.loop.rate_hz:g}"')
+    """fmu.c: the value references, and switches over the layout's reals."""
+    return environment(__package__).get_template("fmu.c").render(
+        digest=design.digest, guid=guid, value_references=_value_references().items(),
+        inputs=INPUTS, outputs=OUTPUTS, estimates=ESTIMATES, reference=REFERENCE_SHOWN,
+        period_text=f'"1/{design.loop.rate_hz:g}"')
 
 
 def model_description(design: Design, guid: str) -> str:

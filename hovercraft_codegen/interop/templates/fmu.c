@@ -1,4 +1,4 @@
-/* FMI 2.0 co-simulation wrapper of the generated controller (hovercraft.h), design sha256 ${digest}.
+/* FMI 2.0 co-simulation wrapper of the generated controller (hovercraft.h), design sha256 {{ digest }}.
  *
  * Semantics: the reference is the design's, at the FMU's own time t_k = startTime + k / rate.
  * Outputs depend directly on the inputs: after the inputs (p, psi, omega) at t_k are set, T, tau
@@ -14,12 +14,11 @@
 #include "fmi2Functions.h"
 #include "hovercraft.h"
 
-#define GUID "${guid}"
+#define GUID "{{ guid }}"
 #define PERIOD (1.0 / HOVERCRAFT_RATE_HZ)
-${value_references}
-
-/* The observer's estimates are read as 9 reals, in the struct's order. */
-typedef char observer_is_nine_reals[sizeof(hovercraft_observer) == 9 * sizeof(double) ? 1 : -1];
+{% for name, ref in value_references %}
+#define VR_{{ name|upper }} {{ ref }}
+{% endfor %}
 
 typedef enum { INSTANTIATED, INITIALISING, STEPPING, TERMINATED } Phase;
 
@@ -162,10 +161,9 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 static double *input(State *s, fmi2ValueReference vr) {
     switch (vr) {
-    case VR_P_X: return &s->y.p[0];
-    case VR_P_Y: return &s->y.p[1];
-    case VR_PSI: return &s->y.psi;
-    case VR_OMEGA: return &s->y.omega;
+{% for name, lvalue in inputs %}
+    case VR_{{ name|upper }}: return &s->y.{{ lvalue }};
+{% endfor %}
     default: return NULL;
     }
 }
@@ -174,21 +172,24 @@ static int real(State *s, fmi2ValueReference vr, double *value) {
     const double *in = input(s, vr);
     hovercraft_reference ref;
     if (in != NULL) { *value = *in; return 1; }
-    if (vr == VR_T || vr == VR_TAU) {
+    switch (vr) {
+{% for name, lvalue in outputs %}
+    case VR_{{ name|upper }}:
         if (s->dirty) issue(s);
-        *value = vr == VR_T ? s->command.thrust : s->command.torque;
+        *value = s->command.{{ lvalue }};
         return 1;
-    }
-    if (vr >= VR_P_HAT_X && vr <= VR_FOMEGA_HAT) {
-        *value = ((const double *)&s->observer)[vr - VR_P_HAT_X];
-        return 1;
-    }
-    if (vr == VR_PD_X || vr == VR_PD_Y) {
+{% endfor %}
+{% for name, lvalue in estimates %}
+    case VR_{{ name|upper }}: *value = s->observer.{{ lvalue }}; return 1;
+{% endfor %}
+{% for name, lvalue in reference %}
+    case VR_{{ name|upper }}:
         hovercraft_reference_at(now(s), &ref, NULL);
-        *value = ref.pd[vr - VR_PD_X];
+        *value = ref.{{ lvalue }};
         return 1;
+{% endfor %}
+    default: return 0;
     }
-    return 0;
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -207,7 +208,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     for (i = 0; i < nvr; i++) {
         double *in = input(&fmu->s, vr[i]);
-        if (in == NULL) return fail(fmu, "fmi2SetReal: only p_x, p_y, psi and omega can be set");
+        if (in == NULL) return fail(fmu, "fmi2SetReal: only {{ inputs|map('first')|join(', ') }} can be set");
         *in = value[i];
     }
     fmu->s.dirty = 1;
@@ -348,7 +349,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     (void)noSetFMUStatePriorToCurrentPoint;
     if (s->phase != STEPPING) return fail(fmu, "fmi2DoStep outside step mode");
     if (fabs(communicationStepSize - PERIOD) > 1e-9 * PERIOD) {
-        return fail(fmu, "the communication step size must be 1/rate = " ${period_text} " s");
+        return fail(fmu, "the communication step size must be 1/rate = " {{ period_text }} " s");
     }
     if (fabs(currentCommunicationPoint - now(s)) > 1e-6 * PERIOD) {
         return fail(fmu, "fmi2DoStep: currentCommunicationPoint is not the FMU's time");
