@@ -7,8 +7,9 @@ from pathlib import Path
 import pytest
 
 from hovercraft_codegen.design import load_design
+from hovercraft_codegen.toolchain import BuildConfig
 
-ARM_CC = "arm-none-eabi-gcc"
+ARM_CC = BuildConfig().cross_compiler
 
 
 @pytest.fixture(scope="session")

@@ -76,7 +76,7 @@ def test_both_variants_link_into_one_program(tmp_path, generated_dir):
                     "    return hovercraft_init(&a, &y) | hovercraft_f32_init(&b, &z);\n}\n")
     sources = [str(s) for v in VARIANTS for s in c_sources(generated_dir, v)]
     binary = tmp_path / "both"
-    run([compiler("gcc"), *STRICT_FLAGS, f"-I{generated_dir}", str(main), *sources, "-lm",
+    run([compiler(BUILD.compiler), *STRICT_FLAGS, f"-I{generated_dir}", str(main), *sources, "-lm",
          "-o", str(binary)])
     run([str(binary)])
 
@@ -127,7 +127,7 @@ def test_cortex_m4_float_build_is_single_precision(cortex_m4):
 @pytest.fixture(scope="module")
 def harness_binaries(tmp_path_factory, design, root, generated_dir):
     """The harness built against each variant with ASan and UBSan (compiled concurrently)."""
-    gcc = compiler("gcc")
+    gcc = compiler(BUILD.compiler)
     folder = tmp_path_factory.mktemp("harness")
     ref = design.reference
     macros = [f"-DREF_DX={ref.dx!r}", f"-DREF_DY={ref.dy!r}", f"-DREF_RX={ref.rx!r}",

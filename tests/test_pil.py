@@ -14,9 +14,11 @@ from hovercraft_codegen.pil.cost import BRANCH_REFILL, cycles
 from hovercraft_codegen.pil.flight import _verdict
 from hovercraft_codegen.pil.image import Image, is_soft_double
 from hovercraft_codegen.pil.link import protocol
+from hovercraft_codegen.toolchain import BuildConfig
 
 QEMU = shutil.which("qemu-system-arm")
-ARM_CC = shutil.which("arm-none-eabi-gcc")
+BUILD = BuildConfig()
+ARM_CC = shutil.which(BUILD.cross_compiler)
 
 
 def needs_qemu(test):
@@ -50,9 +52,8 @@ def test_a_double_reachable_from_the_step_is_found(tmp_path):
         "float hovercraft_f32_reference_at(float x) { return x * 2.0F; }\n"
         "float unrelated(float x) { return (float)((double)x / 3.0); }\n")
     elf = tmp_path / "leak.elf"
-    subprocess.run([ARM_CC, "-O2", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard",
-                    "-mfpu=fpv4-sp-d16", "-fno-inline", "-nostdlib", "-Wl,-e,hovercraft_f32_step",
-                    str(source), "-lgcc", "-o", str(elf)], check=True)
+    subprocess.run([ARM_CC, "-O2", *BUILD.cortex_m4, "-fno-inline", "-nostdlib",
+                    "-Wl,-e,hovercraft_f32_step", str(source), "-lgcc", "-o", str(elf)], check=True)
     image = Image(elf)
     found = image.soft_double_calls()
     assert "__aeabi_dmul" in found and "__aeabi_f2d" in found
