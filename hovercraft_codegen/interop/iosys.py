@@ -38,7 +38,7 @@ PLANT_INPUTS = COMMAND + DISTURBANCE
 MEASUREMENT = layout.MEASUREMENT.element_names()
 REFERENCE = layout.REFERENCE.element_names()
 OBSERVER_STATES = layout.OBSERVER.element_names()
-_MEASURED = [PLANT_STATES.index(name) for name in MEASUREMENT]
+_MEASURED = layout.LAYOUT.measured
 
 
 @cache
@@ -80,9 +80,10 @@ def sampled_plant_system(design: Design, *, wrap_heading: bool = True,
     stages = 2 * substeps + 1
 
     def update(t, x, u, params):
-        state = np.array(x, dtype=float).reshape(1, 6)
-        held = np.tile(np.asarray(u[2:5], float), stages).reshape(1, -1)
-        plant.step(state, np.asarray(u[0:2], float).reshape(1, 2), theta, held)
+        state = np.array(x, dtype=float).reshape(1, len(PLANT_STATES))
+        u = np.asarray(u, float)
+        command, held = u[:len(COMMAND)], np.tile(u[len(COMMAND):], stages)
+        plant.step(state, command.reshape(1, -1), theta, held.reshape(1, -1))
         return state[0]
 
     return control.NonlinearIOSystem(
@@ -105,8 +106,8 @@ def controller_system(design: Design, generated: Path | None = None, *,
     def step(x, u) -> tuple[np.ndarray, float, float]:
         state = np.array(x, dtype=ctrl.dtype)
         u = np.asarray(u, dtype=float)
-        thrust, torque, _ = ctrl.step(state, u[0:2], u[2], u[3], u[4:6], u[6:8], u[8:10],
-                                      u[10:12])
+        y, r = u[:len(MEASUREMENT)], u[len(MEASUREMENT):]
+        thrust, torque, _ = ctrl.step(state, *layout.MEASUREMENT.split(y), *layout.REFERENCE.split(r))
         return state, thrust, torque
 
     return control.NonlinearIOSystem(
@@ -144,9 +145,10 @@ def initial_state(design: Design, plant_state=None, generated: Path | None = Non
     first measurement by `hovercraft_init`."""
     ctrl = controller_for(design, generated)
     if plant_state is None:
-        plant_state = np.zeros(6)
-        plant_state[0:2] = ctrl.reference(0.0).pd
+        plant_state = np.zeros(layout.PLANT.size)
+        plant_state[layout.PLANT.slice("p")] = ctrl.reference(0.0).pd
     x = np.asarray(plant_state, dtype=float)
-    if x.shape != (6,):
-        raise ValueError(f"plant_state must have shape (6,) = {PLANT_STATES}, found {x.shape}")
-    return np.concatenate([x, ctrl.init(x[0:2], x[4], x[5])])
+    if x.shape != (layout.PLANT.size,):
+        raise ValueError(f"plant_state must have shape ({layout.PLANT.size},) = {PLANT_STATES}, "
+                         f"found {x.shape}")
+    return np.concatenate([x, ctrl.init(*layout.MEASUREMENT.split(x[_MEASURED]))])
