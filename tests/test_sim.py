@@ -8,9 +8,12 @@ from scipy.integrate import solve_ivp
 
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.design import DesignError
+from hovercraft_codegen.layout import PLANT
 from hovercraft_codegen.simulation.plant import load_plant, stage_fractions
 from hovercraft_codegen.simulation.scenario import disturbance, draw_disturbance
 from hovercraft_codegen.simulation.sim import simulate
+
+PSI = PLANT.offset("psi")
 
 
 def test_plant_integration_error_against_a_high_accuracy_reference(design):
@@ -92,7 +95,7 @@ def test_monte_carlo_is_vectorised_and_seeded(design):
 def test_heading_wrap_causes_no_transient(design):
     wrapped = simulate(design, duration=40, wrap_heading=True)
     unwrapped = simulate(design, duration=40, wrap_heading=False)
-    assert np.abs(wrapped.state[:, 4]).max() > 4 * np.pi  # the heading turned several times
+    assert np.abs(wrapped.state[:, PSI]).max() > 4 * np.pi  # the heading turned several times
     assert np.allclose(wrapped.command, unwrapped.command, atol=1e-9)
 
 
@@ -101,7 +104,7 @@ def test_one_hour_endurance(design):
     result = simulate(design, duration=3600, scenario="offset")
     s = result.summary
     assert s["finite"] and s["saturated_fraction"] > 0
-    assert np.abs(result.state[:, 4]).max() > 100 * 2 * np.pi  # hundreds of turns
+    assert np.abs(result.state[:, PSI]).max() > 100 * 2 * np.pi  # hundreds of turns
     late = result.time > 600
     assert result.errors["z1"][late].max() < 0.1
 

@@ -14,6 +14,7 @@ from hovercraft_codegen.analysis.values import reference_expressions, symbol_val
 from hovercraft_codegen.design import Limits
 from hovercraft_codegen.emit.codegen import generate
 from hovercraft_codegen.emit.kernels import build_kernels
+from hovercraft_codegen.layout import MEASUREMENT, OBSERVER, REFERENCE, Struct
 from hovercraft_codegen.runtime.wrapper import load_generated
 from hovercraft_codegen.symbolic.backstepping import control_law as derived_law
 from hovercraft_codegen.symbolic.model import symbols
@@ -22,8 +23,16 @@ from tests.inputs import random_points
 
 N_POINTS = 20_000
 TOLERANCE = {"double": 1e-12, "single": 1e-4}
-MEASUREMENT_FIELDS = [("p", 0), ("p", 1), ("psi", None), ("omega", None)]
-REFERENCE_FIELDS = [(name, i) for name in ("pd", "pd1", "pd2", "pd3") for i in (0, 1)]
+
+
+def _reals(struct: Struct) -> list[tuple[str, int | None]]:
+    """(field, index) of each real of `struct`; the index is None for a scalar field."""
+    return [(f.name, i if f.width > 1 else None) for f in struct.fields for i in range(f.width)]
+
+
+MEASUREMENT_FIELDS = _reals(MEASUREMENT)  # p[0], p[1], psi, omega
+REFERENCE_FIELDS = _reals(REFERENCE)
+PSI_HAT = OBSERVER.offset("psi_hat")
 BAD_VALUES = [math.nan, math.inf, -math.inf]
 
 
@@ -203,11 +212,11 @@ def test_heading_wrap_does_not_matter(any_ctrl, rate):
     cmd_b, states_b = run_sequence(ctrl, wrapped, omega)
     assert np.array_equal(cmd_a[:, 2], cmd_b[:, 2])
     assert np.abs(cmd_a[:, :2] - cmd_b[:, :2]).max() <= tolerance
-    psi_difference = wrap_half_open(states_a[:, 6] - states_b[:, 6])
+    psi_difference = wrap_half_open(states_a[:, PSI_HAT] - states_b[:, PSI_HAT])
     assert np.abs(psi_difference).max() <= tolerance
-    others = [0, 1, 2, 3, 4, 5, 7, 8]  # p̂, v̂, f̂_v, ω̂, f̂_ω
+    others = [i for i in range(OBSERVER.size) if i != PSI_HAT]  # p̂, v̂, f̂_v, ω̂, f̂_ω
     assert np.abs(states_a[:, others] - states_b[:, others]).max() <= tolerance
-    assert np.abs(states_a[:, 6]).max() <= np.pi  # ψ̂ is kept in [-π, π)
+    assert np.abs(states_a[:, PSI_HAT]).max() <= np.pi  # ψ̂ is kept in [-π, π)
     assert np.ptp(cmd_a[:, 1]) > 0 and not np.all(cmd_a[:, 2] == 0)
 
 
@@ -239,7 +248,7 @@ def test_saturation_matches_casadi_step(limited):
         state[:] = np.concatenate([rng.uniform(-3, 3, 2), pts["v_hat"], pts["fv_hat"],
                                    [rng.uniform(-3, 3), rng.uniform(-3, 3), pts["fomega_hat"]]])
         if i % 3 == 0:  # near p_d, heading along p̈_d, small estimates: unsaturated ticks
-            state[2:6], state[8] = 0.0, 0.0
+            state[OBSERVER.indices(["v_hat", "fv_hat", "fomega_hat"])] = 0.0
             pts |= dict(p=list(state[:2] + rng.uniform(-0.01, 0.01, 2)),
                         psi=rng.uniform(-0.01, 0.01), omega=0.0, pd=list(state[:2]),
                         pd1=[0.0, 0.0], pd2=[0.5, 0.0], pd3=[0.0, 0.0])
