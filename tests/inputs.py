@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from hovercraft_codegen.layout import LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE
+
 __all__ = ["LAW_FIELDS", "random_points", "kernel_columns"]
 
-LAW_FIELDS = ("p", "psi", "omega", "v_hat", "fv_hat", "fomega_hat", "pd", "pd1", "pd2", "pd3")
+LAW_FIELDS = tuple(f.name for _, f in LAW_INPUTS)  # the wrapper's control_law arguments
 
 
 def random_points(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
@@ -19,10 +21,8 @@ def random_points(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
 
 
 def kernel_columns(points: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The points as the kernels' (y, x̂, r) columns; the estimates of p, ψ, ω (which the
-    law does not read) are the measurements."""
-    p, psi, omega = points["p"].T, points["psi"], points["omega"]
-    y = np.vstack([p, psi, omega])
-    xhat = np.vstack([p, points["v_hat"].T, points["fv_hat"].T, psi, omega, points["fomega_hat"]])
-    r = np.vstack([points[k].T for k in ("pd", "pd1", "pd2", "pd3")])
-    return y, xhat, r
+    """The points as the kernels' (y, x̂, r) columns, field by field of the layout; the
+    estimates of p, ψ, ω (which the law does not read) are the measurements."""
+    n = len(points["psi"])
+    return tuple(np.vstack([np.reshape(points[f.measured or f.name], (n, f.width)).T
+                            for f in struct.fields]) for struct in (MEASUREMENT, OBSERVER, REFERENCE))
