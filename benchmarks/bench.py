@@ -23,6 +23,7 @@ import numpy as np
 from bench_import import import_rows
 from bench_sim import simulation_rows
 
+from hovercraft_codegen.layout import LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE
 from hovercraft_codegen.runtime.build import BuildConfig
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -81,10 +82,20 @@ def sample_inputs(n: int, seed: int = 1) -> dict[str, np.ndarray]:
     return dict(p=rng.uniform(-3, 3, (n, 2)), psi=rng.uniform(-4, 4, n),
                 omega=rng.uniform(-3, 3, n), v_hat=rng.uniform(-2, 2, (n, 2)),
                 fv_hat=rng.uniform(-1, 1, (n, 2)), fomega_hat=rng.uniform(-1, 1, n),
-                **{k: rng.uniform(-2, 2, (n, 2)) for k in ("pd", "pd1", "pd2", "pd3")})
+                **{k: rng.uniform(-2, 2, (n, 2)) for k in REFERENCE.names})
 
 
-FIELDS = ("p", "psi", "omega", "v_hat", "fv_hat", "fomega_hat", "pd", "pd1", "pd2", "pd3")
+FIELDS = tuple(f.name for _, f in LAW_INPUTS)  # the wrapper's control_law arguments
+
+
+def packed_rows(inputs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The inputs as rows of the measurement, observer and reference structs, field by field
+    of the layout (the estimates the law does not read stay 0)."""
+    n = len(inputs["psi"])
+    rows = {s.name: np.zeros((n, s.size)) for s in (MEASUREMENT, OBSERVER, REFERENCE)}
+    for struct, field in LAW_INPUTS:
+        rows[struct.name][:, struct.slice(field.name)] = inputs[field.name].reshape(n, -1)
+    return rows["measurement"], rows["observer"], rows["reference"]
 
 
 def scalar_arguments(inputs: dict[str, np.ndarray], i: int = 0) -> list[object]:
@@ -118,7 +129,7 @@ def lambdify_columns(inputs: dict[str, np.ndarray], i: int | None = None) -> lis
     psi = inputs["psi"]
     cols = [*inputs["p"].T, cos(psi), sin(psi), inputs["omega"], *inputs["v_hat"].T,
             *inputs["fv_hat"].T, inputs["fomega_hat"]]
-    cols += [c for k in ("pd", "pd1", "pd2", "pd3") for c in inputs[k].T]
+    cols += [c for k in REFERENCE.names for c in inputs[k].T]
     return [float(c) for c in cols] if i is not None else cols
 
 
@@ -171,26 +182,19 @@ def codegen_rows() -> list[Row]:
     batch_s = best_of(lambda: controller.control_law(*batch_args), number=1, repeats=15) / BATCH
     rows.append(row(f"wrapper control_law, batch of {BATCH:,}", batch_s * 1e9, "ns/sample",
                     "≤ 100 ns", batch_s <= 100e-9))
-    packed = controller._c, np.zeros((BATCH, 4)), np.zeros((BATCH, 9)), np.zeros((BATCH, 8))
-    packed[1][:] = np.column_stack([inputs["p"], inputs["psi"], inputs["omega"]])
-    packed[2][:, 2:6] = np.column_stack([inputs["v_hat"], inputs["fv_hat"]])
-    packed[2][:, 8] = inputs["fomega_hat"]
-    packed[3][:] = np.column_stack([inputs[k] for k in ("pd", "pd1", "pd2", "pd3")])
+    packed = packed_rows(inputs)
     out = np.empty((BATCH, 2))
-    binding_s = best_of(lambda: packed[0].control_law_batch(*packed[1:], out), number=1,
+    binding_s = best_of(lambda: controller._c.control_law_batch(*packed, out), number=1,
                         repeats=15) / BATCH
     rows.append(row("  of which the C binding on packed rows", binding_s * 1e9, "ns/sample"))
     state = controller.init(inputs["p"], inputs["psi"], inputs["omega"])
-    ref = [inputs[k] for k in ("pd", "pd1", "pd2", "pd3")]
+    ref = [inputs[k] for k in REFERENCE.names]
     step_s = best_of(lambda: controller.step(state, inputs["p"], inputs["psi"], inputs["omega"],
                                              *ref), number=1, repeats=15) / BATCH
     rows.append(row(f"wrapper step, batch of {BATCH:,}", step_s * 1e9, "ns/sample"))
 
     kernel = build_kernels(design).control_law
-    y = np.array([*inputs["p"][0], inputs["psi"][0], inputs["omega"][0]])
-    xhat = np.array([0, 0, *inputs["v_hat"][0], *inputs["fv_hat"][0], 0, 0,
-                     inputs["fomega_hat"][0]], dtype=float)
-    r = np.concatenate([inputs[k][0] for k in ("pd", "pd1", "pd2", "pd3")])
+    y, xhat, r = (rows[0] for rows in packed)
     casadi_s = best_of(lambda: kernel(y, xhat, r), number=2_000)
     rows.append(row("CasADi Function call (numpy arrays)", casadi_s * 1e6, "µs"))
     import casadi as ca
