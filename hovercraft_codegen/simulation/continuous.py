@@ -59,7 +59,7 @@ def continuous_errors(design: Design, scenario_name: str, duration: float) -> di
         f = disturbance(scenario, np.array([[t]]), draw)[0, 0]
         return field(*z, T, tau, *f)
 
-    x0 = initial_state(scenario, np.array(reference(0.0)[0:2]), 1)[0]
+    x0 = initial_state(scenario, np.array(reference(0.0)[REFERENCE.slice("pd")]), 1)[0]
     z0 = np.concatenate([x0, _first_estimate(x0)])
     grid = np.arange(int(round(duration * design.loop.rate_hz)) + 1) / design.loop.rate_hz
     z = solve_ivp(rhs, (0.0, grid[-1]), z0, method="DOP853", t_eval=grid, rtol=1e-9,
