@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import HovercraftError
+from ..layout import COMMAND, MEASUREMENT, OBSERVER
 from .firmware import FIRMWARE_SOURCES
 
 __all__ = ["PilError", "QEMU", "ICOUNT_SHIFT", "COUNTS_PER_INSTRUCTION", "Hello", "Tick",
@@ -36,9 +37,11 @@ SYSTICK_HZ = 25e6  # the board's CPU clock, SysTick's source
 COUNTS_PER_INSTRUCTION = 2**ICOUNT_SHIFT * 1e-9 * SYSTICK_HZ
 CALIBRATION_TOLERANCE = 0.01
 ANSWER_TIMEOUT_S = 20.0
-OBSERVER_FORMAT = "<i9f"
-COMMAND_FORMAT = "<i2f9f2I"
-FORMATS = {"HELLO": "<5I", "INIT": "<4f", "STEP": "<I4f", "END": "<", "OBSERVER": OBSERVER_FORMAT,
+# The frames' payloads: the structs' reals as float32, in the C layout's order.
+OBSERVER_FORMAT = f"<i{OBSERVER.size}f"
+COMMAND_FORMAT = f"<i{COMMAND.size}f{OBSERVER.size}f2I"
+FORMATS = {"HELLO": "<5I", "INIT": f"<{MEASUREMENT.size}f", "STEP": f"<I{MEASUREMENT.size}f",
+           "END": "<", "OBSERVER": OBSERVER_FORMAT,
            "COMMAND": COMMAND_FORMAT, "REPORT": "<2I", "FAULT": "<2I", "ERROR": "<I"}
 CHECKS = {"DATA": ".data copied from flash", "BSS": ".bss zeroed", "FPU": "FPU enabled"}
 
@@ -86,7 +89,7 @@ class Tick:
 
     status: int
     command: tuple[float, float]
-    observer: np.ndarray        # (9,) float32
+    observer: np.ndarray        # (OBSERVER.size,) float32
     reference_counts: int
     step_counts: int
 
@@ -194,8 +197,9 @@ class TargetSession:
     def step(self, tick: int, y: np.ndarray) -> Tick:
         """reference_at(tick / rate) and step on the target."""
         self._send("STEP", tick, *np.asarray(y, np.float32))
-        status, thrust, torque, *rest = self._expect("COMMAND")
-        return Tick(status, (thrust, torque), np.array(rest[:9], np.float32), rest[9], rest[10])
+        status, *reals, reference_counts, step_counts = self._expect("COMMAND")
+        return Tick(status, tuple(reals[:COMMAND.size]), np.array(reals[COMMAND.size:], np.float32),
+                    reference_counts, step_counts)
 
     def end(self) -> tuple[int, int]:
         """Stop the loop: (stack bytes used below the loop's frame, ticks run); the firmware

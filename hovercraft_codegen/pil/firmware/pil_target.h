@@ -8,11 +8,11 @@
 /* Link protocol over UART0, little-endian, one opcode byte then a fixed-size payload. */
 #define PIL_VERSION 1
 #define PIL_OP_HELLO 0x48     /* target: version, startup checks, calibration, stack size */
-#define PIL_OP_INIT 0x49      /* host: measurement p[2], psi, omega (float32) */
+#define PIL_OP_INIT 0x49      /* host: the measurement struct (float32) */
 #define PIL_OP_STEP 0x53      /* host: tick index (uint32), then the measurement */
 #define PIL_OP_END 0x45       /* host: no payload */
 #define PIL_END_BYTES 0
-#define PIL_OP_OBSERVER 0x4F  /* target: status (int32), observer (9 float32) */
+#define PIL_OP_OBSERVER 0x4F  /* target: status (int32), the observer struct (float32) */
 #define PIL_OP_COMMAND 0x43   /* target: status, thrust, torque, observer, counts of reference_at and step */
 #define PIL_OP_REPORT 0x52    /* target: stack bytes used below the loop's frame, ticks run */
 #define PIL_OP_FAULT 0x46     /* target: exception number, stacked PC */
