@@ -13,11 +13,13 @@ import sympy as sp
 from ..design import Design
 from ..errors import DesignError
 from ..symbolic.certificate import EPS, PARAMETERS, derived_thetas, parameter_symbols
+from ..symbolic.derived import derived
 from .lyapunov import LyapunovMatrix, lyapunov_matrix
-from .values import certificate_values
+from .values import certificate_values, numpy_function
 
-__all__ = ["Conditions", "conditions", "feasible_eps", "theta_coefficients", "positive_interval",
-           "maximise_min_theta", "ultimate_bound", "Certificate", "certify"]
+__all__ = ["Conditions", "conditions", "theta_coefficient_expressions", "feasible_eps",
+           "theta_coefficients", "positive_interval", "maximise_min_theta", "ultimate_bound",
+           "Certificate", "certify"]
 
 
 @dataclass(frozen=True)
@@ -40,16 +42,23 @@ class Conditions:
 
 
 
-@cache
-def _coefficient_function():
-    """Compiled (α_i, β_i, γ_i) of ϑ_i(ε) = α_i - β_i ε - γ_i/ε, and of ϑ = γ_0/ε."""
+@derived
+def theta_coefficient_expressions() -> tuple[tuple[sp.Expr, sp.Expr, sp.Expr], ...]:
+    """(α_i, β_i, γ_i) of ϑ_i(ε) = α_i - β_i ε - γ_i/ε, and (0, 0, -γ_0) of ϑ = γ_0/ε."""
     thetas = derived_thetas()
     rows = []
     for theta in (*thetas.theta, -thetas.constant):
         poly = sp.Poly(sp.expand(theta * EPS), EPS)
-        rows.append([poly.coeff_monomial(EPS), -poly.coeff_monomial(EPS**2),
-                     -poly.coeff_monomial(1)])
-    return sp.lambdify(parameter_symbols(), rows, modules="numpy")
+        rows.append((poly.coeff_monomial(EPS), -poly.coeff_monomial(EPS**2),
+                     -poly.coeff_monomial(1)))
+    return tuple(rows)
+
+
+@cache
+def _coefficient_function():
+    """The coefficient table compiled, in the order of `parameter_symbols()`."""
+    rows = [list(row) for row in theta_coefficient_expressions()]
+    return numpy_function(parameter_symbols(), rows)
 
 
 def _table(values: dict[str, np.ndarray | float]) -> np.ndarray:

@@ -12,18 +12,16 @@ from dataclasses import dataclass
 from functools import cache
 from math import factorial
 
-import control
 import numpy as np
-import sympy as sp
 
 from ..design import Design
 from ..layout import OBSERVER
 from ..symbolic.model import symbols
 from ..symbolic.observer import error_dynamics
 from ..symbolic.observer_form import observer_form
-from .values import parameter_values
+from .values import numpy_function, parameter_values
 
-__all__ = ["DiscreteObserver", "discretise"]
+__all__ = ["DiscreteObserver", "discretise", "ackermann"]
 
 
 @dataclass(frozen=True)
@@ -63,6 +61,24 @@ def _nilpotent_exponential(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.n
     return Phi, Gamma
 
 
+def ackermann(A: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """The gain k with eig(A - b kᵀ) = poles for a single input b, by Ackermann's formula
+    k = e_nᵀ 𝒞⁻¹ φ(A), 𝒞 = [b, Ab, ...], φ the polynomial with the given roots (the
+    operations in python-control's ``acker`` order, which tests/test_observer.py checks)."""
+    n = A.shape[0]
+    reach = np.zeros((n, n))
+    reach[:, 0] = b.ravel()
+    for k in range(1, n):
+        reach[:, k] = A @ reach[:, k - 1]
+    if np.linalg.matrix_rank(reach) != n:
+        raise ValueError("the pair (A, b) is not reachable; the poles cannot be placed")
+    coeffs = np.real(np.poly(poles))
+    phi = coeffs[n] * np.linalg.matrix_power(A, 0)
+    for i in range(1, n + 1):
+        phi = phi + coeffs[n - i] * np.linalg.matrix_power(A, i)
+    return np.linalg.solve(reach, phi)[-1, :]
+
+
 @cache
 def _numeric(name: str):
     """A derived matrix as a compiled function of the design's `parameter_values`."""
@@ -72,7 +88,7 @@ def _numeric(name: str):
     matrix = {"A": form.A, "B": form.B, "L": form.L, "H": form.H,
               "drift_v": error_dynamics("v", 2).drift[::2, ::2],
               "drift_omega": error_dynamics("omega", 2).drift}[name]
-    function = sp.lambdify(order, matrix, modules="numpy")
+    function = numpy_function(order, matrix)
     return lambda values: np.array(function(*(values[s.name] for s in order)), dtype=float)
 
 
@@ -101,6 +117,5 @@ def discretise(design: Design, scheme: str | None = None) -> DiscreteObserver:
     for column, channel in enumerate(("v", "v", "omega")):
         rows = [OBSERVER.offset(name) + (column if channel == "v" else 0) for name in _CHAINS[channel]]
         block = Phi[np.ix_(rows, rows)]
-        gain = control.acker(block.T, np.array([[1.0], [0.0], [0.0]]), np.exp(poles[channel] * h))
-        L[rows, column] = np.asarray(gain).ravel()
+        L[rows, column] = ackermann(block.T, np.array([1.0, 0.0, 0.0]), np.exp(poles[channel] * h))
     return DiscreteObserver(scheme, h, Phi, Gamma, L, H)

@@ -1,29 +1,35 @@
 """Lyapunov matrices of Theorem 2's observers at a design's ζ: the closed form derived in
-:mod:`..symbolic.observer`, beside python-control's numeric solution."""
+:mod:`..symbolic.observer`, beside a numeric solution of the Lyapunov equation
+(its Kronecker form solved by LU; tests/test_observer.py checks it against python-control's
+``lyap`` and SciPy's Bartels–Stewart solver)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
 
-import control
 import numpy as np
-import sympy as sp
 
 from ..symbolic.model import symbols
 from ..symbolic.observer import channel, lyapunov_closed_form, scalar_matrix
+from .values import numpy_function
 
 __all__ = ["LyapunovMatrix", "lyapunov_matrix", "lyapunov_numeric", "lambda_max_closed_form"]
 
 
 def lyapunov_numeric(matrix: np.ndarray) -> np.ndarray:
-    """Q solving Mᵀ Q + Q M = -I, with python-control (M Hurwitz)."""
-    return np.asarray(control.lyap(matrix.T, np.eye(matrix.shape[0])))
+    """Q solving Mᵀ Q + Q M = -I (M Hurwitz), numerically: (I ⊗ Mᵀ + Mᵀ ⊗ I) vec Q = -vec I,
+    an n² × n² system (n ≤ 6 here), without SciPy's import time."""
+    n = matrix.shape[0]
+    identity = np.eye(n)
+    system = np.kron(identity, matrix.T) + np.kron(matrix.T, identity)
+    Q = np.linalg.solve(system, -identity.reshape(-1)).reshape(n, n)
+    return (Q + Q.T) / 2
 
 
 @dataclass(frozen=True)
 class LyapunovMatrix:
-    """Q solving Cᵀ Q + Q C = -I at a numeric ζ, in closed form and with python-control."""
+    """Q solving Cᵀ Q + Q C = -I at a numeric ζ, in closed form and numerically."""
 
     closed_form: np.ndarray
     numeric: np.ndarray
@@ -60,12 +66,12 @@ def lyapunov_matrix(name: str, zeta: float) -> LyapunovMatrix:
 @cache
 def _compiled(name: str):
     """The derived C(ζ) of a channel as a compiled function."""
-    return sp.lambdify(channel(name).zeta, scalar_matrix(name, 2), modules="numpy")
+    return numpy_function(channel(name).zeta, scalar_matrix(name, 2))
 
 
 @cache
 def _closed_form_function():
-    return sp.lambdify(symbols().zeta_w, lyapunov_closed_form().tolist(), modules="numpy")
+    return numpy_function(symbols().zeta_w, lyapunov_closed_form().tolist())
 
 
 def _closed_form(zeta: np.ndarray) -> np.ndarray:

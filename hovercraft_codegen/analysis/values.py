@@ -4,7 +4,7 @@ numbers into a symbolic expression takes them from here."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import cache
 
 import numpy as np
@@ -14,7 +14,17 @@ from ..design import Design
 from ..symbolic.certificate import FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W
 from ..symbolic.model import REFERENCE_ORDER, symbols
 
-__all__ = ["parameter_values", "symbol_values", "certificate_values", "reference_expressions"]
+__all__ = ["parameter_values", "symbol_values", "certificate_values", "reference_expressions",
+           "numpy_function"]
+
+
+def numpy_function(args, expr) -> Callable:
+    """``lambdify(args, expr, modules="numpy")``, the same code, without its
+    ``from numpy import *`` (which loads numpy's lazy submodules, f2py and testing among
+    them: 0.15 s of a fresh process)."""
+    from sympy.printing.numpy import NumPyPrinter
+
+    return sp.lambdify(args, expr, modules=[{"numpy": np}], printer=NumPyPrinter)
 
 
 def parameter_values(design: Design) -> dict[str, float]:

@@ -12,6 +12,7 @@ from functools import cache
 
 import sympy as sp
 
+from .derived import derived
 from .model import (
     U1,
     U2,
@@ -95,7 +96,7 @@ class ControlLaw:
         return (self.T.free_symbols | self.tau.free_symbols)
 
 
-@cache
+@derived
 def control_law() -> ControlLaw:
     """Derive T (11), z3, ĥ̇ and τ (14) from the design choices z1, z2, h."""
     x = symbols()
@@ -156,7 +157,7 @@ def to_error_coordinates(expr: sp.Expr) -> sp.Expr:
     return on_unit_circle(expr)
 
 
-@cache
+@derived
 def lyapunov_analysis() -> LyapunovAnalysis:
     """V̇1..V̇3 along the closed loop (true plant, observers, T, τ) in error coordinates.
 

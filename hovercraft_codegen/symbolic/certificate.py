@@ -9,11 +9,11 @@ the tracking error (or, against a constant, on the state) exactly as the paper d
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from .backstepping import error_coordinates, lyapunov_analysis
+from .derived import derived
 from .model import is_zero, on_unit_circle, symbols
 
 __all__ = ["CrossTerm", "cross_terms", "Thetas", "derived_thetas", "NORMS", "EPS",
@@ -72,7 +72,7 @@ def _blocks(expr: sp.Expr, left: dict[str, sp.Matrix], right: dict[str, sp.Matri
     return terms
 
 
-@cache
+@derived
 def cross_terms() -> tuple[CrossTerm, ...]:
     """Every cross term of V̇4, from the exact Ω1, Ω2, z1ᵀRδ and the observers' V̇."""
     x, e, lyap = symbols(), error_coordinates(), lyapunov_analysis()
@@ -95,7 +95,7 @@ class Thetas:
     constant: sp.Expr           # ϑ
 
 
-@cache
+@derived
 def derived_thetas() -> Thetas:
     """Apply Young's inequality to every cross term, ε on the lower-ranked side."""
     x = symbols()

@@ -7,11 +7,11 @@ The error dynamics are derived from the plant and observer vector fields of
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from . import paper
+from .derived import derived
 from .model import extended_observer_rhs, is_zero, observer_rhs, plant_rhs, symbols, time_derivative
 
 __all__ = ["Channel", "ErrorDynamics", "channel", "error_dynamics", "lyapunov_closed_form",
@@ -63,7 +63,7 @@ def _scaled_errors(ch: Channel) -> list[sp.Matrix]:
             ch.estimates[2] - ch.truths[2]]
 
 
-@cache
+@derived
 def error_dynamics(name: str, theorem: int) -> ErrorDynamics:
     """Derive the error dynamics of observer (3)-(4) (theorem 1) or (6)-(7) (theorem 2)."""
     x = symbols()
@@ -95,6 +95,7 @@ def matches_theorem(name: str, theorem: int) -> bool:
             and is_zero(derived.input - paper.matrix_B(ch.dim)))
 
 
+@derived
 def scalar_matrix(name: str, theorem: int) -> sp.Matrix:
     """The 3×3 scalar pattern of the derived drift divided by ±σ (A for 1, C for 2)."""
     ch = channel(name)
@@ -116,7 +117,7 @@ def routh_hurwitz_interval(poly: sp.Poly, var: sp.Symbol) -> sp.Set:
     return sp.reduce_inequalities(conditions, [real]).as_set()
 
 
-@cache
+@derived
 def lyapunov_closed_form() -> sp.Matrix:
     """Q(ζ) solving Cᵀ Q + Q C = -I for the scalar 3×3 C(ζ) of Theorem 2."""
     zeta = symbols().zeta_w

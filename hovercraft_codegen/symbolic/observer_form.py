@@ -5,11 +5,11 @@ The numeric stage samples this form at the loop rate."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
 from ..layout import OBSERVER
+from .derived import derived
 from .model import extended_observer_rhs, field_symbols, symbols
 
 __all__ = ["OBSERVER_STATE", "state_symbols", "LinearObserverForm", "observer_form"]
@@ -34,7 +34,7 @@ def state_symbols() -> list[sp.Symbol]:
 OBSERVER_STATE = OBSERVER.element_names()
 
 
-@cache
+@derived
 def observer_form() -> LinearObserverForm:
     """Split the observer field (6)-(7) into model, injection and input parts (exactly)."""
     x = symbols()

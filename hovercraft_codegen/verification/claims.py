@@ -15,6 +15,7 @@ from ..analysis.lyapunov import lyapunov_numeric
 from ..symbolic import paper
 from ..symbolic.backstepping import closed_loop_field, control_law, error_coordinates, lyapunov_analysis
 from ..symbolic.certificate import EPS, FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W, NORMS, derived_thetas
+from ..symbolic.derived import derived
 from ..symbolic.model import U2, is_zero, symbols, time_derivative
 from ..symbolic.observer import (
     LAMBDA,
@@ -193,9 +194,10 @@ def worst_case_gain(C: np.ndarray, B: np.ndarray, directions: int = 512, seed: i
     return float(np.trapezoid(np.abs(d @ response), s, axis=1).max())
 
 
-def _theorem2_bound(zetas: dict[str, float]) -> Finding:
+@derived(versions_of=("numpy",))
+def _theorem2_bound(zetas: tuple[tuple[str, float], ...]) -> Finding:
     lines, violated = [], False
-    for name, zeta in zetas.items():
+    for name, zeta in zetas:
         C = np.array(paper.matrix_C(zeta, 1), dtype=float)
         lam = np.linalg.eigvalsh(lyapunov_numeric(C))
         printed = 2 * lam[-1]
@@ -291,13 +293,21 @@ def _experiment_gains(report_conditions) -> Finding:
         f"{c.best_min_theta:.4g} (ϑ for ‖{worst}‖); the experiment is not covered by Theorem 3")
 
 
+@derived(versions_of=("numpy",))
+def _observer_findings() -> tuple[Finding, ...]:
+    """Theorems 1-2 and Remark 1 as far as they concern no design (derived once)."""
+    return (_theorem1_dynamics(), _theorem1_eigenvalues(), _theorem1_positive(), _remark1(),
+            _theorem1_lyapunov(), _theorem1_bound(), _theorem2_dynamics(),
+            _theorem2_real_parts(), _theorem2_hurwitz(), _theorem2_lyapunov())
+
+
+@derived
+def _backstepping_findings() -> tuple[Finding, ...]:
+    """Section 5 and Theorem 3's symbolic claims (derived once)."""
+    return (_lyapunov_forms(), *_omega_forms(), _torque_form(), *_thetas(), _theorem3_bound())
+
+
 def paper_findings(zetas: dict[str, float], experiment_conditions) -> list[Finding]:
     """All findings; numbers that need ζ use the paper's experiment."""
-    return [
-        _theorem1_dynamics(), _theorem1_eigenvalues(), _theorem1_positive(), _remark1(),
-        _theorem1_lyapunov(), _theorem1_bound(),
-        _theorem2_dynamics(), _theorem2_real_parts(), _theorem2_hurwitz(), _theorem2_lyapunov(),
-        _theorem2_bound(zetas),
-        _lyapunov_forms(), *_omega_forms(), _torque_form(), *_thetas(), _theorem3_bound(),
-        _experiment_gains(experiment_conditions),
-    ]
+    return [*_observer_findings(), _theorem2_bound(tuple(zetas.items())), *_backstepping_findings(),
+            _experiment_gains(experiment_conditions)]

@@ -15,7 +15,7 @@ from .sampled import certify_sampled, limits_entry, render_sampled, sampled_entr
 
 __all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
 
-AGREEMENT = 1e-9  # closed-form Q vs python-control, relative
+AGREEMENT = 1e-9  # closed-form Q vs the numeric solution, relative
 THEOREM3_ASSUMES = "the continuous-time loop: no sampling, no saturation"
 
 
@@ -44,10 +44,10 @@ def _checks(cert: Certificate, identity: bool, eps_given: bool) -> list[Check]:
               f"max Re eig(C_ω) = {cert.q_w.eigenvalues_C.real.max():.4g}", cert.q_w.hurwitz,
               "the yaw-rate observer error converges (ḟ_ω = 0)"),
         Check("observer.v.Q", f"λmax {cert.q_v.lambda_max:.4g}, mismatch {cert.q_v.mismatch:.1e}",
-              cert.q_v.mismatch <= AGREEMENT, "closed-form Q_v(ζ_v) agrees with python-control"),
+              cert.q_v.mismatch <= AGREEMENT, "closed-form Q_v(ζ_v) agrees with the numeric solution"),
         Check("observer.omega.Q",
               f"λmax {cert.q_w.lambda_max:.4g}, mismatch {cert.q_w.mismatch:.1e}",
-              cert.q_w.mismatch <= AGREEMENT, "closed-form Q_ω(ζ_ω) agrees with python-control"),
+              cert.q_w.mismatch <= AGREEMENT, "closed-form Q_ω(ζ_ω) agrees with the numeric solution"),
         Check("lyapunov_identity", "zero residual" if identity else "nonzero residual", identity,
               "V̇3 = -W3 + z1ᵀRδ + Ω1 + Ω2 along the closed loop"),
         Check("conditions.feasible",
