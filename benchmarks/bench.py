@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from bench_import import import_rows
 from bench_sim import simulation_rows
+from bench_verify import verify_rows
 
 from hovercraft_codegen.layout import LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE
 from hovercraft_codegen.runtime.build import BuildConfig
@@ -228,7 +229,8 @@ def codegen_rows() -> list[Row]:
 
 SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
                                                  "simulation and tuning": simulation_rows,
-                                                 "import": import_rows}
+                                                 "import": import_rows,
+                                                 "verify": verify_rows}
 
 
 # --- output -----------------------------------------------------------------------------
@@ -256,8 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--section", choices=list(SECTIONS), action="append",
                         help="only these sections (default: all)")
-    parser.add_argument("--strict", action="store_true",
-                        help="exit 1 when a target is missed (default: report only)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="exit 0 even when a target is missed (default: exit 1)")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     results = {name: SECTIONS[name]() for name in (args.section or SECTIONS)}
@@ -266,7 +268,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{sum(verdicts)} of {len(verdicts)} targets met; timings are the best of "
           f"{C_RUNS} × {C_REPEATS} (C, {C_STEPS:,} calls each, one core) or {REPEATS}+ (Python) "
           f"repeats on {os.cpu_count()} cores; {time.perf_counter() - start:.0f} s in all")
-    return 1 if args.strict and not all(verdicts) else 0
+    return 0 if args.report_only or all(verdicts) else 1
 
 
 if __name__ == "__main__":

@@ -1,9 +1,7 @@
-"""Simulation, Monte Carlo, tuning and verification timings for `make bench`."""
+"""Simulation, Monte Carlo and tuning timings for `make bench`."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -32,16 +30,12 @@ def simulation_rows() -> list[Row]:
     serial = _timed(lambda: search(design, budget=200, seed=0))
     with cluster(workers=2) as client:
         dask = _timed(lambda: search(design, budget=200, seed=0, client=client))
-    cold = _timed(lambda: subprocess.run(
-        [str(Path(sys.executable).parent / "hovercraft-codegen"), "verify",
-         str(ROOT / "design" / "hovercraft.toml")], cwd=ROOT, capture_output=True, check=False))
     return [
         ("400 s experiment at 45 Hz, after import (best of 3)", flight, "s", "≤ 0.5 s", flight <= 0.5),
         ("Monte Carlo, 1000 runs of 60 s", monte_carlo, "s", "≤ 30 s", monte_carlo <= 30),
         ("tune, 200 candidates with simulation, serial", serial, "s", "≤ 60 s", serial <= 60),
         ("tune, 200 candidates, local Dask cluster (2 workers, cold)", dask, "s", "≤ 60 s",
          dask <= 60),
-        ("cold `hovercraft-codegen verify`", cold, "s", "≤ 10 s", cold <= 10),
     ]
 
 
