@@ -108,8 +108,8 @@ def control_law() -> ControlLaw:
     bracket = -S * x.delta * x.w + x.T * U1 / x.m + h  # the z2 factor of V̇2 (10)
     T = solve_linear(_dot(U1, bracket), x.T)
     z3 = sp.expand(_dot(U2, bracket))
-    h_hat_dot = sp.expand(time_derivative(h, field).subs(ce).subs(x.T, T))
-    z3_dot_ce = time_derivative(z3, field).subs(ce).subs(x.T, T)
+    h_hat_dot = sp.expand(time_derivative(h, field).xreplace(ce).xreplace({x.T: T}))
+    z3_dot_ce = time_derivative(z3, field).xreplace(ce).xreplace({x.T: T})
     tau = solve_linear(z3_dot_ce + x.k3 * z3 + _dot(U2, z2), x.tau)
     dpsi = (h.diff(x.c) * -x.s + h.diff(x.s) * x.c)  # ∂h/∂ψ through c = cos ψ, s = sin ψ
     return ControlLaw(z1=z1, z2=z2, h=h, T=sp.expand(T), z3=z3, dh_dp=h.jacobian(x.p),
@@ -145,7 +145,7 @@ def _coordinate_change() -> tuple[dict[sp.Symbol, sp.Expr], ...]:
                   **dict(zip(x.f_v, x.f_v_hat - e.zv3)), x.f_w: x.f_w_hat - e.zw3}
     position = dict(zip(x.p, e.z1 + x.pd[0]))
     velocity = dict(zip(x.v_hat, x.R * (e.z2 + x.delta) + x.pd[1] - x.k1 * e.z1))
-    h_in_z = law.h.subs(position).subs(velocity)
+    h_in_z = law.h.xreplace(position).xreplace(velocity)
     rate = {x.w: (_dot(U2, h_in_z) - e.z3) / x.delta[0]}
     return estimation, position, velocity, rate
 
@@ -153,7 +153,7 @@ def _coordinate_change() -> tuple[dict[sp.Symbol, sp.Expr], ...]:
 def to_error_coordinates(expr: sp.Expr) -> sp.Expr:
     """Rewrite a closed-loop expression in z1, z2, z3 and the scaled observer errors."""
     for substitution in _coordinate_change():
-        expr = expr.subs(substitution)
+        expr = expr.xreplace(substitution)
     return on_unit_circle(expr)
 
 
@@ -168,15 +168,15 @@ def lyapunov_analysis() -> LyapunovAnalysis:
     x, e, law = symbols(), error_coordinates(), control_law()
     field = closed_loop_field(x)
     applied = {x.T: law.T, x.tau: law.tau}
-    rates = [time_derivative(z, field).subs(applied).applyfunc(to_error_coordinates)
+    rates = [time_derivative(z, field).xreplace(applied).applyfunc(to_error_coordinates)
              for z in (law.z1, law.z2, sp.Matrix([law.z3]))]
     z = e.tracking
     V1_dot = _dot(z[0], rates[0])
     V2_dot = V1_dot + _dot(z[1], rates[1])
     V3_dot = V2_dot + _dot(z[2], rates[2])
     no_error = {sym: 0 for block in e.estimation for sym in block}
-    omega1 = on_unit_circle(V2_dot - V2_dot.subs(no_error))
-    omega2 = on_unit_circle(V3_dot - V3_dot.subs(no_error) - omega1)
+    omega1 = on_unit_circle(V2_dot - V2_dot.xreplace(no_error))
+    omega2 = on_unit_circle(V3_dot - V3_dot.xreplace(no_error) - omega1)
     W1 = x.k1 * _dot(e.z1, e.z1)
     W2 = W1 + x.k2 * _dot(e.z2, e.z2)
     W3 = W2 + x.k3 * e.z3**2
@@ -186,8 +186,8 @@ def lyapunov_analysis() -> LyapunovAnalysis:
     estimation_v = set(e.zv1) | set(e.zv2)
     return LyapunovAnalysis(
         V1_dot_form=is_zero(V1_dot - (-W1 + _dot(e.z1, x.R * (e.z2 + x.delta)) - _dot(e.z1, v_err))),
-        V2_dot_form=is_zero(V2_dot.subs(no_error) - (-W2 + drift + e.z2[1] * e.z3)),
-        V3_dot_form=is_zero(V3_dot.subs(no_error) - (-W3 + drift)),
+        V2_dot_form=is_zero(V2_dot.xreplace(no_error) - (-W2 + drift + e.z2[1] * e.z3)),
+        V3_dot_form=is_zero(V3_dot.xreplace(no_error) - (-W3 + drift)),
         omega1=omega1, omega2=omega2,
         omega1_arguments=omega1.free_symbols <= set(e.z1) | set(e.z2) | estimation_v | params,
         omega2_arguments=omega2.free_symbols <= {e.z3, e.zw3} | estimation_v | params,

@@ -78,7 +78,7 @@ def error_dynamics(name: str, theorem: int) -> ErrorDynamics:
     for k, (est, truth) in enumerate(zip(ch.estimates, ch.truths)):
         block = z[k * ch.dim:(k + 1) * ch.dim, 0]
         to_z |= dict(zip(est, truth + block / ch.sigma ** (2 - k)))
-    z_dot = sp.expand(z_dot.subs(to_z))
+    z_dot = sp.expand(z_dot.xreplace(to_z))
     drift, inputs = z_dot.jacobian(z), z_dot.jacobian(ch.f_dot)
     residual = z_dot - drift * z - inputs * ch.f_dot
     constant = not (drift.free_symbols | inputs.free_symbols) - {ch.sigma, ch.gain, ch.zeta}
@@ -101,7 +101,7 @@ def scalar_matrix(name: str, theorem: int) -> sp.Matrix:
     ch = channel(name)
     drift = error_dynamics(name, theorem).drift
     pattern = drift[::ch.dim, ::ch.dim]
-    return sp.simplify(-pattern / ch.sigma if theorem == 1 else pattern / ch.sigma)
+    return (-pattern / ch.sigma if theorem == 1 else pattern / ch.sigma).applyfunc(sp.cancel)
 
 
 def routh_hurwitz_interval(poly: sp.Poly, var: sp.Symbol) -> sp.Set:

@@ -246,9 +246,9 @@ def _torque_form() -> Finding:
     x, law = symbols(), control_law()
     field = closed_loop_field(x)
     p_err = x.p_hat - x.p
-    rate = time_derivative(law.h, field).subs(dict(zip(x.v, x.v_hat)))
+    rate = time_derivative(law.h, field).xreplace(dict(zip(x.v, x.v_hat)))
     injection = (x.zeta_v * x.sigma_v**3 * law.dh_dfvhat + 3 * x.sigma_v**2 * law.dh_dvhat) * p_err
-    h_hat_dot = (rate + injection).subs(x.T, law.T)
+    h_hat_dot = (rate + injection).xreplace({x.T: law.T})
     tau = x.J / x.delta[0] * ((U2.T * h_hat_dot)[0] + x.k3 * law.z3 + law.z2[1]) - x.J * x.f_w_hat
     ok = is_zero(tau - law.tau) and is_zero(h_hat_dot - law.h_hat_dot)
     return Finding("(14): τ = Jδ1⁻¹(u2ᵀĥ̇ + k3z3 + u2ᵀz2) - Jf̂_ω with "
