@@ -4,6 +4,7 @@ Dask worker of `tune` spends obtaining the derivations, with the cache and witho
 
 from __future__ import annotations
 
+import logging
 import os
 import resource
 import subprocess
@@ -71,7 +72,8 @@ def worker_times(workers: int = 2) -> list[float]:
         return namespace["result"]
 
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as local, Client(local) as client:
+                      dashboard_address=None, silence_logs=logging.CRITICAL) as local, \
+            Client(local) as client:
         return list(client.run(on_worker).values())
 
 
