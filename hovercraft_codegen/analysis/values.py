@@ -10,7 +10,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ..design import Design
+from ..design import Design, Reference
 from ..symbolic.certificate import FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W
 from ..symbolic.model import REFERENCE_ORDER, symbols
 
@@ -63,7 +63,13 @@ def certificate_values(design: Design, lambda_max_qv: float | np.ndarray,
 
 def reference_expressions(design: Design) -> list[sp.Matrix]:
     """p_d(t) of the design and its derivatives up to the fourth, by differentiation."""
-    ref, t = design.reference, sp.Symbol("t", real=True)
-    pd = sp.Matrix([ref.dx * sp.cos(ref.rx * t) + ref.center[0],
-                    ref.dy * sp.sin(ref.ry * t) + ref.center[1]])
-    return [pd.diff(t, k) if k else pd for k in range(REFERENCE_ORDER)]
+    return list(_reference_expressions(design.reference))
+
+
+@cache
+def _reference_expressions(ref: Reference) -> tuple[sp.ImmutableMatrix, ...]:
+    """Once per reference in a process (the sampled-loop certificate asks for it often)."""
+    t = sp.Symbol("t", real=True)
+    pd = sp.ImmutableMatrix([ref.dx * sp.cos(ref.rx * t) + ref.center[0],
+                             ref.dy * sp.sin(ref.ry * t) + ref.center[1]])
+    return tuple(pd.diff(t, k) if k else pd for k in range(REFERENCE_ORDER))
