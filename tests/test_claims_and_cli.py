@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from hovercraft_codegen.analysis.lyapunov import lyapunov_matrix
+from hovercraft_codegen.analysis.ultimate import observer_radius
 from hovercraft_codegen.cli import main
-from hovercraft_codegen.symbolic import paper
-from hovercraft_codegen.verification.claims import worst_case_gain
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ EXPECTED = {
     "Theorem 1: observers": True, "Theorem 1: eig(A)": True, "Theorem 1: the eigenvalues": True,
     "Remark 1": True, "Theorem 1 (proof)": False, "Theorem 1: ‖z_v‖": False,
     "Theorem 2: observers": True, "Theorem 2: Re eig": True, "Theorem 2: C is Hurwitz": True,
-    "Theorem 2 (proof): V̇_c": True, "Theorem 2 (proof): z converges": False,
+    "Theorem 2 (proof): V̇_c": True, "Theorem 2: z converges": True,
     "Section 5": True, "Theorem 3 (proof): Ω1": True, "Theorem 3 (proof): Ω2": False,
     "(14)": True, "Theorem 3: ϑ1": False, "Theorem 3: ϑ2": True, "Theorem 3: ϑ5": True,
     "Theorem 3: ϑ =": True, "Theorem 3: ‖z‖": False, "Section 6": False,
@@ -42,11 +42,32 @@ def test_ramp_counterexample_to_theorem1_bound(report):
     assert "sqrt(19)" in finding(report, "Theorem 1: ‖z_v‖")["detail"]
 
 
-def test_worst_case_gain_reaches_the_ramp_value():
-    C = np.array(paper.matrix_C(1.0, 1), dtype=float)
-    B = np.array([0.0, 0.0, -1.0])
-    ramp = np.linalg.norm(np.linalg.solve(C, -B))
-    assert worst_case_gain(C, B) >= ramp * (1 - 1e-3)
+def test_theorem1_bound_gets_the_exact_radius(report):
+    detail = finding(report, "Theorem 1: ‖z_v‖")["detail"]
+    assert "exact ultimate radius in [4.358899" in detail and "the ramp is the worst case" in detail
+
+
+def test_theorem2_radius_is_decided_by_the_certified_interval(report):
+    detail = finding(report, "Theorem 2: z converges")["detail"]
+    assert detail.startswith("the exact radius lies inside the printed one")
+    assert "The proof does not show it" in detail
+    for name, zeta in (("v", 0.01), ("omega", 0.002)):
+        radius = observer_radius(name, 2, zeta)
+        assert radius.high < 2 * lyapunov_matrix(name, zeta).lambda_max   # printed radius
+        assert f"[{radius.low:.7g}, {radius.high:.7g}]" in detail
+
+
+def test_report_ultimate_radii(report):
+    observer = report["observer"]
+    for name, zeta in (("v", 0.01), ("omega", 0.002)):
+        low, high = observer[name]["ultimate_radius"]
+        ramp = np.sqrt(19) / zeta   # the constant ḟ is the worst case at these ζ
+        assert low <= ramp * (1 + 1e-12) and ramp <= high and (high - low) / low <= 1e-3
+    for name, gain in (("v", "a"), ("omega", "b")):
+        entry = observer["theorem1"][name]
+        low, high = entry["ultimate_radius"]
+        assert entry[gain] == 3 and (high - low) / low <= 1e-3
+        assert low <= np.sqrt(19) * (1 + 1e-12) and np.sqrt(19) <= high
 
 
 def test_report_keys(report):

@@ -48,6 +48,7 @@ __all__ = ["Disturbance", "ImpulseResponse", "UltimateRadius", "impulse_response
            "kronecker_pattern", "observer_matrices", "observer_radius", "ultimate_radius"]
 
 SEGMENT = 32        # grid steps of one length between two step-size choices
+MAX_NODES = 200_000  # grid size beyond which the grid is coarsened (ζ within ~0.3 of 9)
 MAX_ROUNDS = 400    # cutting-plane / ascent rounds before the interval is returned as it is
 
 
@@ -100,16 +101,28 @@ def _operators(matrix_bytes: bytes, n: int, h: float) -> tuple[np.ndarray, ...]:
 def impulse_response(M: np.ndarray, b: np.ndarray, resolution: float,
                      tail_share: float) -> ImpulseResponse:
     """g(s) on a grid whose steps keep the relative change of g per step near `resolution`, up to
-    the horizon T where the tail's bound is at most `tail_share` of a lower bound on R."""
+    the horizon T where the tail's bound is at most `tail_share` of a lower bound on R. A grid
+    that would exceed MAX_NODES is coarsened (the bounds stay valid, the interval widens)."""
     M, b = np.asarray(M, float), np.asarray(b, float).reshape(-1)
-    n = len(b)
     eig = np.linalg.eigvals(M)
     if eig.real.max() >= 0:
         raise ValueError(f"M is not Hurwitz (max Re eig = {eig.real.max():.3g})")
+    beta, slowest = -eig.real.max(), np.abs(eig[np.argmax(eig.real)])
+    expected = slowest / beta * np.log(10 / tail_share) / resolution  # steps while the slow mode decays
+    resolution *= max(1.0, expected / MAX_NODES)
+    while (resp := _grid(M, b, eig, resolution, tail_share)) is None:
+        resolution *= 2
+    return resp
+
+
+def _grid(M: np.ndarray, b: np.ndarray, eig: np.ndarray, resolution: float,
+          tail_share: float) -> ImpulseResponse | None:
+    n = len(b)
     beta = float(-eig.real.max())
     slowest = float(np.abs(eig[np.argmax(eig.real)]))
     fastest = float(np.linalg.norm(M, 2))
     shifted = M + beta / 2 * np.eye(n)
+    tail_weight = solve_continuous_lyapunov(shifted.T, -np.eye(n))  # tr Γ_T = g(T)ᵀ P g(T) ≥ λmax Γ_T
     key = np.ascontiguousarray(M).tobytes()
     nodes, values, grams, means = [0.0], [b], [], []
     x, reference = b, np.zeros(n)
@@ -126,9 +139,11 @@ def impulse_response(M: np.ndarray, b: np.ndarray, resolution: float,
         values.extend(ends)
         nodes.extend(nodes[-1] + h * np.arange(1, SEGMENT + 1))
         x = ends[-1]
-        tail_gram = solve_continuous_lyapunov(shifted, -np.outer(x, x))
-        if np.sqrt(np.linalg.eigvalsh(tail_gram)[-1] / beta) <= tail_share * reference.max():
+        if np.sqrt(x @ tail_weight @ x / beta) <= tail_share * reference.max():
             break
+        if len(nodes) > MAX_NODES:
+            return None
+    tail_gram = solve_continuous_lyapunov(shifted, -np.outer(x, x))
     gram = np.concatenate(grams)
     gram = (gram + gram.transpose(0, 2, 1)) / 2
     return ImpulseResponse(M, b, np.array(nodes), np.array(values), gram, np.concatenate(means),
@@ -196,10 +211,17 @@ def _ascend(resp: ImpulseResponse, w: np.ndarray) -> Disturbance:
     return best
 
 
+def _stalled(history: list[float], low: float, tol: float, rounds: int = 20) -> bool:
+    """The upper bound has gained less than tol/100 of the radius over the last `rounds` rounds
+    (the grid's quadrature, not the search, limits the width)."""
+    return len(history) > rounds and history[-rounds - 1] - history[-1] <= tol / 100 * low
+
+
 def _sphere(count: int, n: int) -> np.ndarray:
     """Nearly uniform unit vectors on a half-sphere of Rⁿ (n = 3: a Fibonacci lattice)."""
     if n != 3:
-        return np.linalg.qr(np.random.default_rng(0).normal(size=(n, max(count, n))))[0].T
+        w = np.random.default_rng(0).normal(size=(count, n))
+        return w / np.linalg.norm(w, axis=1, keepdims=True)
     k = np.arange(count) + 0.5
     z = k / count
     r, phi = np.sqrt(1 - z**2), np.pi * (1 + 5**0.5) * k
@@ -221,11 +243,12 @@ def _scalar_radius(resp: ImpulseResponse, tol: float) -> UltimateRadius:
     bounds = resp.upper(outer(directions))
     worst = max((_ascend(resp, w) for w in directions[np.argsort(bounds)[-4:]]),
                 key=lambda d: np.linalg.norm(d.reached))
-    low = np.linalg.norm(worst.reached)
+    low, history = np.linalg.norm(worst.reached), []
     for _ in range(MAX_ROUNDS):
         vertex = _polytope_radius(directions, bounds)
         high = float(np.linalg.norm(vertex))
-        if high <= low * (1 + tol / 2):
+        history.append(high)
+        if high <= low * (1 + tol / 2) or _stalled(history, low, tol):
             break
         new = np.vstack([vertex / high, worst.reached / low])
         directions, bounds = np.vstack([directions, new]), np.concatenate([bounds, resp.upper(outer(new))])
@@ -264,18 +287,19 @@ def _planar_radius(resp: ImpulseResponse, tol: float, width: int) -> UltimateRad
     max upper ≤ upper(S₀) + max_S ⟨∇, S - S₀⟩ = upper(S₀)/2 + λ_max(∇upper(S₀))."""
     n = resp.matrix.shape[0]
     W = np.eye(n) / np.sqrt(n)
-    high, low, worst = np.inf, 0.0, None
+    high, low, worst, history = np.inf, 0.0, None, []
     for round_ in range(MAX_ROUNDS):
         S = W @ W.T
         D = resp.gradient(S)
         high = min(high, float(resp.upper(S) / 2 + np.linalg.eigvalsh(D)[-1]))
+        history.append(high)
         if round_ % 10 == 0 or high <= low * (1 + tol / 2):
             U, sv, _ = np.linalg.svd(W)
             top = U[:, :width] * sv[:width]
             candidate = _ascend_planar(resp, top / np.linalg.norm(top))
             if np.linalg.norm(candidate.reached) > low:
                 worst, low = candidate, float(np.linalg.norm(candidate.reached))
-        if high <= low * (1 + tol / 2):
+        if high <= low * (1 + tol / 2) or _stalled(history, low, tol):
             break
         W = D @ W
         W /= np.linalg.norm(W)

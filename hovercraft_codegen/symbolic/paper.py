@@ -9,9 +9,11 @@ import sympy as sp
 
 from .model import Symbols
 
-__all__ = ["EXPERIMENT", "TABLE_2", "matrix_A", "matrix_B", "matrix_C", "eigenvalues_A", "real_parts_C",
-           "omega_1", "omega_2", "thetas", "theta_constant"]
+__all__ = ["EXPERIMENT", "REMARK_1_GAIN", "TABLE_2", "matrix_A", "matrix_B", "matrix_C", "eigenvalues_A",
+           "real_parts_C", "omega_1", "omega_2", "thetas", "theta_constant"]
 
+
+REMARK_1_GAIN = 3  # a = b = 3: the choice of Remark 1, kept by observers (6)-(7)
 
 
 def _blocks(rows: list[list[sp.Expr]], dim: int) -> sp.Matrix:

@@ -11,7 +11,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import sympy as sp
 
-from ..analysis.lyapunov import lyapunov_numeric
+from ..analysis.lyapunov import lyapunov_matrix, lyapunov_numeric
+from ..analysis.ultimate import UltimateRadius, observer_radius
 from ..symbolic import paper
 from ..symbolic.backstepping import closed_loop_field, control_law, error_coordinates, lyapunov_analysis
 from ..symbolic.certificate import EPS, FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W, NORMS, derived_thetas
@@ -28,7 +29,10 @@ from ..symbolic.observer import (
     scalar_matrix,
 )
 
-__all__ = ["Finding", "paper_findings", "worst_case_gain"]
+__all__ = ["Finding", "paper_findings"]
+
+_CHANNELS = {"v": "z_v", "omega": "z_ω"}
+ROUNDING = 1e-9  # relative slack when comparing a closed form with a computed bound
 
 
 @dataclass(frozen=True)
@@ -106,20 +110,25 @@ def _theorem1_lyapunov() -> Finding:
 
 def _theorem1_bound() -> Finding:
     a = symbols().a
-    A = scalar_matrix("v", 1).subs(a, 3)  # the paper's choice
+    A = scalar_matrix("v", 1).subs(a, paper.REMARK_1_GAIN)
     B = paper.matrix_B(1)
     ramp = ramp_equilibrium_norm(-A, B)  # ż = σ(-A)z + Bḟ
-    printed = 1 / paper.eigenvalues_A(sp.Integer(3))[2]
+    printed = 1 / paper.eigenvalues_A(sp.Integer(paper.REMARK_1_GAIN))[2]
     Q = lyapunov_numeric(-np.array(A, dtype=float))
     lam = np.linalg.eigvalsh(Q)
     corrected = 2 * lam[-1] * np.sqrt(lam[-1] / lam[0])
+    radii = {n: observer_radius(n, 1, float(paper.REMARK_1_GAIN)) for n in _CHANNELS}
+    exact = [_radius_text(_CHANNELS[n], g, paper.REMARK_1_GAIN, radii[n]) for n, g in zip(_CHANNELS, "ab")]
+    worst = ("the ramp is the worst case" if all(ramp >= r.low * (1 - ROUNDING) for r in radii.values())
+             else "a time-varying ḟ does worse than the ramp")
     holds = bool(ramp <= printed)
     return Finding(
         "Theorem 1: ‖z_v‖ is ultimately bounded by f̄_v / (σ_v λ_min(E_v))", holds,
-        f"a = 3: a ramp disturbance (constant ḟ, ‖ḟ‖ = f̄) drives z to z* = (σA)⁻¹Bḟ with "
-        f"‖z*‖ = {ramp} f̄/σ = {_fmt(float(ramp))} f̄/σ > {printed} f̄/σ. What follows, with "
+        f"a = {paper.REMARK_1_GAIN}: a ramp disturbance (constant ḟ, ‖ḟ‖ = f̄) drives z to "
+        f"z* = (σA)⁻¹Bḟ with ‖z*‖ = {ramp} f̄/σ = {_fmt(float(ramp))} f̄/σ > {printed} f̄/σ. "
+        f"{'; '.join(exact)}: {worst}. What follows, with "
         f"Q of (-A)ᵀQ + Q(-A) = -I and V = zᵀQz: ‖z‖ ≤ 2 λ_max(Q)^{{3/2}} / λ_min(Q)^{{1/2}} "
-        f"f̄/σ = {_fmt(corrected)} f̄/σ (≥ ‖z*‖, consistent)")
+        f"f̄/σ = {_fmt(corrected)} f̄/σ (≥ the exact radius, consistent)")
 
 
 # --- Theorem 2 --------------------------------------------------------------
@@ -176,42 +185,34 @@ def _theorem2_lyapunov() -> Finding:
                    "V̇_c = -σ‖z‖² + 2zᵀQBḟ, and ‖QB‖ ≤ λ_max(Q) with ‖B‖ = 1")
 
 
-def worst_case_gain(C: np.ndarray, B: np.ndarray, directions: int = 512, seed: int = 0) -> float:
-    """A lower bound on sup limsup ‖z‖ σ / f̄ over |ḟ| ≤ f̄ for ż = σCz + Bḟ (scalar ḟ).
-
-    For a direction d, ḟ = f̄ sign(dᵀe^{Cs}B) (reversed in time) gives dᵀz → f̄/σ ∫|dᵀe^{Cs}B| ds;
-    the maximum over sampled unit directions and the ramp direction is returned.
-    """
-    values, vectors = np.linalg.eig(C)
-    coeff = np.linalg.solve(vectors, B.reshape(-1))
-    slowest = np.abs(values.real).min()
-    s = np.concatenate([np.linspace(0, 20, 4001), np.geomspace(20, 60 / slowest, 20000)[1:]])
-    response = (vectors @ (coeff[:, None] * np.exp(np.outer(values, s)))).real  # e^{Cs}B
-    rng = np.random.default_rng(seed)
-    d = rng.normal(size=(directions, C.shape[0]))
-    d = np.vstack([d, np.linalg.solve(C, -B.reshape(-1))])
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    return float(np.trapezoid(np.abs(d @ response), s, axis=1).max())
+def _radius_text(name: str, gain: str, value: float, radius: UltimateRadius) -> str:
+    return (f"{name} ({gain} = {value:g}): exact ultimate radius in [{radius.low:.7g}, "
+            f"{radius.high:.7g}] f̄/σ")
 
 
-@derived(versions_of=("numpy",))
+@derived(versions_of=("numpy", "scipy"))
 def _theorem2_bound(zetas: tuple[tuple[str, float], ...]) -> Finding:
-    lines, violated = [], False
+    lines, exceeded, undecided = [], [], []
     for name, zeta in zetas:
-        C = np.array(paper.matrix_C(zeta, 1), dtype=float)
-        lam = np.linalg.eigvalsh(lyapunov_numeric(C))
-        printed = 2 * lam[-1]
-        worst = worst_case_gain(C, np.array([0.0, 0.0, -1.0]))
-        violated |= worst > printed
-        lines.append(f"{name} (ζ = {zeta:g}): printed r = {_fmt(printed)} f̄/σ; what follows "
-                     f"r·√(λmax/λmin) = {_fmt(printed * np.sqrt(lam[-1] / lam[0]))} f̄/σ; "
-                     f"worst case found {_fmt(worst)} f̄/σ")
-    verdict = ("a bang-bang ḟ exceeds the printed radius" if violated else
-               "no disturbance found that leaves the printed ball, but the proof does not show it")
+        lam = lyapunov_matrix(name, zeta)
+        printed = 2 * lam.lambda_max
+        radius = observer_radius(name, 2, zeta)
+        if radius.low > printed:
+            exceeded.append(name)
+        elif radius.high > printed:
+            undecided.append(name)
+        lines.append(f"{_radius_text(_CHANNELS[name], 'ζ', zeta, radius)} vs printed "
+                     f"{_fmt(printed)} f̄/σ; the level set gives "
+                     f"{_fmt(printed * np.sqrt(lam.lambda_max / lam.lambda_min))} f̄/σ")
+    holds = not (exceeded or undecided)
+    verdict = ("the exact radius lies inside the printed one for every channel" if holds else
+               f"an admissible ḟ leaves the printed ball ({', '.join(exceeded)})" if exceeded else
+               f"undecided at this tolerance ({', '.join(undecided)})")
     return Finding(
-        "Theorem 2 (proof): z converges to the ball of radius 2 λ_max(Q) f̄ / σ", False,
-        "does not follow: V̇_c < 0 outside the ball, but the ball is not a level set of zᵀQz; "
-        f"trajectories are only confined to the smallest level set containing it. {verdict}. "
+        "Theorem 2: z converges to the ball of radius 2 λ_max(Q) f̄ / σ", holds,
+        f"{verdict}. The proof does not show it: V̇_c < 0 outside the ball, but the ball is not a "
+        "level set of zᵀQz, so V_c only confines z to the smallest level set containing it. The "
+        "exact radius is sup over unit w of ∫‖Bᵀe^{Cᵀs}w‖ds (analysis.ultimate). "
         + "; ".join(lines))
 
 
@@ -293,7 +294,7 @@ def _experiment_gains(report_conditions) -> Finding:
         f"{c.best_min_theta:.4g} (ϑ for ‖{worst}‖); the experiment is not covered by Theorem 3")
 
 
-@derived(versions_of=("numpy",))
+@derived(versions_of=("numpy", "scipy"))
 def _observer_findings() -> tuple[Finding, ...]:
     """Theorems 1-2 and Remark 1 as far as they concern no design (derived once)."""
     return (_theorem1_dynamics(), _theorem1_eigenvalues(), _theorem1_positive(), _remark1(),
@@ -308,6 +309,6 @@ def _backstepping_findings() -> tuple[Finding, ...]:
 
 
 def paper_findings(zetas: dict[str, float], experiment_conditions) -> list[Finding]:
-    """All findings; numbers that need ζ use the paper's experiment."""
+    """All findings; numbers that need ζ use the paper's experiment (`zetas`: channel → ζ)."""
     return [*_observer_findings(), _theorem2_bound(tuple(zetas.items())), *_backstepping_findings(),
             _experiment_gains(experiment_conditions)]

@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass
 
 from ..analysis.conditions import Certificate, Conditions, certify
 from ..analysis.lyapunov import LyapunovMatrix
+from ..analysis.ultimate import observer_radius
 from ..design import Design, parse_design
 from ..symbolic import paper
 from ..symbolic.backstepping import lyapunov_analysis
@@ -27,11 +28,19 @@ class Check:
     meaning: str
 
 
-def _observer_entry(q: LyapunovMatrix, zeta: float) -> dict:
-    return {"zeta": zeta, "hurwitz": q.hurwitz,
+def _observer_entry(name: str, q: LyapunovMatrix, zeta: float) -> dict:
+    radius = observer_radius(name, 2, zeta).as_list() if q.hurwitz else None
+    return {"zeta": zeta, "hurwitz": q.hurwitz, "ultimate_radius": radius,
             "spectral_abscissa": float(q.eigenvalues_C.real.max()),
             "lambda_max_Q": q.lambda_max, "lambda_min_Q": q.lambda_min,
             "Q_closed_form_vs_control": q.mismatch, "Q": q.closed_form.tolist()}
+
+
+def _theorem1_entry() -> dict:
+    """Observers (3)-(4) at the paper's a = b (Remark 1): the exact ultimate radius, in f̄/σ."""
+    gain = float(paper.REMARK_1_GAIN)
+    return {name: {key: gain, "ultimate_radius": observer_radius(name, 1, gain).as_list()}
+            for name, key in (("v", "a"), ("omega", "b"))}
 
 
 def _checks(cert: Certificate, identity: bool, eps_given: bool) -> list[Check]:
@@ -76,7 +85,7 @@ def verify(design: Design, eps: float | None = None) -> dict:
     lyap = lyapunov_analysis()
     experiment = parse_design(paper.EXPERIMENT, "paper section 6")
     experiment_cert = certify(experiment)
-    zetas = {"Q_v": experiment.observer.zeta_v, "Q_ω": experiment.observer.zeta_omega}
+    zetas = {"v": experiment.observer.zeta_v, "omega": experiment.observer.zeta_omega}
     findings = paper_findings(zetas, experiment_cert.conditions)
     checks = _checks(cert, lyap.identity, eps is not None)
     flying = certify_sampled(design)
@@ -89,8 +98,9 @@ def verify(design: Design, eps: float | None = None) -> dict:
                      "the steady nominal flight's commands are within [limits]")]
     return {
         "design": {"source": design.source, "digest": design.digest},
-        "observer": {"v": _observer_entry(cert.q_v, design.observer.zeta_v),
-                     "omega": _observer_entry(cert.q_w, design.observer.zeta_omega)},
+        "observer": {"v": _observer_entry("v", cert.q_v, design.observer.zeta_v),
+                     "omega": _observer_entry("omega", cert.q_w, design.observer.zeta_omega),
+                     "theorem1": _theorem1_entry()},
         "lyapunov_identity": lyap.identity,
         "lyapunov": {"V1_dot_form": lyap.V1_dot_form, "V2_dot_form": lyap.V2_dot_form,
                      "V3_dot_form": lyap.V3_dot_form, "omega1": str(lyap.omega1),
