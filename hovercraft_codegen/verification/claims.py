@@ -12,7 +12,7 @@ import numpy as np
 import sympy as sp
 
 from ..analysis.lyapunov import lyapunov_matrix, lyapunov_numeric
-from ..analysis.ultimate import UltimateRadius, observer_radius
+from ..analysis.ultimate import UltimateRadius, observer_matrices, observer_radius
 from ..symbolic import paper
 from ..symbolic.backstepping import closed_loop_field, control_law, error_coordinates, lyapunov_analysis
 from ..symbolic.certificate import EPS, FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W, NORMS, derived_thetas
@@ -201,7 +201,10 @@ def _theorem2_bound(zetas: tuple[tuple[str, float], ...]) -> Finding:
             exceeded.append(name)
         elif radius.high > printed:
             undecided.append(name)
-        lines.append(f"{_radius_text(_CHANNELS[name], 'ζ', zeta, radius)} vs printed "
+        M, B = observer_matrices(name, 2, zeta)
+        ramp = np.linalg.norm(np.linalg.solve(M, -B[:, 0]))
+        held = " (a constant ḟ is worst)" if ramp >= radius.low * (1 - ROUNDING) else ""
+        lines.append(f"{_radius_text(_CHANNELS[name], 'ζ', zeta, radius)}{held} vs printed "
                      f"{_fmt(printed)} f̄/σ; the level set gives "
                      f"{_fmt(printed * np.sqrt(lam.lambda_max / lam.lambda_min))} f̄/σ")
     holds = not (exceeded or undecided)
@@ -212,7 +215,7 @@ def _theorem2_bound(zetas: tuple[tuple[str, float], ...]) -> Finding:
         "Theorem 2: z converges to the ball of radius 2 λ_max(Q) f̄ / σ", holds,
         f"{verdict}. The proof does not show it: V̇_c < 0 outside the ball, but the ball is not a "
         "level set of zᵀQz, so V_c only confines z to the smallest level set containing it. The "
-        "exact radius is sup over unit w of ∫‖Bᵀe^{Cᵀs}w‖ds (analysis.ultimate). "
+        "exact radius is sup over unit w of ∫‖Bᵀe^{Cᵀs}w‖ds. "
         + "; ".join(lines))
 
 
