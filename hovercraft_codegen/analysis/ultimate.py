@@ -48,7 +48,7 @@ __all__ = ["Disturbance", "ImpulseResponse", "UltimateRadius", "impulse_response
            "kronecker_pattern", "observer_matrices", "observer_radius", "ultimate_radius"]
 
 SEGMENT = 32        # grid steps of one length between two step-size choices
-MAX_NODES = 200_000  # grid size beyond which the grid is coarsened (ζ within ~0.3 of 9)
+MAX_NODES = 200_000  # grid size beyond which the grid is coarsened (ζ within ~0.05 of 9)
 MAX_ROUNDS = 400    # cutting-plane / ascent rounds before the interval is returned as it is
 
 
@@ -59,7 +59,6 @@ class ImpulseResponse:
     matrix: np.ndarray   # M (n×n), Hurwitz
     input: np.ndarray    # b (n,)
     nodes: np.ndarray    # s_0..s_N
-    values: np.ndarray   # g(s_k), (N+1, n)
     gram: np.ndarray     # Γ_I = ∫_I g gᵀ, (N, n, n)
     mean: np.ndarray     # G_I = ∫_I g, (N, n)
     beta: float          # decay rate of the tail weight
@@ -124,7 +123,7 @@ def _grid(M: np.ndarray, b: np.ndarray, eig: np.ndarray, resolution: float,
     shifted = M + beta / 2 * np.eye(n)
     tail_weight = solve_continuous_lyapunov(shifted.T, -np.eye(n))  # tr Γ_T = g(T)ᵀ P g(T) ≥ λmax Γ_T
     key = np.ascontiguousarray(M).tobytes()
-    nodes, values, grams, means = [0.0], [b], [], []
+    nodes, grams, means = [0.0], [], []
     x, reference = b, np.zeros(n)
     while True:
         rate = float(np.clip(np.linalg.norm(M @ x) / np.linalg.norm(x), slowest, fastest))
@@ -136,7 +135,6 @@ def _grid(M: np.ndarray, b: np.ndarray, eig: np.ndarray, resolution: float,
         means.append(starts @ Phi.T)
         reference += np.abs(means[-1]).sum(0)                # Σ|e_iᵀG_I| ≤ R for each i
         ends = powers @ x
-        values.extend(ends)
         nodes.extend(nodes[-1] + h * np.arange(1, SEGMENT + 1))
         x = ends[-1]
         if np.sqrt(x @ tail_weight @ x / beta) <= tail_share * reference.max():
@@ -146,7 +144,7 @@ def _grid(M: np.ndarray, b: np.ndarray, eig: np.ndarray, resolution: float,
     tail_gram = solve_continuous_lyapunov(shifted, -np.outer(x, x))
     gram = np.concatenate(grams)
     gram = (gram + gram.transpose(0, 2, 1)) / 2
-    return ImpulseResponse(M, b, np.array(nodes), np.array(values), gram, np.concatenate(means),
+    return ImpulseResponse(M, b, np.array(nodes), gram, np.concatenate(means),
                            beta, (tail_gram + tail_gram.T) / 2, -np.linalg.solve(M, x))
 
 
@@ -200,11 +198,13 @@ def _bang_bang(resp: ImpulseResponse, w: np.ndarray) -> Disturbance:
     return Disturbance(resp.nodes, value, tail, reached)
 
 
-def _ascend(resp: ImpulseResponse, w: np.ndarray) -> Disturbance:
-    """w ← x(w)/‖x(w)‖ until ‖x‖ stops growing (‖x(w')‖ ≥ wᵀx(w') ≥ wᵀx(w) = ‖x(w)‖ at w' = x/‖x‖)."""
-    best = _bang_bang(resp, w)
+def _ascend(resp: ImpulseResponse, start: np.ndarray, pattern) -> Disturbance:
+    """W ← X(W)/‖X(W)‖ until ‖X‖ stops growing: at W' = X/‖X‖, ‖X(W')‖ ≥ ⟨W', X(W')⟩ ≥ ⟨W', X(W)⟩ = ‖X(W)‖
+    (`pattern` is _bang_bang or _rotating, each maximising ⟨W, X⟩ over its inputs)."""
+    best = pattern(resp, start)
     for _ in range(MAX_ROUNDS):
-        step = _bang_bang(resp, best.reached / np.linalg.norm(best.reached))
+        X = best.reached.reshape(start.shape)
+        step = pattern(resp, X / np.linalg.norm(X))
         if np.linalg.norm(step.reached) <= np.linalg.norm(best.reached) * (1 + 1e-15):
             break
         best = step
@@ -241,7 +241,7 @@ def _scalar_radius(resp: ImpulseResponse, tol: float) -> UltimateRadius:
     directions = np.vstack([_sphere(96, len(ramp)), ramp / np.linalg.norm(ramp)])
     outer = lambda w: np.einsum("ki,kj->kij", w, w)  # noqa: E731
     bounds = resp.upper(outer(directions))
-    worst = max((_ascend(resp, w) for w in directions[np.argsort(bounds)[-4:]]),
+    worst = max((_ascend(resp, w, _bang_bang) for w in directions[np.argsort(bounds)[-4:]]),
                 key=lambda d: np.linalg.norm(d.reached))
     low, history = np.linalg.norm(worst.reached), []
     for _ in range(MAX_ROUNDS):
@@ -252,7 +252,7 @@ def _scalar_radius(resp: ImpulseResponse, tol: float) -> UltimateRadius:
             break
         new = np.vstack([vertex / high, worst.reached / low])
         directions, bounds = np.vstack([directions, new]), np.concatenate([bounds, resp.upper(outer(new))])
-        candidate = _ascend(resp, vertex / high)
+        candidate = _ascend(resp, vertex / high, _bang_bang)
         if np.linalg.norm(candidate.reached) > low:
             worst, low = candidate, np.linalg.norm(candidate.reached)
     return UltimateRadius(float(low), high, tol, worst)
@@ -270,17 +270,6 @@ def _rotating(resp: ImpulseResponse, W: np.ndarray) -> Disturbance:
     return Disturbance(resp.nodes, value, tail, reached.reshape(-1))
 
 
-def _ascend_planar(resp: ImpulseResponse, W: np.ndarray) -> Disturbance:
-    best = _rotating(resp, W)
-    for _ in range(MAX_ROUNDS):
-        X = best.reached.reshape(W.shape)
-        step = _rotating(resp, X / np.linalg.norm(X))
-        if np.linalg.norm(step.reached) <= np.linalg.norm(best.reached) * (1 + 1e-15):
-            break
-        best = step
-    return best
-
-
 def _planar_radius(resp: ImpulseResponse, tol: float, width: int) -> UltimateRadius:
     """sup over ‖W‖_F = 1, W n×width, of ∫‖Wᵀg‖; high from the relaxation over all S ⪰ 0, tr S = 1:
     upper(S) is concave and ½-homogeneous, so for any S₀ ≻ 0
@@ -296,7 +285,7 @@ def _planar_radius(resp: ImpulseResponse, tol: float, width: int) -> UltimateRad
         if round_ % 10 == 0 or high <= low * (1 + tol / 2):
             U, sv, _ = np.linalg.svd(W)
             top = U[:, :width] * sv[:width]
-            candidate = _ascend_planar(resp, top / np.linalg.norm(top))
+            candidate = _ascend(resp, top / np.linalg.norm(top), _rotating)
             if np.linalg.norm(candidate.reached) > low:
                 worst, low = candidate, float(np.linalg.norm(candidate.reached))
         if high <= low * (1 + tol / 2) or _stalled(history, low, tol):
