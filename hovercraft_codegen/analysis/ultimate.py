@@ -40,12 +40,13 @@ from functools import cache
 import numpy as np
 import sympy as sp
 from scipy.linalg import expm, solve_continuous_lyapunov
-from scipy.spatial import HalfspaceIntersection
 
+from ..symbolic.derived import derived
 from ..symbolic.observer import channel, error_dynamics
 
 __all__ = ["Disturbance", "ImpulseResponse", "UltimateRadius", "impulse_response",
-           "kronecker_pattern", "observer_matrices", "observer_radius", "ultimate_radius"]
+           "kronecker_pattern", "observer_matrices", "observer_radius", "radius_interval",
+           "ultimate_radius"]
 
 SEGMENT = 32        # grid steps of one length between two step-size choices
 MAX_NODES = 200_000  # grid size beyond which the grid is coarsened (ζ within ~0.05 of 9)
@@ -230,6 +231,8 @@ def _sphere(count: int, n: int) -> np.ndarray:
 
 def _polytope_radius(directions: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     """The vertex of largest norm of {x : |wᵢᵀx| ≤ boundᵢ}."""
+    from scipy.spatial import HalfspaceIntersection  # 80 ms of import that a cached verify skips
+
     normals = np.vstack([directions, -directions])
     halfspaces = np.column_stack([normals, -np.concatenate([bounds, bounds])])
     vertices = HalfspaceIntersection(halfspaces, np.zeros(directions.shape[1])).intersections
@@ -319,7 +322,7 @@ def ultimate_radius(M: np.ndarray, B: np.ndarray, *, tol: float = 1e-3) -> Ultim
 def _compiled(name: str, theorem: int):
     ch = channel(name)
     dynamics = error_dynamics(name, theorem)
-    drift = sp.simplify(dynamics.drift / ch.sigma)
+    drift = (dynamics.drift / ch.sigma).applyfunc(sp.cancel)
     if ch.sigma in drift.free_symbols or not dynamics.affine:
         raise ValueError(f"the derived {name} error system is not ż = σMz + Bḟ")
     gain = ch.gain if theorem == 1 else ch.zeta
@@ -336,3 +339,10 @@ def observer_matrices(name: str, theorem: int, gain: float) -> tuple[np.ndarray,
 def observer_radius(name: str, theorem: int, gain: float, tol: float = 1e-3) -> UltimateRadius:
     """The ultimate radius of observer `name` ("v" or "omega") of Theorem 1 or 2, in f̄/σ."""
     return ultimate_radius(*observer_matrices(name, theorem, gain), tol=tol)
+
+
+@derived(versions_of=("numpy", "scipy"))
+def radius_interval(name: str, theorem: int, gain: float) -> tuple[float, float]:
+    """(low, high) of `observer_radius` at the default tolerance, kept across runs."""
+    radius = observer_radius(name, theorem, gain)
+    return radius.low, radius.high

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 from ..analysis.conditions import Certificate, Conditions, certify
 from ..analysis.lyapunov import LyapunovMatrix
-from ..analysis.ultimate import observer_radius
+from ..analysis.ultimate import radius_interval
 from ..design import Design, parse_design
 from ..symbolic import paper
 from ..symbolic.backstepping import lyapunov_analysis
@@ -29,7 +29,7 @@ class Check:
 
 
 def _observer_entry(name: str, q: LyapunovMatrix, zeta: float) -> dict:
-    radius = observer_radius(name, 2, zeta).as_list() if q.hurwitz else None
+    radius = list(radius_interval(name, 2, zeta)) if q.hurwitz else None
     return {"zeta": zeta, "hurwitz": q.hurwitz, "ultimate_radius": radius,
             "spectral_abscissa": float(q.eigenvalues_C.real.max()),
             "lambda_max_Q": q.lambda_max, "lambda_min_Q": q.lambda_min,
@@ -39,7 +39,7 @@ def _observer_entry(name: str, q: LyapunovMatrix, zeta: float) -> dict:
 def _theorem1_entry() -> dict:
     """Observers (3)-(4) at the paper's a = b (Remark 1): the exact ultimate radius, in f̄/σ."""
     gain = float(paper.REMARK_1_GAIN)
-    return {name: {key: gain, "ultimate_radius": observer_radius(name, 1, gain).as_list()}
+    return {name: {key: gain, "ultimate_radius": list(radius_interval(name, 1, gain))}
             for name, key in (("v", "a"), ("omega", "b"))}
 
 
