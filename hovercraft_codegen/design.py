@@ -26,6 +26,11 @@ __all__ = [
     "Loop",
     "Limits",
     "Reference",
+    "EllipseReference",
+    "PointReference",
+    "LissajousReference",
+    "ExpressionReference",
+    "WaypointsReference",
     "Simulation",
     "Scenario",
     "Design",
@@ -37,7 +42,7 @@ __all__ = [
 
 DISCRETISATIONS = ("euler", "exact")
 DISTURBANCES = ("none", "constant", "sinusoidal", "random")
-REFERENCE_KINDS = ("ellipse",)
+REFERENCE_KINDS = ("ellipse", "point", "lissajous", "expression", "waypoints")
 
 
 @dataclass(frozen=True)
@@ -86,13 +91,62 @@ class Limits:
 
 
 @dataclass(frozen=True)
-class Reference:
+class EllipseReference:
+    """p_d = (dx cos(rx t), dy sin(ry t)) + center: dx, dy amplitudes (m), rx, ry angular
+    rates (rad/s)."""
+
     kind: str
     dx: float
     dy: float
     rx: float
     ry: float
     center: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class PointReference:
+    """Hover at `position` (m)."""
+
+    kind: str
+    position: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class LissajousReference:
+    """p_d = (ax sin(wx t + φx), ay sin(wy t + φy)) + center; amplitude (m), frequency
+    (rad/s), phase (rad)."""
+
+    kind: str
+    amplitude: tuple[float, float]
+    frequency: tuple[float, float]
+    phase: tuple[float, float] = (0.0, 0.0)
+    center: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class ExpressionReference:
+    """p_d = (x(t), y(t)), each a formula in t of the expression grammar (checked when the
+    trajectory is built: the design stage does not parse formulas)."""
+
+    kind: str
+    x: str
+    y: str
+
+
+@dataclass(frozen=True)
+class WaypointsReference:
+    """Minimum-snap pieces through `points` (m) at `times` (s), or at times from the
+    distances at `speed` (m/s); `closed` loops back to the first point."""
+
+    kind: str
+    points: tuple[tuple[float, float], ...]
+    times: tuple[float, ...] | None = None
+    speed: float | None = None
+    closed: bool = False
+
+
+Reference = (EllipseReference | PointReference | LissajousReference | ExpressionReference
+             | WaypointsReference)
 
 
 @dataclass(frozen=True)
@@ -222,6 +276,44 @@ def one_of(*choices: str) -> Check:
     return check
 
 
+def text() -> Check:
+    def check(value: Any) -> str | None:
+        return None if isinstance(value, str) and value.strip() else "a non-empty string"
+
+    return check
+
+
+def boolean() -> Check:
+    def check(value: Any) -> str | None:
+        return None if isinstance(value, bool) else "true or false"
+
+    return check
+
+
+def points(minimum: int) -> Check:
+    """A list of at least `minimum` [x, y] pairs of finite numbers."""
+    allowed = f"a list of at least {minimum} [x, y] pairs of finite numbers"
+
+    def check(value: Any) -> str | None:
+        if not isinstance(value, list) or len(value) < minimum:
+            return allowed
+        return allowed if any(pair(ANY)(v) for v in value) else None
+
+    return check
+
+
+def increasing() -> Check:
+    """A list of finite numbers, each greater than the one before."""
+    allowed = "a list of finite numbers, strictly increasing"
+
+    def check(value: Any) -> str | None:
+        if not isinstance(value, list) or not value or not all(map(_finite, value)):
+            return allowed
+        return None if all(a < b for a, b in zip(value, value[1:])) else allowed
+
+    return check
+
+
 POSITIVE = number(0.0)
 ANY = number()
 NONNEGATIVE = number(0.0, open_low=False)
@@ -239,8 +331,7 @@ SCHEMA: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
              frozenset({"discretisation"})),
     "limits": (Limits, {"thrust_min": ANY, "thrust_max": ANY, "torque_max": POSITIVE},
                frozenset({"thrust_min", "thrust_max", "torque_max"})),
-    "reference": (Reference, {"kind": one_of(*REFERENCE_KINDS), "dx": ANY, "dy": ANY,
-                              "rx": ANY, "ry": ANY, "center": pair(ANY)}, frozenset()),
+    "reference": (EllipseReference, {}, frozenset()),  # by kind: REFERENCE_SCHEMAS
     "simulation": (Simulation, {"duration": POSITIVE, "steady_from": NONNEGATIVE,
                                 "substeps": integer(1), "seed": integer(0),
                                 "max_saturated_fraction": number(0.0, 1.0, open_low=False,
@@ -257,6 +348,20 @@ SCENARIO_KEYS: dict[str, Check] = {
 }
 SCHEMA["scenario"] = (Scenario, SCENARIO_KEYS, frozenset(SCENARIO_KEYS))
 OPTIONAL_SECTIONS = frozenset({"limits", "simulation", "scenario"})
+KIND = one_of(*REFERENCE_KINDS)
+# [reference] by kind: (dataclass, key -> check, optional keys)
+REFERENCE_SCHEMAS: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
+    "ellipse": (EllipseReference, {"kind": KIND, "dx": ANY, "dy": ANY, "rx": ANY, "ry": ANY,
+                                   "center": pair(ANY)}, frozenset()),
+    "point": (PointReference, {"kind": KIND, "position": pair(ANY)}, frozenset()),
+    "lissajous": (LissajousReference, {"kind": KIND, "amplitude": pair(ANY),
+                                       "frequency": pair(NONNEGATIVE), "phase": pair(ANY),
+                                       "center": pair(ANY)}, frozenset({"phase", "center"})),
+    "expression": (ExpressionReference, {"kind": KIND, "x": text(), "y": text()}, frozenset()),
+    "waypoints": (WaypointsReference, {"kind": KIND, "points": points(2), "times": increasing(),
+                                       "speed": POSITIVE, "closed": boolean()},
+                  frozenset({"times", "speed", "closed"})),
+}
 
 
 def _check_delta(value: Any) -> str | None:
@@ -268,7 +373,7 @@ def _check_delta(value: Any) -> str | None:
 
 def _section(where: str, name: str, table: Any, schema: str | None = None,
              extra: dict[str, Any] | None = None) -> Any:
-    cls, checks, optional = SCHEMA[schema or name]
+    cls, checks, optional = REFERENCE_SCHEMAS.get(schema) or SCHEMA[schema or name]
     if not isinstance(table, dict):
         raise DesignError(f"{where}: [{name}] must be a table, found {table!r}")
     for key in table:
@@ -285,11 +390,52 @@ def _section(where: str, name: str, table: Any, schema: str | None = None,
         if problem:
             raise DesignError(f"{where}: [{name}] {key} = {value!r}: must be {problem}")
         if isinstance(value, list):
-            value = tuple(float(v) for v in value)
+            value = _floats(value)
         elif _finite(value) and not getattr(check, "integer", False):
             value = float(value)
         values[key] = value
     return cls(**values, **(extra or {}))
+
+
+def _floats(value: list) -> tuple:
+    """A TOML list (of numbers, or of lists of numbers) as nested tuples of floats."""
+    return tuple(_floats(v) if isinstance(v, list) else float(v) for v in value)
+
+
+def _reference(where: str, table: Any) -> Reference:
+    """[reference]: the keys of its kind; waypoints with times or speed, not both."""
+    if not isinstance(table, dict):
+        raise DesignError(f"{where}: [reference] must be a table, found {table!r}")
+    if "kind" not in table:
+        raise DesignError(f"{where}: missing key [reference] kind")
+    kind = table["kind"]
+    if KIND(kind):
+        raise DesignError(f"{where}: [reference] kind = {kind!r}: must be {KIND(kind)}")
+    _, checks, _ = REFERENCE_SCHEMAS[kind]
+    for key in table:
+        if key not in checks:
+            raise DesignError(f"{where}: unknown key [reference] {key} for kind = \"{kind}\"; "
+                              f"allowed: {', '.join(checks)}")
+    reference = _section(where, "reference", table, kind)
+    if isinstance(reference, WaypointsReference):
+        _check_waypoints(where, reference)
+    return reference
+
+
+def _check_waypoints(where: str, ref: WaypointsReference) -> None:
+    if (ref.times is None) == (ref.speed is None):
+        raise DesignError(f"{where}: [reference] kind = \"waypoints\" needs either times or "
+                          "speed (not both)")
+    legs = len(ref.points) - (0 if ref.closed else 1)
+    if ref.times is not None and len(ref.times) != legs + 1:
+        closing = " (closed: one more, the return to the first point)" if ref.closed else ""
+        raise DesignError(f"{where}: [reference] times = {list(ref.times)!r}: must have "
+                          f"{legs + 1} entries for {len(ref.points)} points{closing}")
+    ends = list(zip(ref.points, ref.points[1:] + ((ref.points[0],) if ref.closed else ())))
+    if ref.speed is not None and any(a == b for a, b in ends):
+        raise DesignError(f"{where}: [reference] points = {[list(p) for p in ref.points]!r}: "
+                          "with speed, consecutive points must differ (a leg of zero length "
+                          "has no time)")
 
 
 def _scenarios(where: str, tables: Any) -> tuple[Scenario, ...]:
@@ -310,7 +456,8 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
         if name not in data and name not in OPTIONAL_SECTIONS:
             raise DesignError(f"{source}: missing section [{name}]")
     sections = {name: _section(source, name, table) for name, table in data.items()
-                if name != "scenario"}
+                if name not in ("scenario", "reference")}
+    sections["reference"] = _reference(source, data["reference"])
     if "scenario" in data:
         sections["scenarios"] = _scenarios(source, data["scenario"])
     limits = sections.get("limits", Limits())
@@ -321,6 +468,8 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
 
 
 def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, tuple):
