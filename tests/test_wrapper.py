@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from hovercraft_codegen.analysis.values import reference_expressions, symbol_values
+from hovercraft_codegen.analysis.trajectory import reference_trajectory
+from hovercraft_codegen.analysis.values import symbol_values
 from hovercraft_codegen.design import Limits
 from hovercraft_codegen.emit.codegen import generate
 from hovercraft_codegen.emit.kernels import build_kernels
@@ -156,7 +157,7 @@ def test_batch_reference_equals_scalar_calls(any_ctrl):
 def test_reference_matches_sympy_derivatives(precision, design, ctrl, ctrl32):
     controller = ctrl if precision == "double" else ctrl32
     t_sym = sp.Symbol("t", real=True)
-    exprs = reference_expressions(design)
+    exprs = reference_trajectory(design).derivatives
     assert len(exprs) == 5
     ref = design.reference  # p_d(t) = [dx cos(rx t) + cx, dy sin(ry t) + cy]
     assert sp.simplify(exprs[0][0] - (ref.dx * sp.cos(ref.rx * t_sym) + ref.center[0])) == 0

@@ -1,6 +1,6 @@
 """A design's numbers under the names of the derivation's symbols: the one map from a
-design to parameter values, and the design's reference p_d(t). Every stage that puts
-numbers into a symbolic expression takes them from here."""
+design to parameter values. Every stage that puts numbers into a symbolic expression takes
+them from here (the design's reference p_d(t) comes from `trajectory.reference_trajectory`)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,11 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ..design import Design, Reference
+from ..design import Design
 from ..symbolic.certificate import FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W
-from ..symbolic.model import REFERENCE_ORDER, symbols
+from ..symbolic.model import symbols
 
-__all__ = ["parameter_values", "symbol_values", "certificate_values", "reference_expressions",
-           "numpy_function"]
+__all__ = ["parameter_values", "symbol_values", "certificate_values", "numpy_function"]
 
 
 def numpy_function(args, expr) -> Callable:
@@ -59,17 +58,3 @@ def certificate_values(design: Design, lambda_max_qv: float | np.ndarray,
     candidates), and λ_max of the observers' Lyapunov matrices."""
     return parameter_values(design) | gains | {LAMBDA_V.name: lambda_max_qv,
                                                LAMBDA_W.name: lambda_max_qw}
-
-
-def reference_expressions(design: Design) -> list[sp.Matrix]:
-    """p_d(t) of the design and its derivatives up to the fourth, by differentiation."""
-    return list(_reference_expressions(design.reference))
-
-
-@cache
-def _reference_expressions(ref: Reference) -> tuple[sp.ImmutableMatrix, ...]:
-    """Once per reference in a process (the sampled-loop certificate asks for it often)."""
-    t = sp.Symbol("t", real=True)
-    pd = sp.ImmutableMatrix([ref.dx * sp.cos(ref.rx * t) + ref.center[0],
-                             ref.dy * sp.sin(ref.ry * t) + ref.center[1]])
-    return tuple(pd.diff(t, k) if k else pd for k in range(REFERENCE_ORDER))

@@ -14,12 +14,14 @@ import numpy as np
 import sympy as sp
 
 from ..analysis.discretise import DiscreteObserver, discretise
-from ..analysis.values import reference_expressions, symbol_values
+from ..analysis.trajectory import reference_trajectory
+from ..analysis.values import symbol_values
 from ..design import Design
 from ..layout import COMMAND, MEASUREMENT, OBSERVER, REFERENCE
 from ..symbolic.backstepping import control_law as derived_law
 from ..symbolic.model import field_symbols, symbols
 from ..symbolic.observer_form import observer_form
+from ..symbolic.reference import T
 from .casadi_bridge import to_casadi
 
 __all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
@@ -189,9 +191,8 @@ def build_kernels(design: Design) -> Kernels:
     y, xhat, r = _symbols_in()
     obs = discretise(design)
     command, applied, nxt = _step_graph(design, obs, y, xhat, r, {}, _constant(obs.L))
-    t, t_sym = ca.SX.sym("t"), sp.Symbol("t", real=True)
-    ref_exprs = [e for m in reference_expressions(design) for e in m]
-    ref = ca.vertcat(*(to_casadi(e, {t_sym: t}) for e in ref_exprs))
+    t = ca.SX.sym("t")
+    ref = ca.vertcat(*(to_casadi(e, {T: t}) for e in reference_trajectory(design).components))
     names = dict(input_names=["y", "xhat", "r"])
     first = _first_estimate(y)
     return Kernels(

@@ -10,7 +10,8 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from ..analysis.values import parameter_values, reference_expressions, symbol_values
+from ..analysis.trajectory import reference_trajectory
+from ..analysis.values import parameter_values, symbol_values
 from ..design import Design
 from ..layout import LAW_INPUTS, OBSERVER, PLANT, REFERENCE
 from ..symbolic.model import extended_observer_rhs, field_symbols, plant_rhs, symbols
@@ -34,8 +35,8 @@ def _field(values_key: tuple):
 
 
 def _reference(design: Design):
-    t = sp.Symbol("t", real=True)
-    return sp.lambdify(t, [e for m in reference_expressions(design) for e in m], modules="math")
+    trajectory = reference_trajectory(design)
+    return lambda t: trajectory.evaluate(t)[0]
 
 
 def continuous_errors(design: Design, scenario_name: str, duration: float) -> dict[str, np.ndarray]:
@@ -64,7 +65,7 @@ def continuous_errors(design: Design, scenario_name: str, duration: float) -> di
     grid = np.arange(int(round(duration * design.loop.rate_hz)) + 1) / design.loop.rate_hz
     z = solve_ivp(rhs, (0.0, grid[-1]), z0, method="DOP853", t_eval=grid, rtol=1e-9,
                   atol=1e-9).y.T
-    ref = np.array([reference(t) for t in grid])
+    ref = reference_trajectory(design).evaluate(grid)
     return error_norms(error_gains(design), z[:, None, :PLANT.size], z[:, None, PLANT.size:],
                        ref[:, None, :])
 

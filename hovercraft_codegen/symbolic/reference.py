@@ -16,6 +16,7 @@ generated C is measured.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from math import factorial
 
 import numpy as np
@@ -71,10 +72,13 @@ class ExpressionTrajectory:
         """The 10 expressions in t, in the order (p_d, ṗ_d, ..., p_d⁽⁴⁾), x then y."""
         return [e for m in self.derivatives for e in m]
 
+    @cached_property
+    def _numeric(self):
+        return _vectorised(self.components, [T])
+
     def evaluate(self, t) -> np.ndarray:
         """(N, 10) in double at the times t (N,)."""
-        times = np.atleast_1d(np.asarray(t, float))
-        return _vectorised(self.components, [T])(times)
+        return self._numeric(np.atleast_1d(np.asarray(t, float)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -221,28 +225,32 @@ def _guards(expr: sp.Expr) -> tuple[list[sp.Expr], list[sp.Expr]]:
     return nonzero, positive
 
 
+def _singularity(trajectory: ExpressionTrajectory, grid: np.ndarray) -> tuple[float, str] | None:
+    """The first grid interval where a guard of `_guards` fails, and why."""
+    nonzero, positive = set(), set()
+    for expr in trajectory.components:
+        zero_guards, positive_guards = _guards(expr)
+        nonzero.update(zero_guards)
+        positive.update(positive_guards)
+    for guard in sorted(nonzero, key=sp.default_sort_key):
+        v = _vectorised([guard], [T])(grid)[:, 0]
+        fails = np.signbit(v[1:]) != np.signbit(v[:-1])
+        if fails.any():
+            return grid[fails.argmax()], f"has a singularity ({guard} crosses 0)"
+    for guard in sorted(positive, key=sp.default_sort_key):
+        fails = _vectorised([guard], [T])(grid)[:, 0] <= 0
+        if fails.any():
+            return grid[fails.argmax()], f"has a singularity ({guard} ≤ 0)"
+    return None
+
+
 def check_finite(trajectory: ExpressionTrajectory, span: tuple[float, float], step: float,
                  source: str = "<memory>") -> None:
     """DesignError unless p_d .. p_d⁽⁴⁾ are finite on `span`: every value on a grid of
     `step`, and no denominator that changes sign, no log or root argument ≤ 0, between."""
     grid = np.linspace(span[0], span[1], int(np.ceil((span[1] - span[0]) / step)) + 1)
-    values = trajectory.evaluate(grid)
-    bad = ~np.all(np.isfinite(values), axis=1)
-    problem = None
-    if bad.any():
-        problem = grid[bad.argmax()], "is not finite"
-    else:
-        nonzero, positive = set(), set()
-        for expr in trajectory.components:
-            zero_guards, positive_guards = _guards(expr)
-            nonzero.update(zero_guards)
-            positive.update(positive_guards)
-        for guard, sign_change in [(g, True) for g in nonzero] + [(g, False) for g in positive]:
-            v = _vectorised([guard], [T])(grid)[:, 0]
-            fails = np.signbit(v[1:]) != np.signbit(v[:-1]) if sign_change else v[1:] <= 0
-            if fails.any():
-                problem = grid[fails.argmax()], f"has a singularity ({guard} {'crosses 0' if sign_change else '≤ 0'})"
-                break
+    bad = ~np.all(np.isfinite(trajectory.evaluate(grid)), axis=1)
+    problem = (grid[bad.argmax()], "is not finite") if bad.any() else _singularity(trajectory, grid)
     if problem is not None:
         at, what = problem
         raise DesignError(f"{source}: [reference] p_d or a derivative up to the fourth {what} "

@@ -23,6 +23,7 @@ from scipy.stats import qmc
 from ..analysis.conditions import certify, feasible_eps
 from ..analysis.discretise import discretise
 from ..analysis.lyapunov import lambda_max_closed_form
+from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import certificate_values
 from ..design import Design, DesignError
 from ..emit.kernels import build_kernels, tuning_parameters, tuning_step
@@ -87,12 +88,12 @@ class CandidateBatch:
     def __init__(self, design: Design, params: np.ndarray):
         self.period = design.loop.period
         kernels = _kernels(design)
-        self._init, self._reference = kernels.init, kernels.reference
+        self._init, self._trajectory = kernels.init, reference_trajectory(design)
         self._step = _mapped_step(design, params.shape[0])
         self._params = ca.DM(params.T)
 
     def reference(self, t):
-        out = np.array(self._reference.map(len(t))(np.asarray(t)[None, :])).T
+        out = self._trajectory.evaluate(t)
         return tuple(out[:, 2 * k:2 * k + 2] for k in range(5))
 
     def init(self, p, psi, omega) -> np.ndarray:

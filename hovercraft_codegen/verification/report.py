@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from ..analysis.conditions import Certificate, Conditions, certify
+from ..analysis.demand import Demand, reference_demand
 from ..analysis.lyapunov import LyapunovMatrix
 from ..analysis.ultimate import radius_interval
 from ..design import Design, parse_design
@@ -70,6 +71,22 @@ def _checks(cert: Certificate, identity: bool, eps_given: bool) -> list[Check]:
     return checks
 
 
+def _reference_checks(design: Design, demand: Demand) -> list[Check]:
+    """Whether the actuator limits deliver what the reference demands of the nominal loop."""
+    limits = design.limits
+    thrust_ok, torque_ok = demand.within(limits.thrust_min, limits.thrust_max, limits.torque_max)
+    low, high = demand.thrust_range
+    span = f"t in [{demand.span[0]:g}, {demand.span[1]:g}] s"
+    return [
+        Check("reference.thrust", f"T in [{low:.4g}, {high:.4g}] N (worst at {demand.thrust_at:g} s)",
+              thrust_ok, f"the nominal loop along the {design.reference.kind} reference, {span}, "
+              f"needs no thrust outside [{limits.thrust_min:g}, {limits.thrust_max:g}] N"),
+        Check("reference.torque", f"|τ| ≤ {demand.peak_torque:.4g} N m (at {demand.torque_at:g} s)",
+              torque_ok, f"the nominal loop along the {design.reference.kind} reference, {span}, "
+              f"needs no torque beyond {limits.torque_max:g} N m"),
+    ]
+
+
 def _conditions_entry(c: Conditions) -> dict:
     entry = asdict(c)
     entry["theta"] = list(c.theta)
@@ -81,13 +98,14 @@ def _conditions_entry(c: Conditions) -> dict:
 
 def verify(design: Design, eps: float | None = None) -> dict:
     """The complete verification report (JSON-ready)."""
+    demand = reference_demand(design)  # first: a reference that cannot be built is bad input
     cert = certify(design, eps)
     lyap = lyapunov_analysis()
     experiment = parse_design(paper.EXPERIMENT, "paper section 6")
     experiment_cert = certify(experiment)
     zetas = {"v": experiment.observer.zeta_v, "omega": experiment.observer.zeta_omega}
     findings = paper_findings(zetas, experiment_cert.conditions)
-    checks = _checks(cert, lyap.identity, eps is not None)
+    checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
     flying = certify_sampled(design)
     sampled, limits = sampled_entry(flying), limits_entry(design, flying)
     checks += [Check("sampled.stable", f"largest exponent {sampled['exponent_per_s']} /s",
@@ -108,6 +126,7 @@ def verify(design: Design, eps: float | None = None) -> dict:
         "conditions": _conditions_entry(cert.conditions) | {"assumes": THEOREM3_ASSUMES},
         "sampled": sampled,
         "limits": limits,
+        "reference": {"kind": design.reference.kind, **asdict(demand)},
         "checks": [asdict(c) for c in checks],
         "findings": [f.as_dict() for f in findings],
         "passed": all(c.passed for c in checks),
