@@ -1,5 +1,7 @@
 """Reference kinds: design parsing, the expression grammar, minimum snap, finiteness."""
 
+import tomllib
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -14,7 +16,7 @@ from hovercraft_codegen.analysis.minsnap import (
     waypoint_times,
 )
 from hovercraft_codegen.analysis.trajectory import reference_trajectory
-from hovercraft_codegen.design import DesignError, load_design, parse_design
+from hovercraft_codegen.design import DesignError, dump_design, load_design, parse_design
 from hovercraft_codegen.symbolic import paper
 from hovercraft_codegen.symbolic.expression import T, parse_expression
 from hovercraft_codegen.symbolic.reference import (
@@ -53,7 +55,8 @@ def test_every_kind_loads(reference):
 
 
 BAD = [
-    ({"kind": "waypoints", "points": [[0, 0]], "times": [0]}, r"points = \[\[0, 0\]\]: must be a list of at least 2"),
+    ({"kind": "waypoints", "points": [[0, 0]], "times": [0]},
+     r"points = \[\[0, 0\]\]: must be a list of at least 2"),
     ({"kind": "waypoints", "points": [[0, 0], [1, 1], [2, 0]], "times": [0, 2, 2]},
      r"times = \[0, 2, 2\]: must be a list of finite numbers, strictly increasing"),
     ({"kind": "waypoints", "points": [[0, 0], [1, 1]], "times": [0, 3, 4]}, r"must have 2 entries"),
@@ -62,10 +65,13 @@ BAD = [
     ({"kind": "waypoints", "points": [[0, 0], [1, 1]], "times": [0, 3], "speed": 1.0}, "not both"),
     ({"kind": "waypoints", "points": [[0, 0], [1, 1]]}, "needs either times or speed"),
     ({"kind": "waypoints", "points": [[0, 0], [0, 0]], "speed": 1.0}, "consecutive points must differ"),
-    ({"kind": "waypoints", "points": [[0, 0], [float("nan"), 1]], "speed": 1.0}, r"points = \[\[0, 0\], \[nan, 1\]\]"),
-    ({"kind": "waypoints", "points": [[0, 0], [1, 1]], "speed": 1.0, "closed": 1}, "closed = 1: must be true or false"),
+    ({"kind": "waypoints", "points": [[0, 0], [float("nan"), 1]], "speed": 1.0},
+     r"points = \[\[0, 0\], \[nan, 1\]\]"),
+    ({"kind": "waypoints", "points": [[0, 0], [1, 1]], "speed": 1.0, "closed": 1},
+     "closed = 1: must be true or false"),
     ({"kind": "point", "position": [0.0, float("inf")]}, r"position = \[0.0, inf\]"),
-    ({"kind": "point", "position": [0.0, 0.0], "dx": 1.0}, r'unknown key \[reference\] dx for kind = "point"'),
+    ({"kind": "point", "position": [0.0, 0.0], "dx": 1.0},
+     r'unknown key \[reference\] dx for kind = "point"'),
     ({"kind": "lissajous", "amplitude": [1.0, 1.0]}, r"missing key \[reference\] frequency"),
     ({"kind": "lissajous", "amplitude": [1.0, 1.0], "frequency": [-1.0, 1.0]}, r"frequency = \[-1.0, 1.0\]"),
     ({"kind": "expression", "x": "", "y": "t"}, r"x = '': must be a non-empty string"),
@@ -81,17 +87,12 @@ def test_bad_references_are_refused_with_one_line(reference, message):
     assert "\n" not in str(info.value) and str(info.value).startswith("d.toml: ")
 
 
-def test_example_designs_load_and_round_trip():
-    from hovercraft_codegen.design import dump_design
-
-    from .conftest import ROOT
-
-    paths = sorted((ROOT / "design" / "examples").glob("*.toml"))
+def test_example_designs_load_and_round_trip(root):
+    paths = sorted((root / "design" / "examples").glob("*.toml"))
     assert {load_design(p).reference.kind for p in paths} == {
         "ellipse", "point", "lissajous", "expression", "waypoints"}
     for path in paths:
         design = load_design(path)
-        import tomllib
         assert parse_design(tomllib.loads(dump_design(design)), design.source) == design
 
 
@@ -146,8 +147,8 @@ def test_periodic_expressions_are_given_in_reduced_phases():
         {"kind": "expression", "x": "cos(t) + 0.5*cos(2*t)", "y": "sin(-t) - 0.5*sin(2*t + 1)"}).reference)
     assert trajectory.frequencies == (1.0, 2.0)
     theta = sp.symbols("theta0 theta1", real=True)
-    assert trajectory.phased[0][1] == -sp.sin(theta[0]) - sp.sin(2 * theta[0] + 1) / 2 or \
-        sp.simplify(trajectory.phased[0][1] + sp.sin(theta[0]) + sp.sin(theta[1] + 1) / 2) == 0
+    assert sp.simplify(trajectory.phased[0][1] + sp.sin(theta[0]) + sp.sin(theta[1] + 1) / 2) == 0
+    assert sp.simplify(trajectory.phased[0][0] - sp.cos(theta[0]) - sp.cos(theta[1]) / 2) == 0
 
 
 @pytest.mark.parametrize("x, near", [("log(t - 5)", 0.0), ("1/(t - 30.01)", 30.0), ("tan(0.1*t)", 15.7),
@@ -203,7 +204,8 @@ def test_derivatives_one_to_four_are_continuous_at_the_knots(path):
 
 def test_an_open_path_rests_at_both_ends_and_is_held_afterwards(path):
     if path.closed:
-        assert np.abs(path.evaluate([-3.0, 100.0]) - path.evaluate([-3.0 + 12.5, 100.0 - 12.5 * 8])).max() < 1e-9
+        shifted = path.evaluate([-3.0 + 12.5, 100.0 - 12.5 * 8])
+        assert np.abs(path.evaluate([-3.0, 100.0]) - shifted).max() < 1e-9
         return
     for order in REST:
         start, end = ends(path, order)
@@ -219,7 +221,8 @@ def test_no_perturbation_that_keeps_the_constraints_lowers_the_cost(path):
     Q, A, b = kkt_system(points, times, path.closed)
     h = np.diff(times)
     # the solution in the normalised coefficients, and the null space of the constraints
-    normalised = np.transpose(path.coefficients, (0, 2, 1)) * (h[:, None, None] ** np.arange(8)[None, :, None])
+    powers = h[:, None, None] ** np.arange(8)[None, :, None]
+    normalised = np.transpose(path.coefficients, (0, 2, 1)) * powers
     a = normalised.reshape(-1, 2)
     assert np.abs(A @ a - b).max() < 1e-9
     null = scipy.linalg.null_space(A.toarray())
