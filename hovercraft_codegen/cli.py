@@ -30,10 +30,20 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def _load(path: str):
+    """The design file, its reference built at once: a formula or a path that cannot be
+    flown is unusable input before any work starts."""
+    from .analysis.trajectory import reference_trajectory
+
+    design = load_design(path)
+    reference_trajectory(design)
+    return design
+
+
 def _verify(args: argparse.Namespace) -> int:
     from .verification.report import render_table, verify
 
-    report = verify(load_design(args.design), eps=args.eps)
+    report = verify(_load(args.design), eps=args.eps)
     print(json.dumps(report, indent=2, ensure_ascii=False) if args.json else render_table(report))
     return 0 if report["passed"] else 1
 
@@ -41,7 +51,7 @@ def _verify(args: argparse.Namespace) -> int:
 def _generate(args: argparse.Namespace) -> int:
     from .emit.codegen import generate
 
-    result = generate(load_design(args.design), args.out)
+    result = generate(_load(args.design), args.out)
     radius = result.manifest["spectral_radius"]
     print(f"wrote {len(result.files)} files to {result.directory} "
           f"({result.manifest['discretisation']} observer; discrete spectral radius "
@@ -56,7 +66,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from .reports.simulation import write_outputs, write_scenario_table
     from .simulation.sim import simulate
 
-    design = load_design(args.design)
+    design = _load(args.design)
     names = [s.name for s in design.scenarios] if args.scenario == "all" else [args.scenario]
     duration = args.duration or design.simulation.duration
     ticks = int(round(duration * design.loop.rate_hz))
@@ -96,7 +106,7 @@ def _compare(args: argparse.Namespace) -> int:
     from .reports.progress import Progress
     from .simulation.compare import best_scheme, render_markdown, row_count, sampling_table
 
-    design = load_design(args.design)
+    design = _load(args.design)
     with Progress("compare", row_count(), "flights", steps=row_count()) as progress:
         rows = sampling_table(design, duration=args.duration,
                               progress=lambda label: progress.update(1, label))
@@ -116,7 +126,7 @@ def _tune(args: argparse.Namespace) -> int:
     from .reports.tuning import write_tuned
     from .tuning.search import cluster, search
 
-    design = load_design(args.design)
+    design = _load(args.design)
     fix = tuple(f for f in (args.fix or "").split(",") if f)
     try:
         with cluster(args.scheduler, args.workers) as client, \
@@ -140,7 +150,7 @@ def _pil(args: argparse.Namespace) -> int:
     from .pil import PilError, fly
     from .reports.pil import render_table, write_pil
 
-    design = load_design(args.design)
+    design = _load(args.design)
     try:
         result = fly(design, scenario=args.scenario, duration=args.duration, seed=args.seed)
     except (PilError, BuildError) as error:
@@ -162,7 +172,7 @@ def _fmu(args: argparse.Namespace) -> int:
     from .interop.fmu import write_fmu
 
     try:
-        result = write_fmu(load_design(args.design), args.out)
+        result = write_fmu(_load(args.design), args.out)
     except BuildError as error:
         raise UsageError(str(error)) from None
     built = (f"binary for {result.binary}" if result.binary else

@@ -246,3 +246,45 @@ def test_one_piece_and_speed_times():
     assert single.coefficients.shape == (1, 2, 8)
     ref = WaypointsReference("waypoints", ((0.0, 0.0), (3.0, 4.0), (3.0, 0.0)), speed=2.0, closed=True)
     assert np.allclose(waypoint_times(ref), [0.0, 2.5, 4.5, 6.0])
+
+
+# --- through the command line --------------------------------------------------------
+
+def reference_file(tmp_path, design_text: str, reference: str):
+    head, tail = design_text.split("[reference]")
+    rest = tail.split("\n[", 1)[1]
+    path = tmp_path / "d.toml"
+    path.write_text(head + reference + "\n[" + rest)
+    return path
+
+
+@pytest.mark.parametrize("command", ["verify", "generate", "simulate", "tune", "compare"])
+def test_every_command_refuses_an_injected_expression_with_exit_2(command, design_text, tmp_path,
+                                                                   capsys):
+    from hovercraft_codegen.cli import main
+
+    path = reference_file(tmp_path, design_text, '[reference]\nkind = "expression"\n'
+                          'x = "__import__(\'os\').system(\'touch pwned\')"\ny = "0"\n')
+    out = tmp_path / "out"
+    extra = ["--out", str(out)] if command in ("generate", "simulate", "tune") else []
+    assert main([command, str(path), *extra]) == 2
+    err = capsys.readouterr().err
+    assert "unknown name '__import__' at column 1" in err and "Traceback" not in err
+    assert err.count("\n") == 1 and not out.exists() and not (tmp_path / "pwned").exists()
+
+
+def test_verify_flags_a_path_the_limits_cannot_fly(design_text, tmp_path, capsys):
+    """A figure-eight at 3 and 6 rad/s needs about 19 m/s², some 10 N of thrust for 0.5 kg:
+    verify exits 1 with the thrust check failing."""
+    import json
+
+    from hovercraft_codegen.cli import main
+
+    path = reference_file(tmp_path, design_text, '[reference]\nkind = "lissajous"\n'
+                          "amplitude = [1.0, 0.5]\nfrequency = [3.0, 6.0]\n")
+    assert main(["verify", str(path), "--json"]) == 1
+    report = json.loads(capsys.readouterr().out)
+    checks = {c["name"]: c for c in report["checks"]}
+    assert not checks["reference.thrust"]["passed"] and not checks["reference.torque"]["passed"]
+    assert report["reference"]["peak_acceleration"] > 18.0  # ‖(9 sin 3t, 18 sin 6t)‖
+    assert report["reference"]["thrust_range"][1] > 2.0

@@ -27,6 +27,7 @@ from .values import symbol_values
 __all__ = ["Demand", "reference_demand"]
 
 STEPS_PER_RATE = 5  # RK4 steps per unit of the loop's fastest rate (1/s), and at least 20/s
+DIVERGED = 1e6  # a state this large (m, m/s, rad, rad/s) means the nominal loop is lost
 LEAD_IN = 30.0  # s, several times the slowest tracking time constant of the paper's gains
 
 
@@ -41,11 +42,14 @@ class Demand:
     peak_torque: float        # max |τ|, N m
     thrust_at: float          # s, where T is furthest outside its limits (or largest)
     torque_at: float          # s
+    lost_at: float | None = None  # s, where the nominal loop diverged (peaks up to there)
 
     def within(self, thrust_min: float, thrust_max: float, torque_max: float) -> tuple[bool, bool]:
         """(thrust within limits, torque within limits)."""
         low, high = self.thrust_range
-        return bool(low >= thrust_min and high <= thrust_max), bool(self.peak_torque <= torque_max)
+        flown = self.lost_at is None
+        return (flown and bool(low >= thrust_min and high <= thrust_max),
+                flown and bool(self.peak_torque <= torque_max))
 
 
 @cache
@@ -70,28 +74,33 @@ def _nominal_loop(design: Design):
 
 
 def _fly(rates, state0: np.ndarray, refs: np.ndarray, h: float) -> np.ndarray:
-    """Classical RK4 with step h; refs holds the reference at every half step."""
-    states = np.empty(((len(refs) - 1) // 2 + 1, len(state0)))
+    """Classical RK4 with step h; refs holds the reference at every half step. A loop that
+    diverges leaves NaN from there on."""
+    states = np.full(((len(refs) - 1) // 2 + 1, len(state0)), np.nan)
     states[0] = z = state0
     for n in range(1, len(states)):
         r0, r_half, r1 = refs[2 * n - 2], refs[2 * n - 1], refs[2 * n]
-        k1 = rates(z, r0)
-        k2 = rates(z + 0.5 * h * k1, r_half)
-        k3 = rates(z + 0.5 * h * k2, r_half)
-        k4 = rates(z + h * k3, r1)
-        states[n] = z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        try:
+            k1 = rates(z, r0)
+            k2 = rates(z + 0.5 * h * k1, r_half)
+            k3 = rates(z + 0.5 * h * k2, r_half)
+            k4 = rates(z + h * k3, r1)
+        except (ValueError, OverflowError):  # math.cos(inf): the loop has diverged
+            break
+        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if not np.all(np.abs(z) < DIVERGED):
+            break
+        states[n] = z
     return states
 
 
-def reference_demand(design: Design) -> Demand:
-    """The nominal loop's T and τ along the design's reference over [0, duration]."""
+def _nominal_flight(design: Design, start: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times, states, references) of the nominal loop from `start`, on [0, duration]."""
     trajectory = reference_trajectory(design)
     commands, plant, omega = _nominal_loop(design)
-    span = (0.0, design.simulation.duration)
-    start = -LEAD_IN if getattr(trajectory, "phased", True) is not None else 0.0
     c = design.controller
     h = 1.0 / (STEPS_PER_RATE * max(4.0, c.k1, c.k2, c.k3))
-    steps = int(np.ceil((span[1] - start) / h))
+    steps = int(np.ceil((design.simulation.duration - start) / h))
     half_steps = start + np.arange(2 * steps + 1) * (h / 2)
     refs = trajectory.evaluate(half_steps)
 
@@ -99,16 +108,26 @@ def reference_demand(design: Design) -> Demand:
         return np.array(plant(*z, *commands(*z, *r)))
 
     r0 = refs[0]  # on the reference, heading 0: z1 = 0, z2 = 0 (v = ṗ_d + δ), z3 = 0
-    state0 = np.array([*r0[0:2], *(r0[2:4] + design.controller.delta), 0.0, 0.0])
+    state0 = np.array([*r0[0:2], *(r0[2:4] + c.delta), 0.0, 0.0])
     state0[5] = omega(*state0, *r0[:8])
     states = _fly(rates, state0, refs[:, :8], h)
-    times, refs = half_steps[::2], refs[::2]
-    keep = times >= span[0]
-    times, states, refs = times[keep], states[keep], refs[keep]
-    u = np.array([commands(*z, *r) for z, r in zip(states, refs[:, :8])])
-    limits = design.limits
+    keep = half_steps[::2] >= 0.0
+    return half_steps[::2][keep], states[keep], refs[::2][keep]
+
+
+def reference_demand(design: Design) -> Demand:
+    """The nominal loop's T and τ along the design's reference over [0, duration]."""
+    lead_in = getattr(reference_trajectory(design), "phased", True) is not None
+    times, states, refs = _nominal_flight(design, -LEAD_IN if lead_in else 0.0)
+    if lead_in and not np.isfinite(states[0]).all():  # lost before t = 0: from t = 0 instead
+        times, states, refs = _nominal_flight(design, 0.0)
+    flown = np.isfinite(states).all(axis=1)
+    lost_at = None if flown.all() else float(times[np.argmin(flown)])
+    speed, acceleration = (float(np.hypot(*refs[:, k:k + 2].T).max()) for k in (2, 4))
+    commands = _nominal_loop(design)[0]
+    u = np.array([commands(*z, *r) for z, r in zip(states[flown], refs[flown, :8])])
+    at, limits = times[flown], design.limits
     excess = np.maximum(u[:, 0] - limits.thrust_max, limits.thrust_min - u[:, 0])
-    return Demand(span, float(np.hypot(*refs[:, 2:4].T).max()),
-                  float(np.hypot(*refs[:, 4:6].T).max()),
+    return Demand((0.0, design.simulation.duration), speed, acceleration,
                   (float(u[:, 0].min()), float(u[:, 0].max())), float(np.abs(u[:, 1]).max()),
-                  float(times[np.argmax(excess)]), float(times[np.argmax(np.abs(u[:, 1]))]))
+                  float(at[np.argmax(excess)]), float(at[np.argmax(np.abs(u[:, 1]))]), lost_at)

@@ -77,11 +77,12 @@ def _reference_checks(design: Design, demand: Demand) -> list[Check]:
     thrust_ok, torque_ok = demand.within(limits.thrust_min, limits.thrust_max, limits.torque_max)
     low, high = demand.thrust_range
     span = f"t in [{demand.span[0]:g}, {demand.span[1]:g}] s"
+    lost = "" if demand.lost_at is None else f"; the loop is lost at {demand.lost_at:g} s"
     return [
-        Check("reference.thrust", f"T in [{low:.4g}, {high:.4g}] N (worst at {demand.thrust_at:g} s)",
+        Check("reference.thrust", f"T in [{low:.4g}, {high:.4g}] N (worst at {demand.thrust_at:g} s){lost}",
               thrust_ok, f"the nominal loop along the {design.reference.kind} reference, {span}, "
               f"needs no thrust outside [{limits.thrust_min:g}, {limits.thrust_max:g}] N"),
-        Check("reference.torque", f"|τ| ≤ {demand.peak_torque:.4g} N m (at {demand.torque_at:g} s)",
+        Check("reference.torque", f"|τ| ≤ {demand.peak_torque:.4g} N m (at {demand.torque_at:g} s){lost}",
               torque_ok, f"the nominal loop along the {design.reference.kind} reference, {span}, "
               f"needs no torque beyond {limits.torque_max:g} N m"),
     ]
