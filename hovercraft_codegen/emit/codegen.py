@@ -21,11 +21,13 @@ import casadi as ca
 
 from .._version import __version__
 from ..analysis.discretise import DiscreteObserver, discretise
+from ..analysis.trajectory import reference_trajectory
 from ..design import Design, DesignError
 from ..layout import LAW_INPUTS, LAYOUT, REFERENCE_EXTRA, Struct, Variant, variants
 from ..toolchain import BuildConfig
 from .casadi_output import DEFAULT_OPTIONS, api_kernels
 from .kernels import Kernels, build_kernels
+from .reference import reference_context, reference_tables
 from .rendering import render_template
 
 __all__ = ["EmitConfig", "GeneratedFiles", "render", "generate", "check_stable",
@@ -77,7 +79,9 @@ def _stamp(design: Design, kernels: Kernels) -> str:
 
 
 def _functions(kernels: Kernels) -> list[ca.Function]:
-    return [kernels.init, kernels.control_law, kernels.step, kernels.reference]
+    """The CasADi kernels (a reference of waypoints has tables instead)."""
+    return [f for f in (kernels.init, kernels.control_law, kernels.step, kernels.reference)
+            if f is not None]
 
 
 # The structs behind the kernels' vector arguments, and the C variable of the API functions
@@ -85,7 +89,7 @@ def _functions(kernels: Kernels) -> list[ca.Function]:
 STRUCTS: dict[str, Struct] = {"y": LAYOUT.measurement, "xhat": LAYOUT.observer,
                               "xhat_next": LAYOUT.observer, "r": LAYOUT.reference}
 _BINDINGS = {"y": "y", "xhat": "observer", "xhat_next": "next", "r": "ref", "u": "u",
-             "u_applied": "applied", "t": "&t", "derivatives": "derivatives"}
+             "u_applied": "applied", "t": "&t", "theta": "theta", "derivatives": "derivatives"}
 
 
 @dataclass(frozen=True)
@@ -242,6 +246,9 @@ def render(design: Design, config: EmitConfig | None = None,
         local={"measurement": "y", "observer": "obs", "reference": "ref"}, lvalues=lvalues,
         rate_hz=design.loop.rate_hz, scheme=observer.scheme, limits=design.limits,
         digest=design.digest, calls=kernel_calls(kernels),
+        reference=reference_context(reference_tables(reference_trajectory(design), design.loop.rate_hz)),
+        width=LAYOUT.reference.size + REFERENCE_EXTRA, reference_fields=LAYOUT.reference.names,
+        reference_kind=design.reference.kind,
         unchecked=unchecked_lvalues(uncarried_inputs(kernels.step, ("u", "xhat_next"))))
     files: dict[str, str] = {}
     for variant in config.variants:

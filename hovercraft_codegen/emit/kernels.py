@@ -21,8 +21,9 @@ from ..layout import COMMAND, MEASUREMENT, OBSERVER, REFERENCE
 from ..symbolic.backstepping import control_law as derived_law
 from ..symbolic.model import field_symbols, symbols
 from ..symbolic.observer_form import observer_form
-from ..symbolic.reference import T
+from ..symbolic.reference import ExpressionTrajectory
 from .casadi_bridge import to_casadi
+from .reference import reference_function
 
 __all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
            "wrap_angle", "ObserverMatrices", "step_graph"]
@@ -39,7 +40,7 @@ class Kernels:
     init: ca.Function          # y → x̂ from a first measurement
     control_law: ca.Function   # (y, x̂, r) → (T, τ), the continuous-time law, unsaturated
     step: ca.Function          # (y, x̂, r) → (command, applied command, x̂ next)
-    reference: ca.Function     # t → (p_d, ..., p_d⁽⁴⁾)
+    reference: ca.Function | None  # phases θ or t → (p_d, ..., p_d⁽⁴⁾); None: a table in the C
     observer: DiscreteObserver
 
 
@@ -191,8 +192,7 @@ def build_kernels(design: Design) -> Kernels:
     y, xhat, r = _symbols_in()
     obs = discretise(design)
     command, applied, nxt = _step_graph(design, obs, y, xhat, r, {}, _constant(obs.L))
-    t = ca.SX.sym("t")
-    ref = ca.vertcat(*(to_casadi(e, {T: t}) for e in reference_trajectory(design).components))
+    trajectory = reference_trajectory(design)
     names = dict(input_names=["y", "xhat", "r"])
     first = _first_estimate(y)
     return Kernels(
@@ -200,7 +200,8 @@ def build_kernels(design: Design) -> Kernels:
         control_law=ca.Function("control_law", [y, xhat, r], [command], *names.values(), ["u"]),
         step=ca.Function("step", [y, xhat, r], [command, applied, nxt], *names.values(),
                          ["u", "u_applied", "xhat_next"]),
-        reference=ca.Function("reference", [t], [ref], ["t"], ["derivatives"]),
+        reference=reference_function(trajectory) if isinstance(trajectory, ExpressionTrajectory)
+        else None,
         observer=obs,
     )
 

@@ -89,7 +89,7 @@ def midpoint_coefficients(trajectory: PiecewiseTrajectory) -> np.ndarray:
 class ReferenceTables:
     """Everything the C reference needs besides its CasADi kernel."""
 
-    form: str                                 # "phases", "time" or "pieces"
+    form: str                                 # "phases", "time", "constant" or "pieces"
     phases: tuple[PhaseCount, ...] = ()       # phases: one count per frequency
     closed: bool = False                      # pieces
     loop: PhaseCount | None = None            # closed pieces: the loop's period
@@ -100,7 +100,7 @@ class ReferenceTables:
     middle_turns: tuple[int, ...] = ()        # closed: midpoints in turns from knot 0
     seconds_per_turn: float = 0.0             # closed: period / 2⁶⁴
     coefficients: np.ndarray | None = None    # (M, 2, 8) about the midpoints
-    first: tuple[float, float] = (0.0, 0.0)   # open: held before the first knot
+    first: tuple[float, ...] = (0.0, 0.0)     # open: held before the first knot (constant: all)
     last: tuple[float, float] = (0.0, 0.0)    # open: held after the last knot
 
 
@@ -135,19 +135,23 @@ def reference_tables(trajectory: Trajectory, rate_hz: float) -> ReferenceTables:
         return _piece_tables(trajectory, rate_hz)
     if trajectory.phased is None:
         return ReferenceTables("time")
+    if not trajectory.frequencies:
+        return ReferenceTables("constant", first=tuple(trajectory.evaluate([0.0])[0]))
     return ReferenceTables("phases", phases=tuple(_phase_count(w, rate_hz)
                                                   for w in trajectory.frequencies))
 
 
-def reference_function(trajectory: ExpressionTrajectory) -> ca.Function:
+def reference_function(trajectory: ExpressionTrajectory) -> ca.Function | None:
     """The CasADi kernel of an expression kind: phases θ (reduced, radians) → p_d .. p_d⁽⁴⁾,
-    or t → p_d .. p_d⁽⁴⁾ when t enters otherwise."""
+    or t → p_d .. p_d⁽⁴⁾ when t enters otherwise; None for a constant (a table)."""
     if trajectory.phased is None:
         t = ca.SX.sym("t")
         exprs = [to_casadi(e, {T: t}) for e in trajectory.components]
         return ca.Function("reference", [t], [ca.vertcat(*exprs)], ["t"], ["derivatives"])
     n = len(trajectory.frequencies)
-    theta = ca.SX.sym("theta", max(n, 1))
+    if n == 0:
+        return None
+    theta = ca.SX.sym("theta", n)
     env = dict(zip(phase_symbols(n), ca.vertsplit(theta)))
     exprs = [to_casadi(e, env) for m in trajectory.phased for e in m]
     return ca.Function("reference", [theta], [ca.vertcat(*exprs)], ["theta"], ["derivatives"])
@@ -161,7 +165,8 @@ def reference_context(tables: ReferenceTables) -> dict:
     """The values `templates/reference.c` reads (as `reference`)."""
     context: dict = {"form": tables.form, "closed": tables.closed, "phases": len(tables.phases),
                      "phase_per_tick": [_u64(p.per_tick) for p in tables.phases],
-                     "phase_per_second": [p.per_second for p in tables.phases]}
+                     "phase_per_second": [p.per_second for p in tables.phases],
+                     "values": list(tables.first)}
     if tables.form != "pieces":
         return context
     c = tables.coefficients

@@ -72,13 +72,14 @@ class GeneratedController:
         return out[:, 0], out[:, 1]
 
     def reference(self, t) -> Reference:
-        """The design's reference at t (s)."""
-        times = np.atleast_1d(np.asarray(t, dtype=self.dtype))
+        """The design's reference at t (s), given in double and passed to C as (ticks,
+        offset), so that the float32 variant keeps its precision on long flights."""
+        times = np.atleast_1d(np.asarray(t, dtype=np.float64))
         if not np.all(np.isfinite(times)):
             raise ValueError("reference: t must be finite")
         width = REFERENCE.size + REFERENCE_EXTRA
         out = np.empty((times.size, width), self.dtype)
-        self._c.reference_batch(np.ascontiguousarray(times), out)
+        self._c.reference_seconds_batch(np.ascontiguousarray(times), out)
         parts = [out[:, k:k + REFERENCE_EXTRA] for k in range(0, width, REFERENCE_EXTRA)]
         return Reference(*(part[0] for part in parts) if _is_scalar(t) else parts)
 

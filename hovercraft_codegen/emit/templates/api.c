@@ -78,19 +78,7 @@ void {{ prefix }}_control_law(const {{ prefix }}_measurement *y, const {{ prefix
 {% endfor %}
 }
 
-void {{ prefix }}_reference_at(real t, {{ prefix }}_reference *ref, real pd4[2]) {
-    real derivatives[{{ layout.reference.size + extra }}];
-    size_t i;
-{{ macros.kernel_call(prefix, calls.reference) }}    for (i = 0; i < {{ extra }}; ++i) {
-{% for f in layout.reference.fields %}
-{% set at = layout.reference.offset(f.name) %}
-        ref->{{ f.name }}[i] = derivatives[{{ "%d + "|format(at) if at else "" }}i];
-{% endfor %}
-        if (pd4 != NULL) {
-            pd4[i] = derivatives[{{ layout.reference.size }} + i];
-        }
-    }
-}
+{% include "reference.c" %}
 
 void {{ prefix }}_step_batch(size_t n, {{ prefix }}_observer *observer, const {{ prefix }}_measurement *y,
                         const {{ prefix }}_reference *ref, {{ prefix }}_command *command,

@@ -60,7 +60,24 @@ typedef int {{ prefix }}_status;
 void {{ prefix }}_control_law(const {{ prefix }}_measurement *y, const {{ prefix }}_observer *observer,
                         const {{ prefix }}_reference *ref, {{ prefix }}_command *command);
 
-/** The design's reference at time t (s); pd4, if not NULL, receives p_d''''. */
+/** A time that keeps its precision on long flights: t = ticks / RATE_HZ + offset (s).
+ *  A {{ real }} t loses it ({% if single %}at t = 86400 s a float resolves only 8 ms{% else %}at 86400 s a double resolves 1.5e-11 s{% endif %}); whole loop
+ *  periods in a long do not, for 2^31 ticks ({{ "%.0f"|format(2 ** 31 / rate_hz / 86400) }} days). A loop passes {tick, 0}; offset
+ *  may be any finite value below 2^30 ticks in size and is most precise in [0, 1/RATE_HZ). */
+typedef struct {
+    long ticks;
+    {{ prefix }}_real offset;
+} {{ prefix }}_time;
+
+/** The design's reference ({{ reference_kind }}) p_d .. p_d''' at time t; pd4, if not NULL,
+ *  receives p_d''''. Periodic phases and loops are reduced exactly (64-bit fractions of a
+ *  turn counted per tick), pieces of waypoints evaluated in their own local time, so the
+ *  float32 reference stays within 1e-5 m of the double one on flights of 24 h and more.
+ *  A non-finite offset gives NaN. */
+void {{ prefix }}_reference_at_time(const {{ prefix }}_time *t, {{ prefix }}_reference *ref,
+                        {{ prefix }}_real pd4[2]);
+
+/** The same at t (s), as {0, t}: as precise as t itself. */
 void {{ prefix }}_reference_at({{ prefix }}_real t, {{ prefix }}_reference *ref, {{ prefix }}_real pd4[2]);
 
 /** The same over arrays of n independent vehicles (status may be NULL). */

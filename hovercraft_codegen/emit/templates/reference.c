@@ -1,5 +1,6 @@
 {#- The reference p_d .. p_d'''' at a time kept precise on long flights (see emit/reference.py):
     phases and loops counted in 64-bit fractions of a turn, pieces in their own local time. -#}
+{% import "macros.jinja" as macros %}
 {% set R = reference %}
 {% set abs = "fabsf" if single else "fabs" %}
 /* ---- reference: p_d .. p_d'''' at (ticks, offset), precise on long flights ---- */
@@ -56,15 +57,19 @@ static turns64 turns_at(long ticks, real offset, turns64 per_tick, real per_seco
     return (turns64)ticks * per_tick + fraction_turns(offset * per_second);
 }
 {% endif %}
-{% if R.form == "phases" and R.phases == 0 %}
+{% if R.form == "constant" %}
 
-/* constant: no phase */
+/* a constant reference: p_d and its (zero) derivatives */
+static const real CONSTANT[{{ width }}] = { {% for v in R["values"] %}{{ macros.literal(v, single) }}{{ ", " if not loop.last }}{% endfor %} };
+
 static void reference_derivatives(long ticks, real offset, real derivatives[{{ width }}]) {
-    real theta[1];
+    size_t i;
     (void)ticks;
     (void)offset;
-    theta[0] = {{ macros.literal(0, single) }};
-{{ macros.kernel_call(prefix, calls.reference) }}}
+    for (i = 0; i < {{ width }}; ++i) {
+        derivatives[i] = CONSTANT[i];
+    }
+}
 {% elif R.form == "phases" %}
 
 /* the phases θ_i = ω_i t (mod 2π) in turns: per tick (of 2^64) and per second */
