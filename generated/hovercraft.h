@@ -87,7 +87,24 @@ hovercraft_status hovercraft_step(hovercraft_observer *observer, const hovercraf
 void hovercraft_control_law(const hovercraft_measurement *y, const hovercraft_observer *observer,
                         const hovercraft_reference *ref, hovercraft_command *command);
 
-/** The design's reference at time t (s); pd4, if not NULL, receives p_d''''. */
+/** A time that keeps its precision on long flights: t = ticks / RATE_HZ + offset (s).
+ *  A double t loses it (at 86400 s a double resolves 1.5e-11 s); whole loop
+ *  periods in a long do not, for 2^31 ticks (552 days). A loop passes {tick, 0}; offset
+ *  may be any finite value below 2^30 ticks in size and is most precise in [0, 1/RATE_HZ). */
+typedef struct {
+    long ticks;
+    hovercraft_real offset;
+} hovercraft_time;
+
+/** The design's reference (ellipse) p_d .. p_d''' at time t; pd4, if not NULL,
+ *  receives p_d''''. Periodic phases and loops are reduced exactly (64-bit fractions of a
+ *  turn counted per tick), pieces of waypoints evaluated in their own local time, so the
+ *  float32 reference stays within 1e-5 m of the double one on flights of 24 h and more.
+ *  A non-finite offset gives NaN. */
+void hovercraft_reference_at_time(const hovercraft_time *t, hovercraft_reference *ref,
+                        hovercraft_real pd4[2]);
+
+/** The same at t (s), as {0, t}: as precise as t itself. */
 void hovercraft_reference_at(hovercraft_real t, hovercraft_reference *ref, hovercraft_real pd4[2]);
 
 /** The same over arrays of n independent vehicles (status may be NULL). */

@@ -398,7 +398,7 @@ static int hovercraft_f32_kernel_step(const casadi_real** arg, casadi_real** res
   return casadi_f2(arg, res, iw, w, mem);
 }
 
-/* hovercraft_f32_kernel_reference:(t)->(derivatives[10]) */
+/* hovercraft_f32_kernel_reference:(theta)->(derivatives[10]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4;
@@ -577,16 +577,91 @@ void hovercraft_f32_control_law(const hovercraft_f32_measurement *y, const hover
     command->torque = u[1];
 }
 
-void hovercraft_f32_reference_at(real t, hovercraft_f32_reference *ref, real pd4[2]) {
-    real derivatives[10];
+/* ---- reference: p_d .. p_d'''' at (ticks, offset), precise on long flights ---- */
+
+typedef unsigned long long turns64; /* a fraction of one turn (or one loop): 2^64 is one */
+
+#define TICK_PERIOD 0.022222222222222223F
+#define OFFSET_LIMIT 23860929.422222223F /* s, 2^30 ticks */
+
+/* t as whole ticks and an offset in [0, 1/rate); 0 when t->offset is not finite or
+ * beyond OFFSET_LIMIT (the ticks may then overflow). */
+static int normalised_time(const hovercraft_f32_time *t, long *ticks, real *offset) {
+    real shift;
+    long whole;
+    if (!(fabsf(t->offset) < OFFSET_LIMIT)) {
+        return 0;
+    }
+    shift = t->offset * HOVERCRAFT_F32_RATE_HZ;
+    whole = (long)shift;
+    if ((real)whole > shift) {
+        whole -= 1;
+    }
+    *ticks = t->ticks + whole;
+    *offset = t->offset - (real)whole * TICK_PERIOD;
+    if (*offset < 0.0F) {
+        *offset = 0.0F;
+    }
+    return 1;
+}
+
+/* x - floor(x) as a fraction of a turn (|x| < 2^31) */
+static turns64 fraction_turns(real x) {
+    real f, high;
+    unsigned long hi, lo;
+    if (!(fabsf(x) < 2147483648.0F)) {
+        return 0;
+    }
+    f = x - (real)(long)x;
+    if (f < 0.0F) {
+        f += 1.0F;
+    }
+    if (!(f < 1.0F)) {
+        f = 0.0F;
+    }
+    high = f * 4294967296.0F;
+    hi = (unsigned long)high;  /* exact: high is a whole number from 2^24 on */
+    lo = (unsigned long)((high - (real)hi) * 4294967296.0F);
+    return ((turns64)hi << 32) | lo;
+}
+
+/* ticks × per_tick (modulo one turn, exactly) plus the offset's part */
+static turns64 turns_at(long ticks, real offset, turns64 per_tick, real per_second) {
+    return (turns64)ticks * per_tick + fraction_turns(offset * per_second);
+}
+
+/* the phases θ_i = ω_i t (mod 2π) in turns: per tick (of 2^64) and per second */
+static const turns64 PHASE_PER_TICK[1] = { 0x00e7c943750e99b8ULL };
+static const real PHASE_PER_SECOND[1] = { 0.15915494309189535F };
+
+static void reference_derivatives(long ticks, real offset, real derivatives[10]) {
+    real theta[1];
     size_t i;
+    for (i = 0; i < 1; ++i) {
+        turns64 turns = turns_at(ticks, offset, PHASE_PER_TICK[i], PHASE_PER_SECOND[i]);
+        theta[i] = (real)turns * 3.4061215800865545e-19F;
+    }
     const real *arg[1];
     real *res[1];
-    arg[0] = &t;
+    arg[0] = theta;
     res[0] = derivatives;
     hovercraft_f32_kernel_reference(arg, res, NULL, NULL, 0);
+}
+
+void hovercraft_f32_reference_at_time(const hovercraft_f32_time *t, hovercraft_f32_reference *ref, real pd4[2]) {
+    real derivatives[10];
+    long ticks;
+    real offset;
+    size_t i;
+    if (normalised_time(t, &ticks, &offset)) {
+        reference_derivatives(ticks, offset, derivatives);
+    } else {
+        for (i = 0; i < 10; ++i) {
+            derivatives[i] = NAN;
+        }
+    }
     for (i = 0; i < 2; ++i) {
-        ref->pd[i] = derivatives[i];
+        ref->pd[i] = derivatives[0 + i];
         ref->pd1[i] = derivatives[2 + i];
         ref->pd2[i] = derivatives[4 + i];
         ref->pd3[i] = derivatives[6 + i];
@@ -594,6 +669,13 @@ void hovercraft_f32_reference_at(real t, hovercraft_f32_reference *ref, real pd4
             pd4[i] = derivatives[8 + i];
         }
     }
+}
+
+void hovercraft_f32_reference_at(real t, hovercraft_f32_reference *ref, real pd4[2]) {
+    hovercraft_f32_time time;
+    time.ticks = 0;
+    time.offset = t;
+    hovercraft_f32_reference_at_time(&time, ref, pd4);
 }
 
 void hovercraft_f32_step_batch(size_t n, hovercraft_f32_observer *observer, const hovercraft_f32_measurement *y,

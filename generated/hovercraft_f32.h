@@ -87,7 +87,24 @@ hovercraft_f32_status hovercraft_f32_step(hovercraft_f32_observer *observer, con
 void hovercraft_f32_control_law(const hovercraft_f32_measurement *y, const hovercraft_f32_observer *observer,
                         const hovercraft_f32_reference *ref, hovercraft_f32_command *command);
 
-/** The design's reference at time t (s); pd4, if not NULL, receives p_d''''. */
+/** A time that keeps its precision on long flights: t = ticks / RATE_HZ + offset (s).
+ *  A float t loses it (at t = 86400 s a float resolves only 8 ms); whole loop
+ *  periods in a long do not, for 2^31 ticks (552 days). A loop passes {tick, 0}; offset
+ *  may be any finite value below 2^30 ticks in size and is most precise in [0, 1/RATE_HZ). */
+typedef struct {
+    long ticks;
+    hovercraft_f32_real offset;
+} hovercraft_f32_time;
+
+/** The design's reference (ellipse) p_d .. p_d''' at time t; pd4, if not NULL,
+ *  receives p_d''''. Periodic phases and loops are reduced exactly (64-bit fractions of a
+ *  turn counted per tick), pieces of waypoints evaluated in their own local time, so the
+ *  float32 reference stays within 1e-5 m of the double one on flights of 24 h and more.
+ *  A non-finite offset gives NaN. */
+void hovercraft_f32_reference_at_time(const hovercraft_f32_time *t, hovercraft_f32_reference *ref,
+                        hovercraft_f32_real pd4[2]);
+
+/** The same at t (s), as {0, t}: as precise as t itself. */
 void hovercraft_f32_reference_at(hovercraft_f32_real t, hovercraft_f32_reference *ref, hovercraft_f32_real pd4[2]);
 
 /** The same over arrays of n independent vehicles (status may be NULL). */

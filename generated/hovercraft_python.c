@@ -183,6 +183,47 @@ static void reference_body(size_t n, void **b) {
     }
 }
 
+/* reference_seconds_batch(t[N] of double, out[N,10]): each t split in double into
+ * (ticks, offset), so that a float32 reference is as precise as its time struct allows. */
+static PyObject *py_reference_seconds_batch(PyObject *self, PyObject *const *args,
+                                            Py_ssize_t nargs) {
+    Py_buffer times, out;
+    Py_ssize_t rows, i;
+    (void)self;
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "reference_seconds_batch(t, out) takes 2 arguments");
+        return NULL;
+    }
+    if (PyObject_GetBuffer(args[0], &times, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+        return NULL;
+    }
+    if (times.itemsize != (Py_ssize_t)sizeof(double) || times.format == NULL ||
+        times.format[0] != 'd' || times.format[1] != '\0') {
+        PyBuffer_Release(&times);
+        PyErr_SetString(PyExc_TypeError, "expected a contiguous array of double");
+        return NULL;
+    }
+    rows = times.len / (Py_ssize_t)sizeof(double);
+    if (open_buffer(args[1], &out, &rows, 10, 1)) {
+        PyBuffer_Release(&times);
+        return NULL;
+    }
+    Py_BEGIN_ALLOW_THREADS
+    for (i = 0; i < rows; ++i) {
+        double t = ((const double *)times.buf)[i];
+        double whole = floor(t * 45.0);
+        hovercraft_time time;
+        time.ticks = fabs(whole) < 2147483648.0 ? (long)whole : 0;
+        time.offset = (real)(t - (double)time.ticks / 45.0);
+        hovercraft_reference_at_time(&time, (hovercraft_reference *)((real *)out.buf + 10 * i),
+                                 (real *)out.buf + 10 * i + 8);
+    }
+    Py_END_ALLOW_THREADS
+    PyBuffer_Release(&times);
+    PyBuffer_Release(&out);
+    Py_RETURN_NONE;
+}
+
 /* control_law_batch(y[N,4], xhat[N,9], r[N,8], out[N,2]) */
 static PyObject *py_control_law_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     static const Py_ssize_t widths[] = {4, 9, 8, 2};
@@ -314,6 +355,8 @@ static PyMethodDef methods[] = {
      "init over N rows, in place."},
     {"reference_batch", (PyCFunction)(void (*)(void))py_reference_batch, METH_FASTCALL,
      "The reference and its derivatives up to the fourth, into out[N,10]."},
+    {"reference_seconds_batch", (PyCFunction)(void (*)(void))py_reference_seconds_batch,
+     METH_FASTCALL, "The reference at times t[N] given in double, into out[N,10]."},
     {NULL, NULL, 0, NULL},
 };
 
