@@ -16,7 +16,8 @@ __all__ = ["to_casadi"]
 
 _FUNCTIONS: dict[type, Callable] = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
-    sp.atan2: ca.atan2, sp.Abs: ca.fabs, sp.atan: ca.atan,
+    sp.atan2: ca.atan2, sp.Abs: ca.fabs, sp.atan: ca.atan, sp.tanh: ca.tanh, sp.sinh: ca.sinh,
+    sp.cosh: ca.cosh,
 }
 
 
@@ -70,6 +71,6 @@ def _power(base: ca.SX, exponent: sp.Expr, walk: Callable) -> ca.SX:
         if n == -1:
             return 1 / base
         if n == 2:
-            return ca.sq(base)
+            return base**2
         return ca.constpow(base, n) if n > 0 else 1 / ca.constpow(base, -n)
     return ca.power(base, walk(exponent))

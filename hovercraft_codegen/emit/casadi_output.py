@@ -23,7 +23,7 @@ __all__ = ["MATH", "DEFAULT_OPTIONS", "casadi_options", "generate_raw", "normali
            "without_metadata", "api_kernels", "for_api"]
 
 MATH = ("sin", "cos", "tan", "atan2", "atan", "sqrt", "fabs", "floor", "fmod", "fmin", "fmax",
-        "exp", "log", "pow")
+        "exp", "log", "pow", "tanh", "sinh", "cosh")
 
 
 # CasADi code generator options beside the real type and the prefix, which follow the variant.
