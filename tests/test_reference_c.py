@@ -163,3 +163,28 @@ def test_every_kind_builds_single_precision_for_the_cortex_m4(designs, tmp_path)
                                    text=True, check=True).stdout.split()
         doubles = [s for s in undefined if re.match(r"__aeabi_(d|[fil]2d|d2)", s)]
         assert not doubles, (name, doubles)
+
+
+def test_tuning_flies_the_reference_of_the_generated_c(designs, controllers):
+    from hovercraft_codegen.emit.kernels import tuning_parameters
+    from hovercraft_codegen.tuning.search import CandidateBatch
+
+    t = np.arange(0, 45 * 40) / 45.0
+    for name in ("waypoints", "expression"):
+        design = designs[name]
+        batch = CandidateBatch(design, np.array([tuning_parameters(design)]))
+        tuned = np.concatenate(batch.reference(t), axis=1)
+        assert np.abs(tuned - c_values(controllers[name][0], t)).max() < 1e-9, name
+
+
+@pytest.mark.slow
+def test_tune_takes_a_waypoints_design(root, tmp_path, capsys):
+    import tomllib
+
+    from hovercraft_codegen.cli import main
+
+    out = tmp_path / "tuned.toml"
+    assert main(["tune", str(root / "design" / "examples" / "waypoints.toml"), "--budget", "8",
+                 "--workers", "0", "--out", str(out)]) == 0
+    tuned = tomllib.loads(out.read_text())
+    assert tuned["reference"]["kind"] == "waypoints" and tuned["reference"]["closed"] is True
