@@ -661,7 +661,7 @@ void hovercraft_reference_at_time(const hovercraft_time *t, hovercraft_reference
         }
     }
     for (i = 0; i < 2; ++i) {
-        ref->pd[i] = derivatives[0 + i];
+        ref->pd[i] = derivatives[i];
         ref->pd1[i] = derivatives[2 + i];
         ref->pd2[i] = derivatives[4 + i];
         ref->pd3[i] = derivatives[6 + i];

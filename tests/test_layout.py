@@ -51,7 +51,11 @@ def template_values(layout: Layout) -> dict:
                 lvalues=lvalues, rate_hz=45.0, scheme="exact", unchecked=[],
                 limits=dataclasses.make_dataclass("L", ["thrust_min", "thrust_max", "torque_max"])(
                     -1.0, 1.0, float("inf")),
-                calls={k: nothing for k in ("init", "step", "control_law", "reference")})
+                calls={k: nothing for k in ("init", "step", "control_law", "reference")},
+                reference=dict(form="constant", closed=False, phases=0, phase_per_tick=[],
+                               phase_per_second=[], values=[0.0] * 10),
+                width=layout.reference.size + REFERENCE_EXTRA,
+                reference_kind="point")
 
 
 def test_the_python_sizes_are_the_table_s():

@@ -247,7 +247,7 @@ def render(design: Design, config: EmitConfig | None = None,
         rate_hz=design.loop.rate_hz, scheme=observer.scheme, limits=design.limits,
         digest=design.digest, calls=kernel_calls(kernels),
         reference=reference_context(reference_tables(reference_trajectory(design), design.loop.rate_hz)),
-        width=LAYOUT.reference.size + REFERENCE_EXTRA, reference_fields=LAYOUT.reference.names,
+        width=LAYOUT.reference.size + REFERENCE_EXTRA,
         reference_kind=design.reference.kind,
         unchecked=unchecked_lvalues(uncarried_inputs(kernels.step, ("u", "xhat_next"))))
     files: dict[str, str] = {}

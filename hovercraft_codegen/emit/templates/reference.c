@@ -197,12 +197,13 @@ void {{ prefix }}_reference_at_time(const {{ prefix }}_time *t, {{ prefix }}_ref
             derivatives[i] = NAN;
         }
     }
-    for (i = 0; i < 2; ++i) {
-{% for f in reference_fields %}
-        ref->{{ f }}[i] = derivatives[{{ 2 * loop.index0 }} + i];
+    for (i = 0; i < {{ extra }}; ++i) {
+{% for f in layout.reference.fields %}
+{% set at = layout.reference.offset(f.name) %}
+        ref->{{ f.name }}[i] = derivatives[{{ "%d + "|format(at) if at else "" }}i];
 {% endfor %}
         if (pd4 != NULL) {
-            pd4[i] = derivatives[{{ width - 2 }} + i];
+            pd4[i] = derivatives[{{ layout.reference.size }} + i];
         }
     }
 }
