@@ -97,10 +97,10 @@ typedef struct {
 } hovercraft_time;
 
 /** The design's reference (ellipse) p_d .. p_d''' at time t; pd4, if not NULL,
- *  receives p_d''''. Periodic phases and loops are reduced exactly (64-bit fractions of a
- *  turn counted per tick), pieces of waypoints evaluated in their own local time, so the
- *  float32 reference stays within 1e-5 m of the double one on flights of 24 h and more.
- *  A non-finite offset gives NaN. */
+ *  receives p_d''''. A non-finite offset gives NaN.
+ *  Periodic phases and loops are reduced exactly (64-bit fractions of a turn counted per
+ *  tick), pieces of waypoints evaluated in their own local time: the float32 reference
+ *  stays within 1e-5 m of the double one on flights of a day (measured at 1, 10, 24 h). */
 void hovercraft_reference_at_time(const hovercraft_time *t, hovercraft_reference *ref,
                         hovercraft_real pd4[2]);
 

@@ -70,10 +70,15 @@ typedef struct {
 } {{ prefix }}_time;
 
 /** The design's reference ({{ reference_kind }}) p_d .. p_d''' at time t; pd4, if not NULL,
- *  receives p_d''''. Periodic phases and loops are reduced exactly (64-bit fractions of a
- *  turn counted per tick), pieces of waypoints evaluated in their own local time, so the
- *  float32 reference stays within 1e-5 m of the double one on flights of 24 h and more.
- *  A non-finite offset gives NaN. */
+ *  receives p_d''''. A non-finite offset gives NaN.
+{% if reference.form == "time" %}
+ *  t enters this expression otherwise than through sin, cos, tan of w t + b, so it is
+ *  evaluated at t in {{ real }}: on long flights its precision falls with that of t. */
+{% else %}
+ *  Periodic phases and loops are reduced exactly (64-bit fractions of a turn counted per
+ *  tick), pieces of waypoints evaluated in their own local time: the float32 reference
+ *  stays within 1e-5 m of the double one on flights of a day (measured at 1, 10, 24 h). */
+{% endif %}
 void {{ prefix }}_reference_at_time(const {{ prefix }}_time *t, {{ prefix }}_reference *ref,
                         {{ prefix }}_real pd4[2]);
 
