@@ -16,13 +16,14 @@ from functools import cache, cached_property
 
 import casadi as ca
 import numpy as np
-import sympy as sp
 
 from ..analysis.discretise import DiscreteObserver, discretise
-from ..analysis.values import reference_expressions, symbol_values
+from ..analysis.trajectory import reference_trajectory
+from ..analysis.values import symbol_values
 from ..design import Design
 from ..emit.casadi_bridge import to_casadi
 from ..emit.kernels import ObserverMatrices, step_graph, wrap_angle
+from ..emit.reference import reference_casadi
 from ..simulation.plant import rk4
 from ..symbolic.model import observer_rhs, plant_rhs, symbols
 from ..symbolic.observer_form import state_symbols
@@ -126,10 +127,8 @@ def _chained(jacobians: ca.DM, n: int) -> np.ndarray:
 
 
 def _reference(design: Design, t: ca.SX) -> ca.SX:
-    """(p_d, ṗ_d, p̈_d, p⃛_d) at t, from the design's reference expressions."""
-    t_sym = sp.Symbol("t", real=True)
-    exprs = [e for m in reference_expressions(design)[:4] for e in m]
-    return ca.vertcat(*(to_casadi(e, {t_sym: t}) for e in exprs))
+    """(p_d, ṗ_d, p̈_d, p⃛_d) at t, from the design's reference trajectory."""
+    return reference_casadi(reference_trajectory(design), t)[:8]
 
 
 def _gram_schmidt(W: ca.SX) -> tuple[ca.SX, ca.SX]:

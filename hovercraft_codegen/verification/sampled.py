@@ -14,13 +14,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from fractions import Fraction
 
 import numpy as np
-import sympy as sp
 
-from ..analysis.values import reference_expressions
+from ..analysis.trajectory import reference_trajectory
 from ..design import Design
+from ..emit.reference import common_period
 from ..simulation.verdict import divergence_bound
 from .loops import (
     DIRECTIONS,
@@ -53,16 +52,7 @@ SEED = 12
 
 def reference_period(design: Design) -> float | None:
     """The common period of the reference, or None when it has none (or is not known)."""
-    ref = design.reference
-    if ref.kind != "ellipse":
-        return None
-    rates = [abs(r) for r, d in ((ref.rx, ref.dx), (ref.ry, ref.dy)) if r != 0 and d != 0]
-    if not rates:
-        return None
-    ratio = Fraction(rates[0] / rates[-1]).limit_denominator(16)
-    if abs(ratio - rates[0] / rates[-1]) > 1e-9 * ratio:
-        return None
-    return 2 * math.pi * ratio.numerator / rates[0]
+    return common_period(reference_trajectory(design))
 
 
 @dataclass
@@ -219,9 +209,7 @@ def reference_start(design: Design) -> np.ndarray:
     of the feedforward thrust T R u1 = m p̈_d and its rate (along ṗ_d, ω = 0, where p̈_d = 0).
     The nominal flight starts here, so that it settles on its steady flight by the local
     dynamics rather than through a large transient of the initial errors."""
-    t = sp.Symbol("t", real=True)
-    pd, pd1, pd2, pd3 = (np.array([float(e.subs(t, 0)) for e in m])
-                         for m in reference_expressions(design)[:4])
+    pd, pd1, pd2, pd3 = reference_trajectory(design).evaluate([0.0])[0, :8].reshape(4, 2)
     if np.hypot(*pd2) > 1e-9:
         psi = math.atan2(pd2[1], pd2[0])
         omega = (pd2[0] * pd3[1] - pd2[1] * pd3[0]) / (pd2 @ pd2)
