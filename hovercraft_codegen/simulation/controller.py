@@ -10,11 +10,10 @@ from functools import cache
 from pathlib import Path
 
 from ..design import Design
-from ..emit.codegen import generate
 from ..paths import PACKAGE, cache_root
 from ..runtime.wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
 
-__all__ = ["controller_for", "generated_for"]
+__all__ = ["controller_for", "generated_for", "generator_fingerprint"]
 
 CACHE = cache_root() / "designs"
 
@@ -30,8 +29,10 @@ def generated_for(design: Design, generated: Path | None = None) -> Path:
     chosen = generated if generated is not None else DEFAULT_GENERATED
     if chosen is not None and _generated_digest(chosen) == design.digest:
         return chosen
-    target = CACHE / f"{design.digest[:16]}-{_generator_fingerprint()}" / "generated"
+    target = CACHE / f"{design.digest[:16]}-{generator_fingerprint()}" / "generated"
     if _generated_digest(target) != design.digest:
+        from ..emit.codegen import generate  # the generator only when nothing matches
+
         generate(design, target)
     return target
 
@@ -42,9 +43,9 @@ def controller_for(design: Design, generated: Path | None = None) -> GeneratedCo
 
 
 @cache
-def _generator_fingerprint() -> str:
-    """A hash of the package's code and templates: a cached generation is reused only by
-    the generator that wrote it."""
+def generator_fingerprint() -> str:
+    """A hash of the package's code and templates: a cached generation or build is reused
+    only by the generator that wrote it."""
     digest = hashlib.sha256()
     for path in sorted([*PACKAGE.rglob("*.py"), *PACKAGE.rglob("templates/*")]):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())

@@ -16,9 +16,10 @@ from ..layout import COMMAND, PLANT, Variant
 from ..paths import cache_root
 from ..runtime.build import build_extension_from, load_extension
 from ..symbolic.model import field_symbols, plant_rhs, symbols
+from .tracking import tracking_function
 
-__all__ = ["PLANT_STATE", "stage_fractions", "plant_function", "rk4", "Plant", "load_plant",
-           "PLANT_ROOT"]
+__all__ = ["PLANT_STATE", "stage_fractions", "plant_function", "rk4", "plant_kernels", "Plant",
+           "load_plant", "PLANT_ROOT"]
 
 PLANT_STATE = PLANT.element_names()
 PLANT_ROOT = cache_root() / "plant"
@@ -86,16 +87,22 @@ class Plant:
 
 
 @cache
+def plant_kernels(substeps: int, period: float) -> dict[str, str]:
+    """plant_kernels.c and .h: CasADi's C of the plant step and of the tracking errors."""
+    functions = [plant_function(substeps, period), tracking_function()]
+    source, header = emit_casadi(functions, "plant_kernels", _VARIANT)
+    return {"plant_kernels.c": source, "plant_kernels.h": header}
+
+
+@cache
 def load_plant(substeps: int, period: float) -> Plant:
     """Generate, compile (once per content) and load the plant for M substeps."""
-    function = plant_function(substeps, period)
-    source, header = emit_casadi([function], "plant_kernels", _VARIANT)
+    kernels = plant_kernels(substeps, period)
     values = dict(stamp=f"/* simulation plant, RK4 with {substeps} substeps of {period:.17g}/"
                         f"{substeps} s */", module="_plant", format="d", real="double",
                   substeps=substeps, disturbance_width=3 * (2 * substeps + 1), nx=PLANT.size,
                   nu=COMMAND.size)
     values["buffers"] = render_template("buffers.c", **values)
-    files = {"plant_kernels.c": source, "plant_kernels.h": header,
-             "plant_python.c": render_template("plant_module.c", **values)}
+    files = kernels | {"plant_python.c": render_template("plant_module.c", **values)}
     library = build_extension_from(files, "_plant", PLANT_ROOT)
     return Plant(load_extension(library, "_plant"), substeps, period)

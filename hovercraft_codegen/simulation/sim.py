@@ -10,15 +10,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import Protocol
 
 import numpy as np
 
 from ..design import Design, DesignError, Scenario, load_design
 from ..layout import COMMAND, INVALID_INPUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE, SATURATED
-from .controller import controller_for
-from .plant import load_plant, stage_fractions
-from .scenario import disturbance, draw_disturbance, initial_state
+from .controller import controller_for, generated_for
+from .flight import LoopController, disturbance_arguments, generated_loop, load_flight
+from .scenario import DisturbanceDraw, disturbance, draw_disturbance, initial_state
 from .tracking import ERRORS, error_gains, error_norms, predicted_neighbourhood, steady_window
 from .verdict import flight_verdicts
 
@@ -112,46 +113,113 @@ def _fly(ctrl: BatchController, plant, flight: _Flight, ticks: range, r: np.ndar
         plant.step(flight.states[k + 1], flight.commands[k], theta, np.ascontiguousarray(d[:, j]))
 
 
+@dataclass(frozen=True)
+class _Setup:
+    """What both loops share: the tick times, the reference, the plant's parameters, the
+    disturbance's draw, the noise's scale and the random generator (drawn in this order)."""
+
+    design: Design
+    scenario: Scenario
+    time: np.ndarray        # (K+1,)
+    reference: np.ndarray   # (K+1, 10)
+    r: np.ndarray           # (K+1, 8) the step's reference rows
+    theta: np.ndarray       # (N, 2)
+    draw: DisturbanceDraw
+    sigma: np.ndarray       # (4,)
+    noise_runs: int         # 1 (every run alike) or N
+    rng: np.random.Generator
+
+    def noise(self, ticks: int) -> np.ndarray:
+        return self.rng.standard_normal((ticks, self.noise_runs, MEASUREMENT.size)) * self.sigma
+
+
+def _fly_python(ctrl: BatchController, setup: _Setup, flight: _Flight, wrap_heading: bool,
+                bar) -> None:
+    """The loop in Python, the controller called through `step_rows` each tick."""
+    from .plant import load_plant, stage_fractions
+
+    scenario, sim = setup.scenario, setup.design.simulation
+    runs, ticks, h = flight.states.shape[1], flight.commands.shape[0], ctrl.period
+    plant = load_plant(sim.substeps, h)
+    frac = stage_fractions(sim.substeps) * h
+    chunk = max(1, ROW_BUDGET // (runs * frac.size * 3))
+    for start in range(0, ticks, chunk):
+        stop = min(ticks, start + chunk)
+        times = np.broadcast_to(setup.time[start:stop, None] + frac,
+                                (runs, stop - start, frac.size))
+        draw = setup.draw
+        d = np.broadcast_to(disturbance(scenario, times[: draw.scale.shape[0]], draw),
+                            (runs, stop - start, frac.size, 3)).reshape(runs, stop - start, -1)
+        _fly(ctrl, plant, flight, range(start, stop), setup.r, setup.theta, d,
+             setup.noise(stop - start), scenario.delay, wrap_heading)
+        if bar is not None:
+            bar.update(stop - start)
+
+
+def _fly_c(loop: LoopController, setup: _Setup, flight: _Flight, wrap_heading: bool,
+           bar) -> ModuleType:
+    """The loop in C, one call per chunk of ticks (the noise drawn for it beforehand)."""
+    module = load_flight(loop, setup.design.simulation.substeps, float(setup.time[1]))
+    runs, ticks = flight.states.shape[1], flight.commands.shape[0]
+    params = np.ascontiguousarray(np.broadcast_to(loop.params, (runs, loop.params.shape[1])))
+    bias, amplitude, scale, phase, freq, kind, components = disturbance_arguments(
+        setup.scenario, setup.draw)
+    chunk = max(1, ROW_BUDGET // (runs * MEASUREMENT.size))
+    for start in range(0, ticks, chunk):
+        stop = min(ticks, start + chunk)
+        module.fly(flight.states, flight.estimates, flight.commands, flight.statuses, setup.r,
+                   setup.theta, params, setup.noise(stop - start), bias, amplitude, scale,
+                   phase, freq, kind, components, float(setup.time[1]), setup.scenario.delay,
+                   wrap_heading, start, stop)
+        if bar is not None:
+            bar.update(stop - start)
+    return module
+
+
+def _errors_c(module: ModuleType, gains: np.ndarray, flight: _Flight,
+              r: np.ndarray) -> dict[str, np.ndarray]:
+    """`tracking.error_norms` of the recorded flight, computed by the flight's C module."""
+    out = np.empty((len(ERRORS), *flight.states.shape[:2]))
+    module.errors(flight.states, flight.estimates, r, np.ascontiguousarray(gains, float), out)
+    return dict(zip(ERRORS, out))
+
+
 def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: float,
         runs: int, seed: int, *, progress: bool = False, wrap_heading: bool = True,
-        randomize: bool | None = None, gains: np.ndarray | None = None) -> SimulationResult:
+        randomize: bool | None = None, gains: np.ndarray | None = None,
+        loop: LoopController | None = None) -> SimulationResult:
     """The simulation loop for `runs` vehicles. randomize (default: runs > 1) draws initial
     conditions, disturbance phases and amplitudes per run; otherwise every run starts alike
     and sees the same disturbance and noise. gains: (runs, 4) ERROR_GAINS per run.
-    progress: True for a bar of the ticks, or an object whose update(n) is told of them."""
-    h, sim = ctrl.period, design.simulation
+    progress: True for a bar of the ticks, or an object whose update(n) is told of them.
+    loop: fly in C with this controller (the same flight as `ctrl.step_rows` would give);
+    without it, the loop runs in Python and calls `ctrl.step_rows` every tick."""
+    h = ctrl.period
     ticks = int(round(duration / h))
     time = np.arange(ticks + 1) * h
     rng = np.random.default_rng(seed)
-    plant = load_plant(sim.substeps, h)
     reference = np.concatenate(ctrl.reference(time), axis=1).astype(float)  # (K+1, 10)
-    r = np.ascontiguousarray(reference[:, :REFERENCE.size])
     theta = np.tile([scenario.mass or design.vehicle.mass,
                      scenario.inertia or design.vehicle.inertia], (runs, 1))
     randomize = runs > 1 if randomize is None else randomize
     draw = draw_disturbance(scenario, runs if randomize else 1, rng)
     sigma = np.array([scenario.noise_p, scenario.noise_p, scenario.noise_psi, scenario.noise_omega])
+    setup = _Setup(design, scenario, time, reference, np.ascontiguousarray(reference[:, :REFERENCE.size]),
+                   theta, draw, sigma, runs if randomize else 1, rng)
     flight = _Flight.empty(ticks, runs)
     flight.states[0] = x = initial_state(scenario, reference[0, :2], runs, rng if randomize else None)
     flight.estimates[0] = ctrl.init(*(x[:, PLANT.slice(f.name)] if f.width > 1 else
                                       x[:, PLANT.offset(f.name)] for f in MEASUREMENT.fields))
-    frac = stage_fractions(sim.substeps) * h
-    chunk = max(1, ROW_BUDGET // (runs * frac.size * 3))
     bar = _progress(ticks, progress)
-    for start in range(0, ticks, chunk):
-        stop = min(ticks, start + chunk)
-        times = np.broadcast_to(time[start:stop, None] + frac, (runs, stop - start, frac.size))
-        d = np.broadcast_to(disturbance(scenario, times[: draw.scale.shape[0]], draw),
-                            (runs, stop - start, frac.size, 3)).reshape(runs, stop - start, -1)
-        noise = rng.standard_normal((stop - start, runs if randomize else 1, MEASUREMENT.size)) * sigma
-        _fly(ctrl, plant, flight, range(start, stop), r, theta, d, noise, scenario.delay,
-             wrap_heading)
-        if bar is not None:
-            bar.update(stop - start)
+    gains = error_gains(design) if gains is None else gains
+    if loop is None:
+        _fly_python(ctrl, setup, flight, wrap_heading, bar)
+        errors = error_norms(gains, flight.states, flight.estimates, reference[:, None, :])
+    else:
+        module = _fly_c(loop, setup, flight, wrap_heading, bar)
+        errors = _errors_c(module, gains, flight, setup.r)
     if progress is True:
         bar.close()
-    gains = error_gains(design) if gains is None else gains
-    errors = error_norms(gains, flight.states, flight.estimates, reference[:, None, :])
     summary = _summary(design, scenario, time, errors, flight.commands, flight.statuses,
                        flight.states, runs, seed)
     if runs > 1:
@@ -235,6 +303,6 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
                           "duration or use fewer runs")
     chosen = design.scenario(scenario)
     seed = design.simulation.seed if seed is None else seed
-    ctrl = controller_for(design, generated)
-    return run(design, chosen, ctrl, duration, runs, seed, progress=progress,
-               wrap_heading=wrap_heading)
+    folder = generated_for(design, generated)
+    return run(design, chosen, controller_for(design, folder), duration, runs, seed,
+               progress=progress, wrap_heading=wrap_heading, loop=generated_loop(folder))

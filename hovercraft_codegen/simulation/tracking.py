@@ -8,30 +8,58 @@ from collections.abc import Callable
 from functools import cache
 
 import numpy as np
-import sympy as sp
 
 from ..design import Design
 from ..layout import OBSERVER, PLANT, REFERENCE
-from ..symbolic.backstepping import control_law as derived_law
-from ..symbolic.model import symbols
 
-__all__ = ["ERRORS", "ERROR_GAINS", "error_gains", "error_norms", "steady_window",
-           "predicted_neighbourhood"]
+__all__ = ["ERRORS", "ERROR_GAINS", "error_gains", "error_norms", "tracking_function",
+           "steady_window", "predicted_neighbourhood"]
 
 ERRORS = ("z1", "z2", "z3", "vtilde")
 ERROR_GAINS = ("k1", "k2", "delta_1", "delta_2")
 
 
-@cache
-def _error_function() -> Callable:
-    """z1, z2, z3 of the controller's definitions, vectorised, gains as arguments."""
+def _error_expressions() -> tuple[list, list]:
+    """(arguments, [z1_x, z1_y, z2_x, z2_y, z3]) of the controller's definitions, SymPy."""
+    from ..symbolic.backstepping import control_law as derived_law
+    from ..symbolic.model import symbols
+
     x, law = symbols(), derived_law()
     gains = [x.k1, x.k2, x.delta[0], x.delta[1]]
     args = [*x.p, x.c, x.s, x.w, *x.v_hat, *x.f_v_hat, *x.pd[0], *x.pd[1], *x.pd[2], *gains]
     exprs = [*law.z1, *law.z2, law.z3]
     if set().union(*(e.free_symbols for e in exprs)) - set(args):
         raise ValueError("the tracking errors depend on more than the state and the gains")
-    return sp.lambdify(args, exprs, modules="numpy")
+    return args, exprs
+
+
+@cache
+def _error_function() -> Callable:
+    """z1, z2, z3 of the controller's definitions, vectorised, gains as arguments."""
+    import sympy as sp
+
+    return sp.lambdify(*_error_expressions(), modules="numpy")
+
+
+def tracking_function():
+    """The same z1, z2, z3 as a CasADi Function of the plant state x (6), the estimate x̂
+    (9), the reference r (p_d, ṗ_d, p̈_d) and the gains (ERROR_GAINS), for the C loop."""
+    import casadi as ca
+
+    from ..emit.casadi_bridge import to_casadi
+
+    args, exprs = _error_expressions()
+    x, estimate = ca.SX.sym("x", PLANT.size), ca.SX.sym("xhat", OBSERVER.size)
+    r = ca.SX.sym("r", REFERENCE.offset("pd3"))  # p_d, ṗ_d, p̈_d
+    gains = ca.SX.sym("gains", len(ERROR_GAINS))
+    p, psi, omega = x[PLANT.slice("p")], x[PLANT.offset("psi")], x[PLANT.offset("omega")]
+    v_hat, fv_hat = estimate[OBSERVER.slice("v_hat")], estimate[OBSERVER.slice("fv_hat")]
+    values = [p[0], p[1], ca.cos(psi), ca.sin(psi), omega, v_hat[0], v_hat[1], fv_hat[0],
+              fv_hat[1], *ca.vertsplit(r), *ca.vertsplit(gains)]
+    env = dict(zip(args, values))
+    z = ca.vertcat(*(to_casadi(e, env) for e in exprs))
+    return ca.Function("tracking_errors", [x, estimate, r, gains], [z],
+                       ["x", "xhat", "r", "gains"], ["z"])
 
 
 def error_gains(design: Design) -> np.ndarray:

@@ -1,0 +1,136 @@
+/* The closed loop of a simulation, whole flights in C: for each run, tick by tick, the
+ * measurement (delayed plant state plus noise, heading wrapped into [-pi, pi)), one
+ * controller step, the scenario's disturbance at the integrator's stage times and the
+ * plant's RK4 over the period with the command held. One call flies a batch of runs over
+ * a range of ticks; nothing returns to Python in between.
+ *
+ * flight_config.h gives the sizes (from the layout table) and the plant's substeps;
+ * flight_controller.h defines flight_controller_step() (the generated step of a design, or
+ * the tuning step with the gains as inputs); plant_kernels.h is the CasADi plant. */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "flight.h"
+#include "flight_controller.h"
+#include "plant_kernels.h"
+
+static const int measured[FLIGHT_MEASUREMENT] = FLIGHT_MEASURED;
+
+/* numpy's remainder(a, b) for b > 0: fmod, moved into [0, b), +0 for an exact multiple. */
+static double remainder_positive(double a, double b) {
+    double mod = fmod(a, b);
+    if (mod != 0.0) {
+        if (mod < 0.0) {
+            mod += b;
+        }
+    } else {
+        mod = 0.0;
+    }
+    return mod;
+}
+
+static void measure(const double *state, const double *noise, int wrap, double *y) {
+    int i;
+    for (i = 0; i < FLIGHT_MEASUREMENT; ++i) {
+        y[i] = state[measured[i]] + noise[i];
+    }
+    if (wrap) {
+        double heading = y[FLIGHT_HEADING] + M_PI;
+        heading = remainder_positive(heading, 2 * M_PI);
+        y[FLIGHT_HEADING] = heading - M_PI;
+    }
+}
+
+/* (f_v, f_omega) of run `draw` at the integrator's stage times of tick k, into d[stage][3]:
+ * bias + scale * amplitude * w(t), w the mean of sin(freq t + phase) over the components,
+ * each time and sine computed as sim.disturbance computes them (so the flight is the same
+ * to the last bits, not merely to the rounding of the argument, 6e-14 at t = 400 s). */
+static void disturbance_at(const flight_disturbance *dist, size_t draw, size_t k, double h,
+                           double *d) {
+    const double scale = dist->scale[draw];
+    double t[FLIGHT_STAGES];
+    int c, j, m;
+    for (j = 0; j < FLIGHT_STAGES; ++j) {
+        t[j] = (double)k * h + (double)j / (2 * FLIGHT_SUBSTEPS) * h;
+    }
+    for (c = 0; c < 3; ++c) {
+        double wave[FLIGHT_STAGES];
+        for (j = 0; j < FLIGHT_STAGES; ++j) {
+            wave[j] = dist->kind == FLIGHT_CONSTANT ? 1.0 : 0.0;
+        }
+        if (dist->kind == FLIGHT_WAVES && dist->amplitude[c] != 0.0) {
+            const size_t at = (draw * 3 + (size_t)c) * (size_t)dist->components;
+            for (j = 0; j < FLIGHT_STAGES; ++j) {
+                for (m = 0; m < dist->components; ++m) {
+                    wave[j] += sin(dist->freq[at + m] * t[j] + dist->phase[at + m]);
+                }
+                wave[j] /= (double)dist->components;
+            }
+        }
+        for (j = 0; j < FLIGHT_STAGES; ++j) {
+            d[3 * j + c] = dist->bias[c] + scale * (dist->amplitude[c] * wave[j]);
+        }
+    }
+}
+
+static void plant_step_held(const double *x, const double *u, const double *theta,
+                            const double *d, double *next) {
+    const double *arg[4];
+    double *res[1];
+    arg[0] = x;
+    arg[1] = u;
+    arg[2] = theta;
+    arg[3] = d;
+    res[0] = next;
+    plant_step(arg, res, NULL, NULL, 0);
+}
+
+void flight_fly(const flight_batch *b, size_t start, size_t stop) {
+    const size_t n = b->runs;
+    size_t i, k;
+    for (i = 0; i < n; ++i) {
+        const double *theta = b->theta + 2 * i;
+        const double *params = b->params + FLIGHT_PARAMS * i;
+        const size_t draw = b->disturbance.draws == 1 ? 0 : i;
+        for (k = start; k < stop; ++k) {
+            const size_t row = k * n + i;
+            const size_t seen = (k > b->delay ? k - b->delay : 0) * n + i;
+            const double *noise = b->noise + ((k - start) * b->noise_runs +
+                                              (b->noise_runs == 1 ? 0 : i)) * FLIGHT_MEASUREMENT;
+            double y[FLIGHT_MEASUREMENT], d[3 * FLIGHT_STAGES];
+            double *estimate = b->estimates + (row + n) * FLIGHT_OBSERVER;
+            double *command = b->commands + row * FLIGHT_COMMAND;
+            measure(b->states + seen * FLIGHT_PLANT, noise, b->wrap_heading, y);
+            memcpy(estimate, estimate - n * FLIGHT_OBSERVER, FLIGHT_OBSERVER * sizeof(double));
+            b->statuses[row] = (double)flight_controller_step(params, estimate, y,
+                                                              b->reference + k * FLIGHT_REFERENCE,
+                                                              command);
+            disturbance_at(&b->disturbance, draw, k, b->period, d);
+            plant_step_held(b->states + row * FLIGHT_PLANT, command, theta, d,
+                            b->states + (row + n) * FLIGHT_PLANT);
+        }
+    }
+}
+
+void flight_errors(size_t rows, size_t runs, const double *states, const double *estimates,
+                   const double *reference, const double *gains, size_t gain_runs,
+                   double *out) {
+    const size_t plane = rows * runs;
+    size_t row;
+    for (row = 0; row < plane; ++row) {
+        const double *x = states + row * FLIGHT_PLANT, *e = estimates + row * FLIGHT_OBSERVER;
+        const double *arg[4];
+        double z[5], *res[1];
+        arg[0] = x;
+        arg[1] = e;
+        arg[2] = reference + (row / runs) * FLIGHT_REFERENCE;
+        arg[3] = gains + (gain_runs == 1 ? 0 : row % runs) * 4;
+        res[0] = z;
+        tracking_errors(arg, res, NULL, NULL, 0);
+        out[row] = hypot(z[0], z[1]);
+        out[plane + row] = hypot(z[2], z[3]);
+        out[2 * plane + row] = fabs(z[4]);
+        out[3 * plane + row] = hypot(e[2] - x[2], e[3] - x[3]);
+    }
+}
