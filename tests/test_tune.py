@@ -50,6 +50,24 @@ def test_candidate_batch_flies_like_the_generated_c(design):
     assert np.allclose(batch.errors["z1"][:, 1], single.errors["z1"], atol=1e-8)
 
 
+def test_the_c_tuning_step_flies_like_the_casadi_map(design):
+    """The generated C of the tuning step, in the C loop, against the CasADi virtual machine
+    mapped over the candidates, in the Python loop: the same flights."""
+    other = design.replace(controller={"k1": 1.2, "k3": 6.0}, observer={"sigma_v": 20.0})
+    params = np.array([tuning_parameters(design), tuning_parameters(other)])
+    gains = np.array([error_gains(design), error_gains(other)])
+    ctrl = CandidateBatch(design, params)
+    for scenario in ("experiment", "random"):
+        python = run(design, design.scenario(scenario), ctrl, 20.0, 2, 1, randomize=False,
+                     gains=gains)
+        c = run(design, design.scenario(scenario), ctrl, 20.0, 2, 1, randomize=False,
+                gains=gains, loop=ctrl.loop)
+        assert np.abs(python.command - c.command).max() <= 1e-12
+        assert np.array_equal(python.status, c.status)
+        for name in python.errors:
+            assert np.abs(python.errors[name] - c.errors[name]).max() <= 1e-12
+
+
 @pytest.mark.slow
 def test_search_is_deterministic_and_certified(design, serial):
     again = search(design, budget=BUDGET, seed=1)

@@ -222,7 +222,8 @@ def tuning_step(design: Design) -> ca.Function:
                        ["y", "xhat", "r", "params"], ["u", "u_applied", "xhat_next"])
 
 
-def tuning_parameters(design: Design) -> np.ndarray:
-    """The `tuning_step` parameters of a design."""
+def tuning_parameters(design: Design, observer: DiscreteObserver | None = None) -> np.ndarray:
+    """The `tuning_step` parameters of a design (`observer`: its discretise(), if known)."""
     c = design.controller
-    return np.concatenate([[c.k1, c.k2, c.k3], _rounded(discretise(design).L).ravel()])
+    observer = discretise(design) if observer is None else observer
+    return np.concatenate([[c.k1, c.k2, c.k3], _rounded(observer.L).ravel()])

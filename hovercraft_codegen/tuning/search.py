@@ -21,13 +21,16 @@ import numpy as np
 from scipy.stats import qmc
 
 from ..analysis.conditions import certify, feasible_eps
-from ..analysis.discretise import discretise
+from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.lyapunov import lambda_max_closed_form
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import certificate_values
 from ..design import Design, DesignError
+from ..emit.casadi_output import emit_casadi
 from ..emit.kernels import build_kernels, tuning_parameters, tuning_step
-from ..layout import COMMAND, LAYOUT
+from ..layout import COMMAND, LAYOUT, Variant
+from ..simulation.flight import LoopController
+from ..simulation.flight import template as flight_template
 from ..simulation.sim import run
 from ..simulation.tracking import error_gains
 from . import MIN_BUDGET
@@ -83,14 +86,20 @@ class Candidate:
 
 
 class CandidateBatch:
-    """Many candidate gains advanced together by the mapped CasADi step kernel."""
+    """Many candidate gains flown together: `loop`, the C loop with the tuning step (the
+    gains as inputs, CasADi's generated C), or `step_rows`, the same step mapped over the
+    candidates in CasADi's virtual machine, for the loop in Python."""
 
     def __init__(self, design: Design, params: np.ndarray):
         self.period = design.loop.period
         kernels = _kernels(design)
         self._init, self._trajectory = kernels.init, reference_trajectory(design)
-        self._step = _mapped_step(design, params.shape[0])
-        self._params = ca.DM(params.T)
+        self._design, self.params = design, np.ascontiguousarray(params, dtype=float)
+
+    @property
+    def loop(self) -> LoopController:
+        return LoopController(f"tuning-{self._design.digest[:16]}",
+                              lambda: tuning_sources(self._design), self.params)
 
     def reference(self, t):
         out = self._trajectory.evaluate(t)
@@ -101,7 +110,8 @@ class CandidateBatch:
         return np.array(self._init.map(len(y))(y.T)).T
 
     def step_rows(self, state, y, r, out, status) -> None:
-        u, applied, nxt = self._step(y.T, state.T, r.T, self._params)
+        step = _mapped_step(self._design, self.params.shape[0])
+        u, applied, nxt = step(y.T, state.T, r.T, ca.DM(self.params.T))
         u, applied = np.array(u).T, np.array(applied).T
         state[:] = np.array(nxt).T
         out[:] = applied
@@ -125,9 +135,25 @@ def _mapped_step(design: Design, n: int) -> ca.Function:
     return _tuning_step(design).map(n)
 
 
-def _simulate(design: Design, rows: list[Design]) -> list[dict[str, dict[str, float]]]:
+_TUNING_VARIANT = Variant("tuning", "double", "d")
+
+
+def tuning_sources(design: Design) -> dict[str, str]:
+    """The C of the tuning step for the flight loop: CasADi's code of `tuning_step` and
+    the controller adapter that calls it."""
+    source, header = emit_casadi([_tuning_step(design)], "tuning_kernels", _TUNING_VARIANT)
+    status = " |\n           ".join(
+        f"(raw[{i}] != command[{i}] ? {flag.bit} : 0)"
+        for flag in LAYOUT.saturation_flags for i in [COMMAND.offset(flag.saturates)])
+    adapter = flight_template("controller_tuning.h").substitute(status=status)
+    return {"tuning_kernels.c": source, "tuning_kernels.h": header,
+            "flight_controller.h": adapter}
+
+
+def _simulate(design: Design, rows: list[Design],
+              observers: list[DiscreteObserver]) -> list[dict[str, dict[str, float]]]:
     """Fly every candidate design in each scenario, all candidates in one batch."""
-    params = np.array([tuning_parameters(d) for d in rows])
+    params = np.array([tuning_parameters(d, o) for d, o in zip(rows, observers)])
     gains = np.array([error_gains(d) for d in rows])
     results: list[dict] = [{} for _ in rows]
     steady_from = SIM_DURATION / 2
@@ -135,7 +161,7 @@ def _simulate(design: Design, rows: list[Design]) -> list[dict[str, dict[str, fl
     for name in SCENARIOS:
         ctrl = CandidateBatch(design, params)
         res = run(timing, design.scenario(name), ctrl, SIM_DURATION, len(rows),
-                  design.simulation.seed, randomize=False, gains=gains)
+                  design.simulation.seed, randomize=False, gains=gains, loop=ctrl.loop)
         command, summary = res.command.reshape(-1, len(rows), 2), res.summary
         for i, out in enumerate(results):
             out[name] = {
@@ -153,9 +179,11 @@ def evaluate(design: Design, gains_list: list[dict[str, float]]) -> list[Candida
     """Certificate, discrete stability and (for the certified, stable ones) simulation."""
     rows = [candidate_design(design, g) for g in gains_list]
     certs = [certify(d) for d in rows]
-    radii = [discretise(d).spectral_radius for d in rows]
+    observers = [discretise(d) for d in rows]
+    radii = [o.spectral_radius for o in observers]
     fly = [i for i, (c, r) in enumerate(zip(certs, radii)) if c.conditions.feasible and r < 1]
-    flown = dict(zip(fly, _simulate(design, [rows[i] for i in fly]))) if fly else {}
+    flown = dict(zip(fly, _simulate(design, [rows[i] for i in fly],
+                                    [observers[i] for i in fly]))) if fly else {}
     return [Candidate(gains=dict(g), feasible=c.conditions.feasible,
                       bound=c.conditions.best_ultimate_bound, lambda_max_qv=c.q_v.lambda_max,
                       lambda_max_qw=c.q_w.lambda_max, spectral_radius=r,

@@ -19,6 +19,5 @@ static int flight_controller_step(const double *params, double *estimate, const 
     res[2] = next;
     tuning_step(arg, res, NULL, NULL, 0);
     memcpy(estimate, next, sizeof next);
-    return (raw[0] != command[0] ? ${thrust_saturated} : 0) |
-           (raw[1] != command[1] ? ${torque_saturated} : 0);
+    return ${status};
 }
