@@ -6,7 +6,11 @@ window; every figure says which span it shows."""
 from __future__ import annotations
 
 import json
+import os
+import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import zip_longest
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +19,7 @@ from ..design import Design
 from ..layout import COMMAND, LAYOUT, OBSERVER, PLANT, REFERENCE
 from ..simulation.sim import SimulationResult
 from ..simulation.tracking import ERRORS
-from ..symbolic import paper
+from ..symbolic import paper_data as paper
 
 __all__ = ["write_outputs", "write_scenario_table"]
 
@@ -40,7 +44,8 @@ def _pyplot():
 
 def _save(fig, path: Path) -> str:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    # zlib level 1: the same pixels, encoded in a quarter of the time of the default 6
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
     _pyplot().close(fig)
     return path.name
 
@@ -52,9 +57,41 @@ COLOURS = ("C0", "C1", "C2")
 
 
 def _figures(result: SimulationResult, design: Design, out: Path) -> list[str]:
-    return [_path_figure(result, design, out), _error_figure(result, design, out),
-            _velocity_figure(result, out), _disturbance_figure(result, out),
-            _command_figure(result, design, out)]
+    return _render([lambda: _path_figure(result, design, out),
+                    lambda: _error_figure(result, design, out),
+                    lambda: _velocity_figure(result, out),
+                    lambda: _disturbance_figure(result, out),
+                    lambda: _command_figure(result, design, out)])
+
+
+def _render(figures: list[Callable[[], str]]) -> list[str]:
+    """Draw the figures (each returns its file name), every other one in a forked child
+    when this process may use two cores: rendering is most of a flight's wall time."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    if not hasattr(os, "fork") or cores < 2 or len(figures) < 2:
+        return [figure() for figure in figures]
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: its share, the names back through the pipe, no cleanup
+        code = 1
+        try:
+            os.close(read)
+            os.write(write, "\n".join(figure() for figure in figures[::2]).encode())
+            code = 0
+        except BaseException:
+            traceback.print_exc()
+        finally:
+            os._exit(code)
+    os.close(write)
+    try:
+        own = [figure() for figure in figures[1::2]]
+    finally:
+        with os.fdopen(read, "rb") as pipe:
+            theirs = pipe.read().decode().split("\n")
+        _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError("drawing the figures failed in the child process (see above)")
+    return [name for pair in zip_longest(theirs, own) for name in pair if name is not None]
 
 
 @dataclass(frozen=True)
@@ -339,7 +376,7 @@ def write_outputs(result: SimulationResult, design: Design, out: Path) -> list[s
         series |= {"state": result.state, "estimate": result.estimate, "command": result.command,
                    "status": result.status, "reference": result.reference,
                    "disturbance": result.disturbance}
-    np.savez_compressed(out / "timeseries.npz", **series)
+    np.savez(out / "timeseries.npz", **series)  # uncompressed: 86 MB of Monte Carlo in 0.1 s, not 4 s
     figures = (_figures(result, design, out) if result.state is not None
                else _histogram(result, out))
     summary = {k: v for k, v in result.summary.items() if not k.endswith("_runs")}

@@ -8,6 +8,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .model import Symbols
+from .paper_data import EXPERIMENT, TABLE_2
 
 __all__ = ["EXPERIMENT", "REMARK_1_GAIN", "TABLE_2", "matrix_A", "matrix_B", "matrix_C", "eigenvalues_A",
            "real_parts_C", "omega_1", "omega_2", "thetas", "theta_constant"]
@@ -82,18 +83,3 @@ def theta_constant(x: Symbols, eps: sp.Expr, lam_v: sp.Expr, lam_w: sp.Expr,
     """ϑ as printed."""
     delta_sq = x.delta[0] ** 2 + x.delta[1] ** 2
     return (delta_sq + 2 * lam_v * fv_bar**2 + 2 * lam_w * fw_bar**2) / (4 * eps)
-
-
-# Section 6: the experiment (vehicle, gains and reference as printed).
-EXPERIMENT = {
-    "vehicle": {"mass": 0.5, "inertia": 0.008},
-    "controller": {"k1": 2.0, "k2": 1.0, "k3": 1.0, "delta": [-0.15, 0.0]},
-    "observer": {"sigma_v": 30.0, "sigma_omega": 30.0, "zeta_v": 0.01, "zeta_omega": 0.002},
-    "disturbance_bounds": {"fv_dot": 0.0, "fomega_dot": 0.0},
-    "loop": {"rate_hz": 45.0},
-    "reference": {"kind": "ellipse", "dx": 1.1, "dy": 1.2, "rx": 1.0, "ry": 1.0,
-                  "center": [0.0, -0.2]},
-}
-
-# Table 2 and section 6: experimental steady state, (RMSE, SD).
-TABLE_2 = {"z1": (0.160, 0.030), "z2": (0.209, 0.063), "z3": (1.3, 0.2), "vtilde": (0.052, 0.021)}
