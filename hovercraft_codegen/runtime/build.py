@@ -19,6 +19,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
+
 from ..errors import BuildError
 from ..layout import Variant
 from ..paths import cache_root
@@ -79,12 +81,13 @@ def build_extension(generated: Path, variant: Variant, build_root: Path | None =
 def _cached_extension(sources: Sequence[Path], module: str, root: Path,
                       include: Sequence[Path]) -> Path:
     suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-    key = _content_key(sources, [*EXTENSION_FLAGS, suffix])
+    key = _content_key(sources, [*EXTENSION_FLAGS, suffix, np.__version__])
     output = root / key / (module + suffix)
     if output.exists():
         return output
     python = Path(sysconfig.get_paths()["include"])
-    return compile_shared(sources, output, flags=EXTENSION_FLAGS, include=[*include, python])
+    return compile_shared(sources, output, flags=EXTENSION_FLAGS,
+                          include=[*include, python, Path(np.get_include())])
 
 
 def build_extension_from(files: dict[str, str], module: str, root: Path) -> Path:

@@ -3,10 +3,13 @@
 {% set nu, nd = layout.command.size, layout.reference.size + extra %}
 {% set names = columns|map(attribute="1.name")|list %}
 {{ stamp }}
-/* CPython binding of {{ prefix }}.h: scalar calls take Python numbers and 2-sequences;
- * batch calls take C-contiguous buffers of {{ real }} (numpy arrays) and loop in C. */
+/* CPython binding of {{ prefix }}.h: the wrapper's entries (*_any) read floats, tuples and
+ * arrays of {{ real }} in place, for one vehicle or a batch; the batch calls take C-contiguous
+ * buffers of {{ real }} (numpy arrays) and loop in C. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
 
 #include "{{ prefix }}.h"
 
@@ -244,7 +247,16 @@ static PyObject *py_control_law_columns(PyObject *self, PyObject *const *args,
     Py_RETURN_NONE;
 }
 
+{% include "entries.c" %}
+
 static PyMethodDef methods[] = {
+{% for name, doc in [("control_law", "control_law of one vehicle or a batch: (T, tau)"),
+                     ("init", "The observer state of one vehicle or a batch"),
+                     ("step", "One tick of one vehicle or a batch, state in place: (T, tau, status)"),
+                     ("reference", "The reference and its derivatives at t (a number or an array)")] %}
+    {"{{ name }}_any", (PyCFunction)(void (*)(void))py_{{ name }}_any, METH_FASTCALL | METH_KEYWORDS,
+     "{{ doc }}; what it cannot read in place goes to its first argument."},
+{% endfor %}
     {"control_law_columns", (PyCFunction)(void (*)(void))py_control_law_columns, METH_FASTCALL,
      "control_law over N rows given as separate (broadcastable) columns, into out[N,{{ nu }}]."},
     {"control_law", (PyCFunction)(void (*)(void))py_control_law, METH_FASTCALL,
@@ -270,7 +282,9 @@ static struct PyModuleDef module = {
 };
 
 PyMODINIT_FUNC PyInit_{{ module }}(void) {
-    PyObject *m = PyModule_Create(&module);
+    PyObject *m;
+    import_array();
+    m = PyModule_Create(&module);
     if (m == NULL) {
         return NULL;
     }
