@@ -408,21 +408,20 @@ static int read_view(PyObject *obj, Py_ssize_t width, Py_ssize_t rows, view *v) 
     return 0;
 }
 
-/* args[bound..] in the order of `names`, from positions and keywords; 0 if they are not
+/* The arguments in the order of `names`, from positions and keywords; 0 if they are not
  * exactly these (the fallback then says what is wrong). */
 static int arguments(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
-                     Py_ssize_t bound, const char *const *names, Py_ssize_t count,
-                     PyObject **out) {
-    Py_ssize_t i, k, given = nargs - bound, keywords = kwnames ? PyTuple_GET_SIZE(kwnames) : 0;
-    if (given < 0 || given + keywords != count) {
+                     const char *const *names, Py_ssize_t count, PyObject **out) {
+    Py_ssize_t i, k, keywords = kwnames ? PyTuple_GET_SIZE(kwnames) : 0;
+    if (nargs + keywords != count) {
         return 0;
     }
     for (i = 0; i < count; ++i) {
-        out[i] = i < given ? args[bound + i] : NULL;
+        out[i] = i < nargs ? args[i] : NULL;
     }
     for (k = 0; k < keywords; ++k) {
         PyObject *key = PyTuple_GET_ITEM(kwnames, k);
-        for (i = given; i < count && PyUnicode_CompareWithASCIIString(key, names[i]) != 0; ++i) {
+        for (i = nargs; i < count && PyUnicode_CompareWithASCIIString(key, names[i]) != 0; ++i) {
         }
         if (i == count || out[i] != NULL) {
             return 0;
@@ -432,14 +431,10 @@ static int arguments(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
     return 1;
 }
 
-/* The call as the caller made it, to the fallback (args[0]), without the `bound` arguments. */
-static PyObject *fallback_bound(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
-                                Py_ssize_t bound) {
-    return PyObject_Vectorcall(args[0], args + bound, (size_t)(nargs - bound), kwnames);
-}
-
-static PyObject *to_fallback(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
-    return fallback_bound(args, nargs, kwnames, 1);
+/* The call as the caller made it, to the fallback (the first item of the entry's self). */
+static PyObject *to_fallback(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
+                             PyObject *kwnames) {
+    return PyObject_Vectorcall(PyTuple_GET_ITEM(self, 0), args, (size_t)nargs, kwnames);
 }
 
 static PyObject *new_reals(Py_ssize_t rows, Py_ssize_t width) {
@@ -474,21 +469,20 @@ static PyObject *tuple_of(PyObject **items, Py_ssize_t count) {
 static const char *const law_names[] = {"p", "psi", "omega", "v_hat", "fv_hat", "fomega_hat", "pd", "pd1", "pd2", "pd3"};
 static const Py_ssize_t law_widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};
 
-/* control_law_any(fallback, p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3) */
+/* control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3) */
 static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                                     PyObject *kwnames) {
     PyObject *in[10], *out[2];
     view v[10];
     Py_ssize_t rows, i;
     real *thrust, *torque;
-    (void)self;
-    if (!arguments(args, nargs, kwnames, 1, law_names, 10, in) ||
+    if (!arguments(args, nargs, kwnames, law_names, 10, in) ||
         (rows = batch_rows(in[1])) < 0) {
-        return to_fallback(args, nargs, kwnames);
+        return to_fallback(self, args, nargs, kwnames);
     }
     for (i = 0; i < 10; ++i) {
         if (!read_view(in[i], law_widths[i], rows, &v[i])) {
-            return to_fallback(args, nargs, kwnames);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     if (rows == 0) {
@@ -560,7 +554,7 @@ static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ss
 static const char *const init_names[] = {"p", "psi", "omega"};
 static const Py_ssize_t init_widths[] = {2, 1, 1};
 
-/* init_any(fallback, p, psi, omega) -> state (the fallback raises
+/* init(p, psi, omega) -> state (the fallback raises
  * for a non-finite measurement) */
 static PyObject *py_init_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                              PyObject *kwnames) {
@@ -568,14 +562,13 @@ static PyObject *py_init_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     view v[3];
     Py_ssize_t rows, i;
     hovercraft_observer *obs;
-    (void)self;
-    if (!arguments(args, nargs, kwnames, 1, init_names, 3, in) ||
+    if (!arguments(args, nargs, kwnames, init_names, 3, in) ||
         (rows = batch_rows(in[1])) < 0) {
-        return to_fallback(args, nargs, kwnames);
+        return to_fallback(self, args, nargs, kwnames);
     }
     for (i = 0; i < 3; ++i) {
         if (!read_view(in[i], init_widths[i], rows, &v[i])) {
-            return to_fallback(args, nargs, kwnames);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     if ((state = new_reals(rows, 9)) == NULL) {
@@ -591,7 +584,7 @@ static PyObject *py_init_any(PyObject *self, PyObject *const *args, Py_ssize_t n
 
         if (hovercraft_init(&obs[i], &y) != HOVERCRAFT_OK) {
             Py_DECREF(state);
-            return to_fallback(args, nargs, kwnames);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     return state;
@@ -601,7 +594,7 @@ static const char *const step_names[] = {"state", "p", "psi", "omega", "pd", "pd
 static const Py_ssize_t step_widths[] = {9, 2, 1, 1, 2, 2, 2, 2};
 #define STEP_ARGS 8
 
-/* step_any(fallback, state, p, psi, omega, pd, pd1, pd2, pd3)
+/* step(state, p, psi, omega, pd, pd1, pd2, pd3)
  * -> (T, tau, status); the state, (9,) or (N, 9), is updated in place. */
 static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                              PyObject *kwnames) {
@@ -612,10 +605,9 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     real *thrust, *torque;
     npy_int32 *flags;
     npy_intp count;
-    (void)self;
-    if (!arguments(args, nargs, kwnames, 1, step_names, STEP_ARGS, in) ||
+    if (!arguments(args, nargs, kwnames, step_names, STEP_ARGS, in) ||
         !is_real_array(in[0]) || !PyArray_ISWRITEABLE((PyArrayObject *)in[0])) {
-        return to_fallback(args, nargs, kwnames);
+        return to_fallback(self, args, nargs, kwnames);
     }
     state = (PyArrayObject *)in[0];
     if (PyArray_NDIM(state) == 1 && PyArray_DIM(state, 0) == 9) {
@@ -623,11 +615,11 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     } else if (PyArray_NDIM(state) == 2 && PyArray_DIM(state, 1) == 9) {
         rows = PyArray_DIM(state, 0);
     } else {
-        return to_fallback(args, nargs, kwnames);
+        return to_fallback(self, args, nargs, kwnames);
     }
     for (i = 1; i < STEP_ARGS; ++i) {
         if (!read_view(in[i], step_widths[i], rows, &v[i])) {
-            return to_fallback(args, nargs, kwnames);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     if (rows == 0) {
@@ -691,8 +683,8 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     return tuple_of(out, 3);
 }
 
-/* reference_any(fallback, kind, t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2); kind
- * is the wrapper's Reference (a tuple subclass), the fallback raises for non-finite t. */
+/* reference(t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2); kind, the
+ * second item of self, is the wrapper's Reference; the fallback raises for non-finite t. */
 static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                                   PyObject *kwnames) {
     static const char *const names[] = {"t"};
@@ -701,10 +693,8 @@ static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssiz
     real *data[5];
     real scalar;
     Py_ssize_t rows, i, k;
-    (void)self;
-    if (nargs < 2 || !arguments(args, nargs, kwnames, 2, names, 1, &t) ||
-        !PyType_Check(args[1]) || (rows = batch_rows(t)) < 0) {
-        return fallback_bound(args, nargs, kwnames, 2);
+    if (!arguments(args, nargs, kwnames, names, 1, &t) || (rows = batch_rows(t)) < 0) {
+        return to_fallback(self, args, nargs, kwnames);
     }
     if (PyFloat_Check(t)) {
         scalar = (real)PyFloat_AS_DOUBLE(t);
@@ -714,7 +704,7 @@ static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssiz
     }
     for (i = 0; i < (rows == 0 ? 1 : rows); ++i) {
         if (!isfinite(times[i])) {
-            return fallback_bound(args, nargs, kwnames, 2);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     for (k = 0; k < 5; ++k) {
@@ -742,20 +732,53 @@ static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssiz
     if (packed == NULL) {
         return NULL;
     }
-    result = PyTuple_Type.tp_new((PyTypeObject *)args[1], packed, NULL);
+    result = PyTuple_Type.tp_new((PyTypeObject *)PyTuple_GET_ITEM(self, 1), packed, NULL);
     Py_DECREF(packed);
     return result;
 }
 
+static PyMethodDef entries[] = {
+    {"control_law", (PyCFunction)(void (*)(void))py_control_law_any, METH_FASTCALL | METH_KEYWORDS,
+     "The continuous-time law, one vehicle or a batch: (T, tau)."},
+    {"init", (PyCFunction)(void (*)(void))py_init_any, METH_FASTCALL | METH_KEYWORDS,
+     "The observer state from a first measurement, one vehicle or a batch."},
+    {"step", (PyCFunction)(void (*)(void))py_step_any, METH_FASTCALL | METH_KEYWORDS,
+     "One tick, one vehicle or a batch; the state in place: (T, tau, status)."},
+    {"reference", (PyCFunction)(void (*)(void))py_reference_any, METH_FASTCALL | METH_KEYWORDS,
+     "The reference and its derivatives at t (a number or an array)."},
+};
+
+/* entry(name, fallback, *bound): the entry `name`, its self (fallback, *bound). */
+static PyObject *py_entry(PyObject *module, PyObject *const *args, Py_ssize_t nargs) {
+    size_t i;
+    Py_ssize_t k;
+    PyObject *self, *entry;
+    if (nargs < 2 || !PyUnicode_Check(args[0])) {
+        PyErr_SetString(PyExc_TypeError, "entry(name, fallback, *bound)");
+        return NULL;
+    }
+    for (i = 0; i < sizeof entries / sizeof entries[0]; ++i) {
+        if (PyUnicode_CompareWithASCIIString(args[0], entries[i].ml_name) == 0) {
+            if ((self = PyTuple_New(nargs - 1)) == NULL) {
+                return NULL;
+            }
+            for (k = 1; k < nargs; ++k) {
+                Py_INCREF(args[k]);
+                PyTuple_SET_ITEM(self, k - 1, args[k]);
+            }
+            entry = PyCFunction_NewEx(&entries[i], self, PyModule_GetNameObject(module));
+            Py_DECREF(self);
+            return entry;
+        }
+    }
+    PyErr_Format(PyExc_ValueError, "entry: no entry %R", args[0]);
+    return NULL;
+}
+
 static PyMethodDef methods[] = {
-    {"control_law_any", (PyCFunction)(void (*)(void))py_control_law_any, METH_FASTCALL | METH_KEYWORDS,
-     "control_law of one vehicle or a batch: (T, tau); what it cannot read in place goes to its first argument."},
-    {"init_any", (PyCFunction)(void (*)(void))py_init_any, METH_FASTCALL | METH_KEYWORDS,
-     "The observer state of one vehicle or a batch; what it cannot read in place goes to its first argument."},
-    {"step_any", (PyCFunction)(void (*)(void))py_step_any, METH_FASTCALL | METH_KEYWORDS,
-     "One tick of one vehicle or a batch, state in place: (T, tau, status); what it cannot read in place goes to its first argument."},
-    {"reference_any", (PyCFunction)(void (*)(void))py_reference_any, METH_FASTCALL | METH_KEYWORDS,
-     "The reference and its derivatives at t (a number or an array); what it cannot read in place goes to its first argument."},
+    {"entry", (PyCFunction)(void (*)(void))py_entry, METH_FASTCALL,
+     "entry(name, fallback, *bound): control_law, init, step or reference, reading floats, "
+     "tuples and arrays of double in place, the rest to fallback."},
     {"control_law_columns", (PyCFunction)(void (*)(void))py_control_law_columns, METH_FASTCALL,
      "control_law over N rows given as separate (broadcastable) columns, into out[N,2]."},
     {"control_law", (PyCFunction)(void (*)(void))py_control_law, METH_FASTCALL,

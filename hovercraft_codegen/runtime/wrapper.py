@@ -6,7 +6,6 @@ call into C.
 
 from __future__ import annotations
 
-from functools import partial
 from pathlib import Path
 from typing import NamedTuple
 
@@ -64,16 +63,13 @@ class GeneratedController:
         self._bind_entries(module)
 
     def _bind_entries(self, module) -> None:
-        """control_law, init, step and reference become the binding's entries (*_any): they
-        read floats, tuples and arrays of `dtype` in place and decide single vs batch in C;
+        """control_law, init, step and reference become the binding's entries: they read
+        floats, tuples and arrays of `dtype` in place and decide single vs batch in C;
         whatever else they are given goes to the method of this class below, which validates,
         converts and raises the errors."""
         for name, bound in (("control_law", ()), ("init", ()), ("step", ()),
                             ("reference", (Reference,))):
-            method = getattr(self, name)
-            entry = partial(getattr(module, f"{name}_any"), method, *bound)
-            entry.__doc__ = method.__doc__
-            setattr(self, name, entry)
+            setattr(self, name, module.entry(name, getattr(self, name), *bound))
 
     def control_law(self, p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3):
         """The continuous-time law (11), (14), unsaturated: (T, τ)."""

@@ -1,8 +1,10 @@
 {# The wrapper's entry points: control_law, init, step and reference for one vehicle or a batch.
    Exact Python floats, tuples and lists of them, and C-contiguous arrays of the variant's
    type are read in place (their data pointer); single vehicle or batch is decided here.
-   Anything else goes, unchanged, to `fallback` (args[0]), the wrapper's Python method,
-   which validates, converts and raises the errors: this code formats none. #}
+   Anything else goes, unchanged, to the fallback, the wrapper's Python method, which
+   validates, converts and raises the errors: this code formats none. `entry(name, fallback,
+   *bound)` makes each entry a builtin whose self is (fallback, *bound), so a call costs no
+   more than a call of the function itself. #}
 {% set nx, nr = layout.observer.size, layout.reference.size %}
 {% set ns = namespace(width=1, psi=0, measurement=[], reference=[]) %}
 {% for s in layout.structs %}{% for f in s.fields %}{% if f.width > ns.width %}{% set ns.width = f.width %}{% endif %}{% endfor %}{% endfor %}
@@ -75,21 +77,20 @@ static int read_view(PyObject *obj, Py_ssize_t width, Py_ssize_t rows, view *v) 
     return 0;
 }
 
-/* args[bound..] in the order of `names`, from positions and keywords; 0 if they are not
+/* The arguments in the order of `names`, from positions and keywords; 0 if they are not
  * exactly these (the fallback then says what is wrong). */
 static int arguments(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
-                     Py_ssize_t bound, const char *const *names, Py_ssize_t count,
-                     PyObject **out) {
-    Py_ssize_t i, k, given = nargs - bound, keywords = kwnames ? PyTuple_GET_SIZE(kwnames) : 0;
-    if (given < 0 || given + keywords != count) {
+                     const char *const *names, Py_ssize_t count, PyObject **out) {
+    Py_ssize_t i, k, keywords = kwnames ? PyTuple_GET_SIZE(kwnames) : 0;
+    if (nargs + keywords != count) {
         return 0;
     }
     for (i = 0; i < count; ++i) {
-        out[i] = i < given ? args[bound + i] : NULL;
+        out[i] = i < nargs ? args[i] : NULL;
     }
     for (k = 0; k < keywords; ++k) {
         PyObject *key = PyTuple_GET_ITEM(kwnames, k);
-        for (i = given; i < count && PyUnicode_CompareWithASCIIString(key, names[i]) != 0; ++i) {
+        for (i = nargs; i < count && PyUnicode_CompareWithASCIIString(key, names[i]) != 0; ++i) {
         }
         if (i == count || out[i] != NULL) {
             return 0;
@@ -99,14 +100,10 @@ static int arguments(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
     return 1;
 }
 
-/* The call as the caller made it, to the fallback (args[0]), without the `bound` arguments. */
-static PyObject *fallback_bound(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
-                                Py_ssize_t bound) {
-    return PyObject_Vectorcall(args[0], args + bound, (size_t)(nargs - bound), kwnames);
-}
-
-static PyObject *to_fallback(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
-    return fallback_bound(args, nargs, kwnames, 1);
+/* The call as the caller made it, to the fallback (the first item of the entry's self). */
+static PyObject *to_fallback(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
+                             PyObject *kwnames) {
+    return PyObject_Vectorcall(PyTuple_GET_ITEM(self, 0), args, (size_t)nargs, kwnames);
 }
 
 static PyObject *new_reals(Py_ssize_t rows, Py_ssize_t width) {
@@ -149,21 +146,20 @@ static PyObject *tuple_of(PyObject **items, Py_ssize_t count) {
 static const char *const law_names[] = {{ "{" }}{% for s, f in columns %}"{{ f.name }}"{{ ", " if not loop.last else "" }}{% endfor %}};
 static const Py_ssize_t law_widths[] = {{ "{" }}{{ columns|map(attribute="1.width")|join(", ") }}};
 
-/* control_law_any(fallback, {{ columns|map(attribute="1.name")|join(", ") }}) */
+/* control_law({{ columns|map(attribute="1.name")|join(", ") }}) */
 static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                                     PyObject *kwnames) {
     PyObject *in[{{ columns|length }}], *out[2];
     view v[{{ columns|length }}];
     Py_ssize_t rows, i;
     real *thrust, *torque;
-    (void)self;
-    if (!arguments(args, nargs, kwnames, 1, law_names, {{ columns|length }}, in) ||
+    if (!arguments(args, nargs, kwnames, law_names, {{ columns|length }}, in) ||
         (rows = batch_rows(in[{{ ns.psi }}])) < 0) {
-        return to_fallback(args, nargs, kwnames);
+        return to_fallback(self, args, nargs, kwnames);
     }
     for (i = 0; i < {{ columns|length }}; ++i) {
         if (!read_view(in[i], law_widths[i], rows, &v[i])) {
-            return to_fallback(args, nargs, kwnames);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     if (rows == 0) {
@@ -201,7 +197,7 @@ static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ss
 static const char *const init_names[] = {{ "{" }}{% for n in layout.measurement.names %}"{{ n }}"{{ ", " if not loop.last else "" }}{% endfor %}};
 static const Py_ssize_t init_widths[] = {{ "{" }}{{ layout.measurement.widths|join(", ") }}};
 
-/* init_any(fallback, {{ layout.measurement.names|join(", ") }}) -> state (the fallback raises
+/* init({{ layout.measurement.names|join(", ") }}) -> state (the fallback raises
  * for a non-finite measurement) */
 static PyObject *py_init_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                              PyObject *kwnames) {
@@ -209,14 +205,13 @@ static PyObject *py_init_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     view v[{{ layout.measurement.fields|length }}];
     Py_ssize_t rows, i;
     {{ prefix }}_observer *obs;
-    (void)self;
-    if (!arguments(args, nargs, kwnames, 1, init_names, {{ layout.measurement.fields|length }}, in) ||
+    if (!arguments(args, nargs, kwnames, init_names, {{ layout.measurement.fields|length }}, in) ||
         (rows = batch_rows(in[{{ layout.measurement.names.index("psi") }}])) < 0) {
-        return to_fallback(args, nargs, kwnames);
+        return to_fallback(self, args, nargs, kwnames);
     }
     for (i = 0; i < {{ layout.measurement.fields|length }}; ++i) {
         if (!read_view(in[i], init_widths[i], rows, &v[i])) {
-            return to_fallback(args, nargs, kwnames);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     if ((state = new_reals(rows, {{ nx }})) == NULL) {
@@ -228,7 +223,7 @@ static PyObject *py_init_any(PyObject *self, PyObject *const *args, Py_ssize_t n
 {{ copy_in(measurement_columns, 0) }}
         if ({{ prefix }}_init(&obs[i], &y) != {{ PREFIX }}_OK) {
             Py_DECREF(state);
-            return to_fallback(args, nargs, kwnames);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     return state;
@@ -238,7 +233,7 @@ static const char *const step_names[] = {{ "{" }}"state"{% for n in layout.measu
 static const Py_ssize_t step_widths[] = {{ "{" }}{{ nx }}, {{ (layout.measurement.widths + layout.reference.widths)|join(", ") }}};
 #define STEP_ARGS {{ 1 + layout.measurement.fields|length + layout.reference.fields|length }}
 
-/* step_any(fallback, state, {{ (layout.measurement.names + layout.reference.names)|join(", ") }})
+/* step(state, {{ (layout.measurement.names + layout.reference.names)|join(", ") }})
  * -> (T, tau, status); the state, ({{ nx }},) or (N, {{ nx }}), is updated in place. */
 static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                              PyObject *kwnames) {
@@ -249,10 +244,9 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     real *thrust, *torque;
     npy_int32 *flags;
     npy_intp count;
-    (void)self;
-    if (!arguments(args, nargs, kwnames, 1, step_names, STEP_ARGS, in) ||
+    if (!arguments(args, nargs, kwnames, step_names, STEP_ARGS, in) ||
         !is_real_array(in[0]) || !PyArray_ISWRITEABLE((PyArrayObject *)in[0])) {
-        return to_fallback(args, nargs, kwnames);
+        return to_fallback(self, args, nargs, kwnames);
     }
     state = (PyArrayObject *)in[0];
     if (PyArray_NDIM(state) == 1 && PyArray_DIM(state, 0) == {{ nx }}) {
@@ -260,11 +254,11 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     } else if (PyArray_NDIM(state) == 2 && PyArray_DIM(state, 1) == {{ nx }}) {
         rows = PyArray_DIM(state, 0);
     } else {
-        return to_fallback(args, nargs, kwnames);
+        return to_fallback(self, args, nargs, kwnames);
     }
     for (i = 1; i < STEP_ARGS; ++i) {
         if (!read_view(in[i], step_widths[i], rows, &v[i])) {
-            return to_fallback(args, nargs, kwnames);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     if (rows == 0) {
@@ -304,8 +298,8 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     return tuple_of(out, 3);
 }
 
-/* reference_any(fallback, kind, t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2); kind
- * is the wrapper's Reference (a tuple subclass), the fallback raises for non-finite t. */
+/* reference(t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2); kind, the
+ * second item of self, is the wrapper's Reference; the fallback raises for non-finite t. */
 static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                                   PyObject *kwnames) {
     static const char *const names[] = {"t"};
@@ -314,10 +308,8 @@ static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssiz
     real *data[{{ layout.reference.fields|length + 1 }}];
     real scalar;
     Py_ssize_t rows, i, k;
-    (void)self;
-    if (nargs < 2 || !arguments(args, nargs, kwnames, 2, names, 1, &t) ||
-        !PyType_Check(args[1]) || (rows = batch_rows(t)) < 0) {
-        return fallback_bound(args, nargs, kwnames, 2);
+    if (!arguments(args, nargs, kwnames, names, 1, &t) || (rows = batch_rows(t)) < 0) {
+        return to_fallback(self, args, nargs, kwnames);
     }
     if (PyFloat_Check(t)) {
         scalar = (real)PyFloat_AS_DOUBLE(t);
@@ -327,7 +319,7 @@ static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssiz
     }
     for (i = 0; i < (rows == 0 ? 1 : rows); ++i) {
         if (!isfinite(times[i])) {
-            return fallback_bound(args, nargs, kwnames, 2);
+            return to_fallback(self, args, nargs, kwnames);
         }
     }
     for (k = 0; k < {{ layout.reference.fields|length + 1 }}; ++k) {
@@ -352,7 +344,44 @@ static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssiz
     if (packed == NULL) {
         return NULL;
     }
-    result = PyTuple_Type.tp_new((PyTypeObject *)args[1], packed, NULL);
+    result = PyTuple_Type.tp_new((PyTypeObject *)PyTuple_GET_ITEM(self, 1), packed, NULL);
     Py_DECREF(packed);
     return result;
+}
+
+static PyMethodDef entries[] = {
+{% for name, doc in [("control_law", "The continuous-time law, one vehicle or a batch: (T, tau)."),
+                     ("init", "The observer state from a first measurement, one vehicle or a batch."),
+                     ("step", "One tick, one vehicle or a batch; the state in place: (T, tau, status)."),
+                     ("reference", "The reference and its derivatives at t (a number or an array).")] %}
+    {"{{ name }}", (PyCFunction)(void (*)(void))py_{{ name }}_any, METH_FASTCALL | METH_KEYWORDS,
+     "{{ doc }}"},
+{% endfor %}
+};
+
+/* entry(name, fallback, *bound): the entry `name`, its self (fallback, *bound). */
+static PyObject *py_entry(PyObject *module, PyObject *const *args, Py_ssize_t nargs) {
+    size_t i;
+    Py_ssize_t k;
+    PyObject *self, *entry;
+    if (nargs < 2 || !PyUnicode_Check(args[0])) {
+        PyErr_SetString(PyExc_TypeError, "entry(name, fallback, *bound)");
+        return NULL;
+    }
+    for (i = 0; i < sizeof entries / sizeof entries[0]; ++i) {
+        if (PyUnicode_CompareWithASCIIString(args[0], entries[i].ml_name) == 0) {
+            if ((self = PyTuple_New(nargs - 1)) == NULL) {
+                return NULL;
+            }
+            for (k = 1; k < nargs; ++k) {
+                Py_INCREF(args[k]);
+                PyTuple_SET_ITEM(self, k - 1, args[k]);
+            }
+            entry = PyCFunction_NewEx(&entries[i], self, PyModule_GetNameObject(module));
+            Py_DECREF(self);
+            return entry;
+        }
+    }
+    PyErr_Format(PyExc_ValueError, "entry: no entry %R", args[0]);
+    return NULL;
 }

@@ -250,13 +250,9 @@ static PyObject *py_control_law_columns(PyObject *self, PyObject *const *args,
 {% include "entries.c" %}
 
 static PyMethodDef methods[] = {
-{% for name, doc in [("control_law", "control_law of one vehicle or a batch: (T, tau)"),
-                     ("init", "The observer state of one vehicle or a batch"),
-                     ("step", "One tick of one vehicle or a batch, state in place: (T, tau, status)"),
-                     ("reference", "The reference and its derivatives at t (a number or an array)")] %}
-    {"{{ name }}_any", (PyCFunction)(void (*)(void))py_{{ name }}_any, METH_FASTCALL | METH_KEYWORDS,
-     "{{ doc }}; what it cannot read in place goes to its first argument."},
-{% endfor %}
+    {"entry", (PyCFunction)(void (*)(void))py_entry, METH_FASTCALL,
+     "entry(name, fallback, *bound): control_law, init, step or reference, reading floats, "
+     "tuples and arrays of {{ real }} in place, the rest to fallback."},
     {"control_law_columns", (PyCFunction)(void (*)(void))py_control_law_columns, METH_FASTCALL,
      "control_law over N rows given as separate (broadcastable) columns, into out[N,{{ nu }}]."},
     {"control_law", (PyCFunction)(void (*)(void))py_control_law, METH_FASTCALL,
