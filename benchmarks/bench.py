@@ -9,6 +9,7 @@ table, so another section (e.g. simulation) is one more entry in SECTIONS.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import subprocess
@@ -23,6 +24,7 @@ import numpy as np
 from bench_import import import_rows
 from bench_sim import simulation_rows
 from bench_verify import verify_rows
+from bench_wrapper import wrapper_rows
 
 from hovercraft_codegen.layout import LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE
 from hovercraft_codegen.runtime.build import BuildConfig
@@ -39,7 +41,7 @@ C_RUNS = 5            # runs of the C binary, pinned to one core
 REPEATS = 7           # Python timings
 BATCH = 100_000
 
-Row = tuple[str, float, str, str | None, bool | None]
+Row = tuple  # (name, value, unit, target, passed[, floor in the same unit])
 
 
 def best_of(statement: Callable[[], object], number: int, repeats: int = REPEATS) -> float:
@@ -49,12 +51,13 @@ def best_of(statement: Callable[[], object], number: int, repeats: int = REPEATS
 
 
 def row(name: str, value: float, unit: str, target: str | None = None,
-        passed: bool | None = None) -> Row:
-    return (name, value, unit, target, passed)
+        passed: bool | None = None, floor: float | None = None) -> Row:
+    return (name, value, unit, target, passed, floor)
 
 
 # --- the C timings ----------------------------------------------------------------------
 
+@functools.cache
 def c_timings(generated: Path = GENERATED, steps: int = C_STEPS, repeats: int = C_REPEATS,
               runs: int = C_RUNS) -> dict[str, tuple[float, float]]:
     """{function: (best, median) ns per call} from benchmarks/c/bench_step.c at -O2, over
@@ -227,7 +230,14 @@ def codegen_rows() -> list[Row]:
     return rows
 
 
+def user_wrapper_rows() -> list[Row]:
+    """The wrapper as users call it, against the C harness's floors."""
+    return wrapper_rows({name: best for name, (best, _) in c_timings().items()},
+                        sample_inputs(BATCH))
+
+
 SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
+                                                 "wrapper, as users call it": user_wrapper_rows,
                                                  "simulation and tuning": simulation_rows,
                                                  "import": import_rows,
                                                  "verify": verify_rows}
@@ -242,15 +252,21 @@ def _value(value: float) -> str:
 
 
 def format_table(sections: dict[str, list[Row]]) -> str:
+    """One table per section: value, the floor measured in the same run and the ratio to it,
+    the target and its verdict."""
     width = max(len(r[0]) for rows in sections.values() for r in rows) + 2
     lines = []
     for title, rows in sections.items():
-        lines.append(f"== {title} " + "=" * max(0, width + 36 - len(title)))
-        lines.append(f"{'measurement':<{width}}{'value':>10} {'unit':<10}{'target':<10}result")
-        for name, value, unit, target, passed in rows:
+        lines.append(f"== {title} " + "=" * max(0, width + 58 - len(title)))
+        lines.append(f"{'measurement':<{width}}{'value':>10} {'unit':<10}{'floor':>10}"
+                     f"{'× floor':>9}  {'target':<12}result")
+        for name, value, unit, target, passed, *rest in rows:
+            floor = rest[0] if rest else None
             verdict = "" if passed is None else ("PASS" if passed else "FAIL")
-            lines.append(f"{name:<{width}}{_value(value):>10} {unit:<10}{target or '':<10}"
-                         f"{verdict}")
+            floor_text = "" if floor is None else _value(floor)
+            ratio = "" if not floor else f"{value / floor:.1f}"
+            lines.append(f"{name:<{width}}{_value(value):>10} {unit:<10}{floor_text:>10}"
+                         f"{ratio:>9}  {target or '':<12}{verdict}")
     return "\n".join(lines)
 
 
@@ -268,7 +284,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{sum(verdicts)} of {len(verdicts)} targets met; timings are the best of "
           f"{C_RUNS} × {C_REPEATS} (C, {C_STEPS:,} calls each, one core) or {REPEATS}+ (Python) "
           f"repeats on {os.cpu_count()} cores; {time.perf_counter() - start:.0f} s in all")
-    return 0 if args.report_only or all(verdicts) else 1
+    missed = [r[0] for rows in results.values() for r in rows if r[4] is False]
+    if missed:
+        print("missed: " + "; ".join(missed))
+    return 0 if args.report_only or not missed else 1
 
 
 if __name__ == "__main__":

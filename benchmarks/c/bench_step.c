@@ -1,6 +1,7 @@
 /*
  * Time the generated controller in C: hovercraft_step (one tick: law, saturation,
- * observer update) and hovercraft_control_law alone, with clock_gettime(CLOCK_MONOTONIC).
+ * observer update), hovercraft_control_law alone, hovercraft_init and
+ * hovercraft_reference_at, with clock_gettime(CLOCK_MONOTONIC): the floors of the wrapper.
  *
  *   gcc -std=c99 -O2 -Igenerated benchmarks/c/bench_step.c generated/hovercraft.c -lm \
  *       -o bench_step && ./bench_step [steps] [repeats]
@@ -96,6 +97,33 @@ static double time_control_law(long steps) {
     return (now_ns() - start) / (double)steps;
 }
 
+static double time_init(long steps) {
+    API(observer) obs;
+    double start, acc = 0;
+    long i;
+    start = now_ns();
+    for (i = 0; i < steps; ++i) {
+        int k = (int)(i & (TICKS - 1));
+        acc += API(init)(&obs, &ys[k]) + (double)obs.psi_hat;
+    }
+    sink = acc;
+    return (now_ns() - start) / (double)steps;
+}
+
+static double time_reference(long steps) {
+    API(reference) ref;
+    real pd4[2];
+    double start, acc = 0;
+    long i;
+    start = now_ns();
+    for (i = 0; i < steps; ++i) {
+        API(reference_at)((real)(i & (TICKS - 1)) * (real)(1 / 45.0), &ref, pd4);
+        acc += (double)ref.pd[0] + (double)pd4[1];
+    }
+    sink = acc;
+    return (now_ns() - start) / (double)steps;
+}
+
 static void report(const char *name, double (*timer)(long), long steps, int repeats) {
     double samples[MAX_REPEATS];
     int r;
@@ -118,5 +146,7 @@ int main(int argc, char **argv) {
     prepare();
     report("step", time_step, steps, repeats);
     report("control_law", time_control_law, steps, repeats);
+    report("init", time_init, steps, repeats);
+    report("reference_at", time_reference, steps, repeats);
     return 0;
 }
