@@ -5,6 +5,7 @@ against the loop in Python it replaced (before) and against its floor, the C loo
 from __future__ import annotations
 
 import contextlib
+import os
 import subprocess
 import sys
 import tempfile
@@ -127,6 +128,17 @@ def monte_carlo_rows(design) -> list[Row]:
     ]
 
 
+@contextlib.contextmanager
+def _one_core():
+    """This process on one core only (the C loop then runs one thread)."""
+    cores = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {max(cores)})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, cores)
+
+
 def tuning_rows(design) -> list[Row]:
     """Candidate flights of 40 s per second, one core, and the default search."""
     from hovercraft_codegen.emit.kernels import tuning_parameters
@@ -146,8 +158,9 @@ def tuning_rows(design) -> list[Row]:
                 gains=gains[:n], loop=batch.loop if in_c else None)
 
     fly(2, True)  # build the tuning step's C once
-    before = 2 * BEFORE_CANDIDATES / _timed(lambda: fly(BEFORE_CANDIDATES, False))
-    seconds, floor = _with_floor(lambda: fly(CANDIDATES, True), 3)
+    with _one_core():
+        before = 2 * BEFORE_CANDIDATES / _timed(lambda: fly(BEFORE_CANDIDATES, False))
+        seconds, floor = _with_floor(lambda: fly(CANDIDATES, True), 3)
     after, floor_rate = 2 * CANDIDATES / seconds, 2 * CANDIDATES / floor
     search(design, budget=8, seed=0)  # the kernels, once per process
     serial = _timed(lambda: search(design, budget=200, seed=0))

@@ -21,7 +21,9 @@ class BuildConfig:
     cortex_m4: added to `strict` for the float variant on a Cortex-M4F (single-precision
     FPU, hard-float ABI; any double promotion is an error);
     benchmark: the timing build of the C step;
-    fmu: the shared library inside the FMU (only the FMI entry points exported).
+    fmu: the shared library inside the FMU (only the FMI entry points exported);
+    flight: the simulation's C flight loop, an extension whose runs OpenMP spreads over
+    the cores.
     """
 
     compiler: str = "gcc"
@@ -33,6 +35,7 @@ class BuildConfig:
     benchmark: tuple[str, ...] = ("-std=c99", "-O2")
     fmu: tuple[str, ...] = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall",
                             "-Wextra", "-Werror")
+    flight: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-Wall", "-fopenmp")
 
     def flags(self, name: str) -> tuple[str, ...]:
         """One set of flags by name (FLAG_SETS); `embedded` is strict + cortex_m4."""
@@ -47,4 +50,4 @@ class BuildConfig:
                 for key, value in asdict(self).items()}
 
 
-FLAG_SETS = ("strict", "extension", "cortex_m4", "benchmark", "fmu", "embedded")
+FLAG_SETS = ("strict", "extension", "cortex_m4", "benchmark", "fmu", "flight", "embedded")

@@ -69,13 +69,15 @@ def test_fly_refuses_mismatched_arrays(design, generated):
               np.zeros((ticks, runs, 2)), np.zeros((ticks, runs)), np.zeros((ticks + 1, 8)),
               np.ones((runs, 2)), np.empty((runs, 0)), np.zeros((ticks, 1, 4))]
     rest = (*disturbance_arguments(scenario, draw), design.loop.period, 0, True)
-    module.fly(*arrays, *rest, 0, ticks)
+    module.fly(*arrays, *rest, 0, ticks, 2)
     with pytest.raises(ValueError, match="estimates holds 90 values, expected 108"):
-        module.fly(arrays[0], np.zeros((ticks, runs, 9)), *arrays[2:], *rest, 0, ticks)
+        module.fly(arrays[0], np.zeros((ticks, runs, 9)), *arrays[2:], *rest, 0, ticks, 1)
     with pytest.raises(ValueError, match="noise"):
-        module.fly(*arrays[:7], np.zeros((ticks, 3, 4)), *rest, 0, ticks)
+        module.fly(*arrays[:7], np.zeros((ticks, 3, 4)), *rest, 0, ticks, 1)
     with pytest.raises(ValueError, match="ticks 0..9 of 5"):
-        module.fly(*arrays, *rest, 0, 9)
+        module.fly(*arrays, *rest, 0, 9, 1)
+    with pytest.raises(ValueError, match="threads out of range"):
+        module.fly(*arrays, *rest, 0, ticks, 0)
     with pytest.raises(TypeError, match="reference must be a contiguous float64 array"):
         module.fly(*arrays[:4], np.zeros((ticks + 1, 8), np.float32), *arrays[5:], *rest, 0,
-                   ticks)
+                   ticks, 1)

@@ -23,7 +23,7 @@ import numpy as np
 from ..design import Scenario
 from ..layout import COMMAND, LAYOUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE
 from ..paths import cache_root
-from ..runtime.build import EXTENSION_FLAGS, compile_shared, load_extension
+from ..runtime.build import BUILD, compile_shared, load_extension
 from .controller import generator_fingerprint
 from .scenario import DisturbanceDraw
 
@@ -114,7 +114,7 @@ def _build(files: dict[str, str], library: Path) -> None:
         (source / name).write_text(text)
     python = Path(sysconfig.get_paths()["include"])
     compile_shared(sorted(source / n for n in files if n.endswith(".c")), library,
-                   flags=EXTENSION_FLAGS, include=[source, python])
+                   flags=BUILD.flight, include=[source, python])
 
 
 def disturbance_arguments(scenario: Scenario, draw: DisturbanceDraw) -> tuple:

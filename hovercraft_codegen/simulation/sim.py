@@ -8,6 +8,7 @@ amplitudes and noise, all vehicles advanced together through the batch calls.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -165,22 +166,30 @@ def _fly_c(loop: LoopController, setup: _Setup, flight: _Flight, wrap_heading: b
     bias, amplitude, scale, phase, freq, kind, components = disturbance_arguments(
         setup.scenario, setup.draw)
     chunk = max(1, ROW_BUDGET // (runs * MEASUREMENT.size))
+    threads = _threads(runs)
     for start in range(0, ticks, chunk):
         stop = min(ticks, start + chunk)
         module.fly(flight.states, flight.estimates, flight.commands, flight.statuses, setup.r,
                    setup.theta, params, setup.noise(stop - start), bias, amplitude, scale,
                    phase, freq, kind, components, float(setup.time[1]), setup.scenario.delay,
-                   wrap_heading, start, stop)
+                   wrap_heading, start, stop, threads)
         if bar is not None:
             bar.update(stop - start)
     return module
+
+
+def _threads(runs: int) -> int:
+    """Threads of the C loop: one per core this process may use, at most one per run."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    return max(1, min(runs, cores))
 
 
 def _errors_c(module: ModuleType, gains: np.ndarray, flight: _Flight,
               r: np.ndarray) -> dict[str, np.ndarray]:
     """`tracking.error_norms` of the recorded flight, computed by the flight's C module."""
     out = np.empty((len(ERRORS), *flight.states.shape[:2]))
-    module.errors(flight.states, flight.estimates, r, np.ascontiguousarray(gains, float), out)
+    module.errors(flight.states, flight.estimates, r, np.ascontiguousarray(gains, float), out,
+                  _threads(flight.states.shape[1]))
     return dict(zip(ERRORS, out))
 
 

@@ -86,10 +86,11 @@ static void plant_step_held(const double *x, const double *u, const double *thet
     plant_step(arg, res, NULL, NULL, 0);
 }
 
-void flight_fly(const flight_batch *b, size_t start, size_t stop) {
+/* Run i of the batch over ticks start .. stop-1. */
+static void fly_run(const flight_batch *b, size_t i, size_t start, size_t stop) {
     const size_t n = b->runs;
-    size_t i, k;
-    for (i = 0; i < n; ++i) {
+    size_t k;
+    {
         const double *theta = b->theta + 2 * i;
         const double *params = b->params + FLIGHT_PARAMS * i;
         const size_t draw = b->disturbance.draws == 1 ? 0 : i;
@@ -113,12 +114,26 @@ void flight_fly(const flight_batch *b, size_t start, size_t stop) {
     }
 }
 
+void flight_fly(const flight_batch *b, size_t start, size_t stop) {
+    long i;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(b->threads) schedule(static)
+#endif
+    for (i = 0; i < (long)b->runs; ++i) {
+        fly_run(b, (size_t)i, start, stop);
+    }
+}
+
 void flight_errors(size_t rows, size_t runs, const double *states, const double *estimates,
                    const double *reference, const double *gains, size_t gain_runs,
-                   double *out) {
+                   double *out, int threads) {
     const size_t plane = rows * runs;
-    size_t row;
-    for (row = 0; row < plane; ++row) {
+    long at;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(threads) schedule(static)
+#endif
+    for (at = 0; at < (long)plane; ++at) {
+        const size_t row = (size_t)at;
         const double *x = states + row * FLIGHT_PLANT, *e = estimates + row * FLIGHT_OBSERVER;
         const double *arg[4];
         double z[5], *res[1];

@@ -28,6 +28,7 @@ typedef struct {
  * commands[K][runs][COMMAND], statuses[K][runs]; row 0 of states and estimates is set. */
 typedef struct {
     size_t runs;
+    int threads;              /* runs are spread over this many threads (OpenMP) */
     double period;
     size_t delay;             /* samples of measurement delay */
     int wrap_heading;         /* report psi in [-pi, pi) */
@@ -51,6 +52,6 @@ void flight_fly(const flight_batch *batch, size_t start, size_t stop);
  * |z1|, |z2|, |z3| and |v_hat - v|. */
 void flight_errors(size_t rows, size_t runs, const double *states, const double *estimates,
                    const double *reference, const double *gains, size_t gain_runs,
-                   double *out);
+                   double *out, int threads);
 
 #endif /* FLIGHT_H */

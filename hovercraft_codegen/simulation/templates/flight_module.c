@@ -70,16 +70,17 @@ static int check_sizes(const Py_ssize_t *size, Py_ssize_t runs, Py_ssize_t ticks
 }
 
 /* fly(states, estimates, commands, statuses, reference, theta, params, noise, bias,
- *     amplitude, scale, phase, freq, kind, components, period, delay, wrap, start, stop) */
+ *     amplitude, scale, phase, freq, kind, components, period, delay, wrap, start, stop,
+ *     threads) */
 static PyObject *py_fly(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     Py_buffer views[ARRAYS];
     Py_ssize_t size[ARRAYS], runs, ticks, start, stop, delay, components, noise_runs, draws;
-    int i, kind, wrap, failed = 0;
+    int i, kind, wrap, threads, failed = 0;
     double period;
     flight_batch b;
     (void)self;
-    if (nargs != ARRAYS + 7) {
-        PyErr_Format(PyExc_TypeError, "fly takes %d arguments, found %zd", ARRAYS + 7, nargs);
+    if (nargs != ARRAYS + 8) {
+        PyErr_Format(PyExc_TypeError, "fly takes %d arguments, found %zd", ARRAYS + 8, nargs);
         return NULL;
     }
     kind = PyLong_AsLong(args[ARRAYS]);
@@ -89,12 +90,14 @@ static PyObject *py_fly(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     wrap = PyObject_IsTrue(args[ARRAYS + 4]);
     start = PyLong_AsSsize_t(args[ARRAYS + 5]);
     stop = PyLong_AsSsize_t(args[ARRAYS + 6]);
+    threads = (int)PyLong_AsLong(args[ARRAYS + 7]);
     if (PyErr_Occurred()) {
         return NULL;
     }
     if (kind < FLIGHT_NONE || kind > FLIGHT_WAVES || components < 1 || delay < 0 ||
-        !(period > 0)) {
-        PyErr_SetString(PyExc_ValueError, "fly: kind, components, period or delay out of range");
+        !(period > 0) || threads < 1) {
+        PyErr_SetString(PyExc_ValueError,
+                        "fly: kind, components, period, delay or threads out of range");
         return NULL;
     }
     for (i = 0; i < ARRAYS; ++i) {
@@ -117,6 +120,7 @@ static PyObject *py_fly(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     }
     if (!failed) {
         b.runs = (size_t)runs;
+        b.threads = threads;
         b.period = period;
         b.delay = (size_t)delay;
         b.wrap_heading = wrap;
@@ -151,15 +155,23 @@ static PyObject *py_fly(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 }
 
 /* errors(states[R,N,PLANT], estimates[R,N,OBSERVER], reference[R,REFERENCE], gains[1|N,4],
- *        out[4,R,N]) */
+ *        out[4,R,N], threads) */
 static PyObject *py_errors(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     static const char *const labels[5] = {"states", "estimates", "reference", "gains", "out"};
     Py_buffer views[5];
     Py_ssize_t size[5], rows, runs, gain_runs;
-    int i, failed = 0;
+    int i, threads, failed = 0;
     (void)self;
-    if (nargs != 5) {
-        PyErr_SetString(PyExc_TypeError, "errors(states, estimates, reference, gains, out)");
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError,
+                        "errors(states, estimates, reference, gains, out, threads)");
+        return NULL;
+    }
+    threads = (int)PyLong_AsLong(args[5]);
+    if (threads < 1) {
+        if (!PyErr_Occurred()) {
+            PyErr_SetString(PyExc_ValueError, "errors: threads must be at least 1");
+        }
         return NULL;
     }
     for (i = 0; i < 5; ++i) {
@@ -183,7 +195,7 @@ static PyObject *py_errors(PyObject *self, PyObject *const *args, Py_ssize_t nar
     } else {
         Py_BEGIN_ALLOW_THREADS
         flight_errors((size_t)rows, (size_t)runs, views[0].buf, views[1].buf, views[2].buf,
-                      views[3].buf, (size_t)gain_runs, views[4].buf);
+                      views[3].buf, (size_t)gain_runs, views[4].buf, threads);
         Py_END_ALLOW_THREADS
     }
     for (i = 0; i < 5; ++i) {
