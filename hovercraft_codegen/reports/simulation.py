@@ -70,6 +70,7 @@ def _render(figures: list[Callable[[], str]]) -> list[str]:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
     if not hasattr(os, "fork") or cores < 2 or len(figures) < 2:
         return [figure() for figure in figures]
+    _pyplot()  # imported once, before the fork, not in both processes
     read, write = os.pipe()
     pid = os.fork()
     if pid == 0:  # the child: its share, the names back through the pipe, no cleanup
