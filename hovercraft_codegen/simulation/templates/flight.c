@@ -9,6 +9,7 @@
  * the tuning step with the gains as inputs); plant_kernels.h is the CasADi plant. */
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "flight.h"
@@ -46,6 +47,22 @@ static void measure(const double *state, const double *noise, int wrap, double *
  * bias + scale * amplitude * w(t), w the mean of sin(freq t + phase) over the components,
  * each time and sine computed as sim.disturbance computes them (so the flight is the same
  * to the last bits, not merely to the rounding of the argument, 6e-14 at t = 400 s). */
+/* An earlier channel c' < c with a non-zero amplitude and the very same frequencies and
+ * phases as channel c (so the very same sines), or -1. */
+static int same_waves(const flight_disturbance *dist, size_t draw, int c) {
+    const size_t m = (size_t)dist->components;
+    int other;
+    for (other = 0; other < c; ++other) {
+        const size_t a = (draw * 3 + (size_t)other) * m, b = (draw * 3 + (size_t)c) * m;
+        if (dist->amplitude[other] != 0.0 &&
+            memcmp(dist->freq + a, dist->freq + b, m * sizeof(double)) == 0 &&
+            memcmp(dist->phase + a, dist->phase + b, m * sizeof(double)) == 0) {
+            return other;
+        }
+    }
+    return -1;
+}
+
 static void disturbance_at(const flight_disturbance *dist, size_t draw, size_t k, double h,
                            double *d) {
     const double scale = dist->scale[draw];
@@ -54,13 +71,17 @@ static void disturbance_at(const flight_disturbance *dist, size_t draw, size_t k
     for (j = 0; j < FLIGHT_STAGES; ++j) {
         t[j] = (double)k * h + (double)j / (2 * FLIGHT_SUBSTEPS) * h;
     }
+    double waves[3][FLIGHT_STAGES];
     for (c = 0; c < 3; ++c) {
-        double wave[FLIGHT_STAGES];
+        double *wave = waves[c];
+        const size_t at = (draw * 3 + (size_t)c) * (size_t)dist->components;
+        const int same = same_waves(dist, draw, c);
         for (j = 0; j < FLIGHT_STAGES; ++j) {
             wave[j] = dist->kind == FLIGHT_CONSTANT ? 1.0 : 0.0;
         }
-        if (dist->kind == FLIGHT_WAVES && dist->amplitude[c] != 0.0) {
-            const size_t at = (draw * 3 + (size_t)c) * (size_t)dist->components;
+        if (dist->kind == FLIGHT_WAVES && dist->amplitude[c] != 0.0 && same >= 0) {
+            memcpy(wave, waves[same], sizeof waves[same]);  /* the same sines, computed once */
+        } else if (dist->kind == FLIGHT_WAVES && dist->amplitude[c] != 0.0) {
             for (j = 0; j < FLIGHT_STAGES; ++j) {
                 for (m = 0; m < dist->components; ++m) {
                     wave[j] += sin(dist->freq[at + m] * t[j] + dist->phase[at + m]);
@@ -86,8 +107,10 @@ static void plant_step_held(const double *x, const double *u, const double *thet
     plant_step(arg, res, NULL, NULL, 0);
 }
 
-/* Run i of the batch over ticks start .. stop-1. */
-static void fly_run(const flight_batch *b, size_t i, size_t start, size_t stop) {
+/* Run i of the batch over ticks start .. stop-1; `shared`, if not NULL, holds the
+ * disturbance of every tick (the same for all runs). */
+static void fly_run(const flight_batch *b, size_t i, size_t start, size_t stop,
+                    const double *shared) {
     const size_t n = b->runs;
     size_t k;
     {
@@ -99,7 +122,8 @@ static void fly_run(const flight_batch *b, size_t i, size_t start, size_t stop) 
             const size_t seen = (k > b->delay ? k - b->delay : 0) * n + i;
             const double *noise = b->noise + ((k - start) * b->noise_runs +
                                               (b->noise_runs == 1 ? 0 : i)) * FLIGHT_MEASUREMENT;
-            double y[FLIGHT_MEASUREMENT], d[3 * FLIGHT_STAGES];
+            double y[FLIGHT_MEASUREMENT], own[3 * FLIGHT_STAGES];
+            const double *d = own;
             double *estimate = b->estimates + (row + n) * FLIGHT_OBSERVER;
             double *command = b->commands + row * FLIGHT_COMMAND;
             measure(b->states + seen * FLIGHT_PLANT, noise, b->wrap_heading, y);
@@ -107,21 +131,42 @@ static void fly_run(const flight_batch *b, size_t i, size_t start, size_t stop) 
             b->statuses[row] = (double)flight_controller_step(params, estimate, y,
                                                               b->reference + k * FLIGHT_REFERENCE,
                                                               command);
-            disturbance_at(&b->disturbance, draw, k, b->period, d);
+            if (shared != NULL) {
+                d = shared + (k - start) * 3 * FLIGHT_STAGES;
+            } else {
+                disturbance_at(&b->disturbance, draw, k, b->period, own);
+            }
             plant_step_held(b->states + row * FLIGHT_PLANT, command, theta, d,
                             b->states + (row + n) * FLIGHT_PLANT);
         }
     }
 }
 
-void flight_fly(const flight_batch *b, size_t start, size_t stop) {
+int flight_fly(const flight_batch *b, size_t start, size_t stop) {
+    /* Runs that all see one disturbance share it: computed once per tick, not once per run. */
+    double *shared = NULL;
     long i;
+    if (b->disturbance.draws == 1 && b->runs > 1 && stop > start) {
+        shared = malloc((stop - start) * 3 * FLIGHT_STAGES * sizeof(double));
+        if (shared == NULL) {
+            return -1;
+        }
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(b->threads) schedule(static)
+#endif
+        for (i = 0; i < (long)(stop - start); ++i) {
+            disturbance_at(&b->disturbance, 0, start + (size_t)i, b->period,
+                           shared + (size_t)i * 3 * FLIGHT_STAGES);
+        }
+    }
 #ifdef _OPENMP
 #pragma omp parallel for num_threads(b->threads) schedule(static)
 #endif
     for (i = 0; i < (long)b->runs; ++i) {
-        fly_run(b, (size_t)i, start, stop);
+        fly_run(b, (size_t)i, start, stop, shared);
     }
+    free(shared);
+    return 0;
 }
 
 void flight_errors(size_t rows, size_t runs, const double *states, const double *estimates,

@@ -44,8 +44,8 @@ typedef struct {
     flight_disturbance disturbance;
 } flight_batch;
 
-/* Fly ticks start .. stop-1 of every run of the batch. */
-void flight_fly(const flight_batch *batch, size_t start, size_t stop);
+/* Fly ticks start .. stop-1 of every run of the batch; -1 if memory ran out. */
+int flight_fly(const flight_batch *batch, size_t start, size_t stop);
 
 /* The tracking errors of rows x runs recorded ticks (states, estimates as above, reference
  * [rows][REFERENCE], gains [gain_runs][4] = k1, k2, delta): out[4][rows][runs] holds

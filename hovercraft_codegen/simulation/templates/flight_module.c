@@ -142,8 +142,11 @@ static PyObject *py_fly(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         b.disturbance.phase = views[11].buf;
         b.disturbance.freq = views[12].buf;
         Py_BEGIN_ALLOW_THREADS
-        flight_fly(&b, (size_t)start, (size_t)stop);
+        failed = flight_fly(&b, (size_t)start, (size_t)stop) != 0;
         Py_END_ALLOW_THREADS
+        if (failed) {
+            PyErr_NoMemory();
+        }
     }
     for (i = 0; i < ARRAYS; ++i) {
         PyBuffer_Release(&views[i]);
