@@ -521,6 +521,7 @@ static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ss
     }
     thrust = PyArray_DATA((PyArrayObject *)out[0]);
     torque = PyArray_DATA((PyArrayObject *)out[1]);
+    Py_BEGIN_ALLOW_THREADS  /* the arrays stay referenced by the call */
     for (i = 0; i < rows; ++i) {
         hovercraft_f32_measurement y;
         hovercraft_f32_observer obs = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0};
@@ -548,6 +549,7 @@ static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ss
         thrust[i] = cmd.thrust;
         torque[i] = cmd.torque;
     }
+    Py_END_ALLOW_THREADS
     return tuple_of(out, 2);
 }
 
@@ -658,6 +660,7 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     thrust = PyArray_DATA((PyArrayObject *)out[0]);
     torque = PyArray_DATA((PyArrayObject *)out[1]);
     flags = PyArray_DATA((PyArrayObject *)out[2]);
+    Py_BEGIN_ALLOW_THREADS  /* the arrays stay referenced by the call */
     for (i = 0; i < rows; ++i) {
         hovercraft_f32_measurement y;
         hovercraft_f32_reference ref;
@@ -680,6 +683,7 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
         thrust[i] = cmd.thrust;
         torque[i] = cmd.torque;
     }
+    Py_END_ALLOW_THREADS
     return tuple_of(out, 3);
 }
 

@@ -181,6 +181,7 @@ static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ss
     }
     thrust = PyArray_DATA((PyArrayObject *)out[0]);
     torque = PyArray_DATA((PyArrayObject *)out[1]);
+    Py_BEGIN_ALLOW_THREADS  /* the arrays stay referenced by the call */
     for (i = 0; i < rows; ++i) {
         {{ prefix }}_measurement y;
         {{ prefix }}_observer obs = {{ macros.zeros(layout.observer, true) }};
@@ -191,6 +192,7 @@ static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ss
         thrust[i] = cmd.thrust;
         torque[i] = cmd.torque;
     }
+    Py_END_ALLOW_THREADS
     return tuple_of(out, 2);
 }
 
@@ -285,6 +287,7 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     thrust = PyArray_DATA((PyArrayObject *)out[0]);
     torque = PyArray_DATA((PyArrayObject *)out[1]);
     flags = PyArray_DATA((PyArrayObject *)out[2]);
+    Py_BEGIN_ALLOW_THREADS  /* the arrays stay referenced by the call */
     for (i = 0; i < rows; ++i) {
         {{ prefix }}_measurement y;
         {{ prefix }}_reference ref;
@@ -295,6 +298,7 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
         thrust[i] = cmd.thrust;
         torque[i] = cmd.torque;
     }
+    Py_END_ALLOW_THREADS
     return tuple_of(out, 3);
 }
 
