@@ -186,6 +186,15 @@ static void reference_body(size_t n, void **b) {
     }
 }
 
+/* t (s, double) as (ticks, offset), split in double. */
+static hovercraft_f32_time time_of(double t) {
+    double whole = floor(t * 45.0);
+    hovercraft_f32_time time;
+    time.ticks = fabs(whole) < 2147483648.0 ? (long)whole : 0;
+    time.offset = (real)(t - (double)time.ticks / 45.0);
+    return time;
+}
+
 /* reference_seconds_batch(t[N] of double, out[N,10]): each t split in double into
  * (ticks, offset), so that a float32 reference is as precise as its time struct allows. */
 static PyObject *py_reference_seconds_batch(PyObject *self, PyObject *const *args,
@@ -213,11 +222,7 @@ static PyObject *py_reference_seconds_batch(PyObject *self, PyObject *const *arg
     }
     Py_BEGIN_ALLOW_THREADS
     for (i = 0; i < rows; ++i) {
-        double t = ((const double *)times.buf)[i];
-        double whole = floor(t * 45.0);
-        hovercraft_f32_time time;
-        time.ticks = fabs(whole) < 2147483648.0 ? (long)whole : 0;
-        time.offset = (real)(t - (double)time.ticks / 45.0);
+        hovercraft_f32_time time = time_of(((const double *)times.buf)[i]);
         hovercraft_f32_reference_at_time(&time, (hovercraft_f32_reference *)((real *)out.buf + 10 * i),
                                  (real *)out.buf + 10 * i + 8);
     }
@@ -370,6 +375,19 @@ static Py_ssize_t batch_rows(PyObject *obj) {
         return -1;
     }
     return PyArray_NDIM((PyArrayObject *)obj) == 0 ? 0 : PyArray_DIM((PyArrayObject *)obj, 0);
+}
+
+/* Like batch_rows for times, which are double in both variants. */
+static Py_ssize_t time_rows(PyObject *obj) {
+    PyArrayObject *a = (PyArrayObject *)obj;
+    if (PyFloat_Check(obj)) {
+        return 0;
+    }
+    if (!PyArray_CheckExact(obj) || PyArray_TYPE(a) != NPY_DOUBLE || !PyArray_ISCARRAY_RO(a) ||
+        !PyArray_ISNOTSWAPPED(a) || PyArray_NDIM(a) > 1) {
+        return -1;
+    }
+    return PyArray_NDIM(a) == 0 ? 0 : PyArray_DIM(a, 0);
 }
 
 /* 1 if `obj` is one row of `width` reals (a float, a tuple or list of floats, an array of
@@ -687,21 +705,22 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     return tuple_of(out, 3);
 }
 
-/* reference(t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2); kind, the
+/* reference(t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2), t (s) a float or a float64 array
+ * in both variants, passed to C as (ticks, offset) like reference_seconds_batch; kind, the
  * second item of self, is the wrapper's Reference; the fallback raises for non-finite t. */
 static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                                   PyObject *kwnames) {
     static const char *const names[] = {"t"};
     PyObject *t, *parts[5], *items, *packed, *result;
-    const real *times;
+    const double *times;
     real *data[5];
-    real scalar;
+    double scalar;
     Py_ssize_t rows, i, k;
-    if (!arguments(args, nargs, kwnames, names, 1, &t) || (rows = batch_rows(t)) < 0) {
+    if (!arguments(args, nargs, kwnames, names, 1, &t) || (rows = time_rows(t)) < 0) {
         return to_fallback(self, args, nargs, kwnames);
     }
     if (PyFloat_Check(t)) {
-        scalar = (real)PyFloat_AS_DOUBLE(t);
+        scalar = PyFloat_AS_DOUBLE(t);
         times = &scalar;
     } else {
         times = PyArray_DATA((PyArrayObject *)t);
@@ -720,7 +739,8 @@ static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssiz
     }
     for (i = 0; i < (rows == 0 ? 1 : rows); ++i) {
         hovercraft_f32_reference ref;
-        hovercraft_f32_reference_at(times[i], &ref, data[4] + 2 * i);
+        hovercraft_f32_time time = time_of(times[i]);
+        hovercraft_f32_reference_at_time(&time, &ref, data[4] + 2 * i);
         data[0][2 * i + 0] = ref.pd[0];
         data[0][2 * i + 1] = ref.pd[1];
         data[1][2 * i + 0] = ref.pd1[0];

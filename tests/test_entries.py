@@ -58,7 +58,8 @@ def test_step_init_and_reference_match_the_python_methods(ctrl):
         assert _same(fast_state, slow_state)
         assert _same(ctrl.step(fast_state, *y, *r), _python(ctrl, "step")(slow_state, *y, *r))
         assert _same(fast_state, slow_state)
-    for t in (3.7, np.array(3.7, ctrl.dtype), np.linspace(0, 9, 7).astype(ctrl.dtype), 2):
+    for t in (3.7, np.array(3.7), np.array(3.7, ctrl.dtype), np.linspace(0, 9, 7),
+              np.linspace(0, 9, 7).astype(ctrl.dtype), 2):
         fast = ctrl.reference(t)
         assert isinstance(fast, Reference) and _same(fast, _python(ctrl, "reference")(t))
 

@@ -41,6 +41,19 @@ static Py_ssize_t batch_rows(PyObject *obj) {
     return PyArray_NDIM((PyArrayObject *)obj) == 0 ? 0 : PyArray_DIM((PyArrayObject *)obj, 0);
 }
 
+/* Like batch_rows for times, which are double in both variants. */
+static Py_ssize_t time_rows(PyObject *obj) {
+    PyArrayObject *a = (PyArrayObject *)obj;
+    if (PyFloat_Check(obj)) {
+        return 0;
+    }
+    if (!PyArray_CheckExact(obj) || PyArray_TYPE(a) != NPY_DOUBLE || !PyArray_ISCARRAY_RO(a) ||
+        !PyArray_ISNOTSWAPPED(a) || PyArray_NDIM(a) > 1) {
+        return -1;
+    }
+    return PyArray_NDIM(a) == 0 ? 0 : PyArray_DIM(a, 0);
+}
+
 /* 1 if `obj` is one row of `width` reals (a float, a tuple or list of floats, an array of
  * shape () or (width,)) or, for rows > 0, rows of them (shape (rows,) or (rows, width)). */
 static int read_view(PyObject *obj, Py_ssize_t width, Py_ssize_t rows, view *v) {
@@ -302,21 +315,22 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
     return tuple_of(out, 3);
 }
 
-/* reference(t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2); kind, the
+/* reference(t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2), t (s) a float or a float64 array
+ * in both variants, passed to C as (ticks, offset) like reference_seconds_batch; kind, the
  * second item of self, is the wrapper's Reference; the fallback raises for non-finite t. */
 static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                                   PyObject *kwnames) {
     static const char *const names[] = {"t"};
     PyObject *t, *parts[{{ layout.reference.fields|length + 1 }}], *items, *packed, *result;
-    const real *times;
+    const double *times;
     real *data[{{ layout.reference.fields|length + 1 }}];
-    real scalar;
+    double scalar;
     Py_ssize_t rows, i, k;
-    if (!arguments(args, nargs, kwnames, names, 1, &t) || (rows = batch_rows(t)) < 0) {
+    if (!arguments(args, nargs, kwnames, names, 1, &t) || (rows = time_rows(t)) < 0) {
         return to_fallback(self, args, nargs, kwnames);
     }
     if (PyFloat_Check(t)) {
-        scalar = (real)PyFloat_AS_DOUBLE(t);
+        scalar = PyFloat_AS_DOUBLE(t);
         times = &scalar;
     } else {
         times = PyArray_DATA((PyArrayObject *)t);
@@ -335,7 +349,8 @@ static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssiz
     }
     for (i = 0; i < (rows == 0 ? 1 : rows); ++i) {
         {{ prefix }}_reference ref;
-        {{ prefix }}_reference_at(times[i], &ref, data[{{ layout.reference.fields|length }}] + {{ extra }} * i);
+        {{ prefix }}_time time = time_of(times[i]);
+        {{ prefix }}_reference_at_time(&time, &ref, data[{{ layout.reference.fields|length }}] + {{ extra }} * i);
 {% for f in layout.reference.fields %}
 {% for j in range(f.width) %}
         data[{{ layout.reference.names.index(f.name) }}][{{ f.width }} * i + {{ j }}] = ref.{{ f.name }}[{{ j }}];

@@ -99,6 +99,15 @@ static void reference_body(size_t n, void **b) {
     }
 }
 
+/* t (s, double) as (ticks, offset), split in double. */
+static {{ prefix }}_time time_of(double t) {
+    double whole = floor(t * {{ rate_hz|float }});
+    {{ prefix }}_time time;
+    time.ticks = fabs(whole) < 2147483648.0 ? (long)whole : 0;
+    time.offset = (real)(t - (double)time.ticks / {{ rate_hz|float }});
+    return time;
+}
+
 /* reference_seconds_batch(t[N] of double, out[N,{{ nd }}]): each t split in double into
  * (ticks, offset), so that a float32 reference is as precise as its time struct allows. */
 static PyObject *py_reference_seconds_batch(PyObject *self, PyObject *const *args,
@@ -126,11 +135,7 @@ static PyObject *py_reference_seconds_batch(PyObject *self, PyObject *const *arg
     }
     Py_BEGIN_ALLOW_THREADS
     for (i = 0; i < rows; ++i) {
-        double t = ((const double *)times.buf)[i];
-        double whole = floor(t * {{ rate_hz|float }});
-        {{ prefix }}_time time;
-        time.ticks = fabs(whole) < 2147483648.0 ? (long)whole : 0;
-        time.offset = (real)(t - (double)time.ticks / {{ rate_hz|float }});
+        {{ prefix }}_time time = time_of(((const double *)times.buf)[i]);
         {{ prefix }}_reference_at_time(&time, ({{ prefix }}_reference *)((real *)out.buf + {{ nd }} * i),
                                  (real *)out.buf + {{ nd }} * i + {{ nr }});
     }
