@@ -102,11 +102,12 @@ def _scaled_sum(scale: sp.Expr, terms: list[sp.Expr]) -> sp.Expr:
     return sp.Mul(scale, total, evaluate=False)
 
 
-def _clamp(value: ca.SX, low: float, high: float) -> ca.SX:
-    """Saturation by comparisons (compiled to selects; fmin/fmax would be library calls)."""
-    if np.isfinite(high):
+def _clamp(value: ca.SX, low: float | ca.SX, high: float | ca.SX) -> ca.SX:
+    """Saturation by comparisons (compiled to selects; fmin/fmax would be library calls);
+    a bound that is a symbol is always compared (an infinite one then changes nothing)."""
+    if isinstance(high, ca.SX) or np.isfinite(high):
         value = ca.if_else(value > high, high, value)
-    if np.isfinite(low):
+    if isinstance(low, ca.SX) or np.isfinite(low):
         value = ca.if_else(value < low, low, value)
     return value
 
@@ -117,13 +118,25 @@ def _step_graph(design: Design, obs: DiscreteObserver | ObserverMatrices, y: ca.
     """(command, applied command, next estimate) of one tick; `gains` maps the symbols
     left free (the rest take the design's values), L is the observer's injection gain;
     Φ, Γ are the observer's (constants), or symbols of an `ObserverMatrices`."""
-    x, law = symbols(), derived_law()
     values = {k: v for k, v in symbol_values(design).items() if k not in gains}
-    env = _environment(y, xhat, r) | gains
-    command = ca.vertcat(*(to_casadi(_compact(e.subs(values)), env) for e in (law.T, law.tau)))
+    laws = [_compact(e.subs(values)) for e in (derived_law().T, derived_law().tau)]
     limits = design.limits
-    applied = ca.vertcat(_clamp(command[0], limits.thrust_min, limits.thrust_max),
-                         _clamp(command[1], -limits.torque_max, limits.torque_max))
+    return _graph(laws, values, gains, (limits.thrust_min, limits.thrust_max, limits.torque_max),
+                  obs, y, xhat, r, L)
+
+
+def _graph(laws: list[sp.Expr], values: dict[sp.Symbol, float], gains: dict[sp.Symbol, ca.SX],
+           limits: tuple[float | ca.SX, float | ca.SX, float | ca.SX],
+           obs: DiscreteObserver | ObserverMatrices, y: ca.SX, xhat: ca.SX, r: ca.SX,
+           L: ca.SX | ca.DM) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The tick of `_step_graph` from the law's (T, τ) with `values` substituted, the
+    remaining symbols bound by `gains`, and the limits (thrust_min, thrust_max, torque_max)."""
+    x = symbols()
+    env = _environment(y, xhat, r) | gains
+    command = ca.vertcat(*(to_casadi(e, env) for e in laws))
+    thrust_min, thrust_max, torque_max = limits
+    applied = ca.vertcat(_clamp(command[0], thrust_min, thrust_max),
+                         _clamp(command[1], -torque_max, torque_max))
     env_applied = env | {x.T: applied[0], x.tau: applied[1]}
     w = ca.vertcat(*(to_casadi(e.subs(values), env_applied) for e in observer_form().w))
     innovation = ca.vertcat(*_innovation(y, xhat))
@@ -176,10 +189,14 @@ class ObserverMatrices:
     Gamma: ca.SX
 
 
-def step_graph(design: Design, obs: ObserverMatrices, L: ca.SX, y: ca.SX, xhat: ca.SX,
-               r: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """(command, applied command, next estimate) of one tick, the observer's matrices free."""
-    return _step_graph(design, obs, y, xhat, r, {}, L)
+def step_graph(obs: ObserverMatrices, L: ca.SX, y: ca.SX, xhat: ca.SX, r: ca.SX,
+               constants: dict[sp.Symbol, ca.SX],
+               limits: tuple[ca.SX, ca.SX, ca.SX]) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(command, applied command, next estimate) of one tick of any design: the observer's
+    matrices, every parameter of the law (`constants`, by symbol) and the limits
+    (thrust_min, thrust_max, torque_max) free."""
+    law = derived_law()
+    return _graph([law.T, law.tau], {}, constants, limits, obs, y, xhat, r, L)
 
 
 def _symbols_in() -> tuple[ca.SX, ca.SX, ca.SX]:

@@ -1,249 +1,187 @@
-"""The closed loops that are analysed, as CasADi Functions of one tick: the loop that flies
-(the simulator's RK4 plant over one period with the command held, the design's sampled
-observer, the law, saturation, a measurement delay) and the continuous-time loop of
-Theorem 3 (true plant, observers (6)-(7), the unsaturated law) on a fine RK4 grid.
+"""The closed loops that are analysed, as CasADi Functions of one tick, for every design:
+the loop that flies (the simulator's RK4 plant over one period with the command held, the
+sampled observer, the law, saturation) and the continuous-time loop of Theorem 3 (true
+plant, observers (6)-(7), the unsaturated law) by one RK4 step.
 
-A tick maps (s, t, params) to the next state s; it also gives ‖z1‖ and the unsaturated
-command (T, τ) at the tick. Its tangent map carries an orthonormal frame Q (n × k) with it,
-J Q by forward automatic differentiation (CasADi `jtimes`), re-orthonormalised by modified
-Gram-Schmidt, and returns log of the k stretch factors (the diagonal of R in J Q = Q⁺ R).
+Nothing here depends on a design: the period, the observer's matrices, the plant's mass and
+inertia ratios, every parameter of the law and the limits are the input `params`
+(`flights.PARAMETERS`), and the reference at the tick is the input r. `flights` compiles
+these Functions to C once per version of the code and flies them.
+
+Each loop is two Functions of (core state, measurement y, reference r, params):
+tick → (core⁺, outputs: ‖z1‖, T, τ), and tick_jacobian → (core⁺, outputs, ∂core⁺/∂core,
+∂core⁺/∂y), with `measure`: core → (y, ∂y/∂core), the heading sensor's y = (p, ψ in
+[-π, π), ω). The measurement delay's shift register lives in the flight loop.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from functools import cache, cached_property
+from functools import cache
 
 import casadi as ca
-import numpy as np
 
-from ..analysis.discretise import DiscreteObserver, discretise
-from ..analysis.trajectory import reference_trajectory
-from ..analysis.values import symbol_values
-from ..design import Design
 from ..emit.casadi_bridge import to_casadi
 from ..emit.kernels import ObserverMatrices, step_graph, wrap_angle
-from ..emit.reference import reference_casadi
 from ..simulation.plant import rk4
 from ..symbolic.model import observer_rhs, plant_rhs, symbols
 from ..symbolic.observer_form import state_symbols
+from .flights import CONSTANTS, CORE, MEASURED, OBSERVER_INPUTS, PARAMETERS, Offsets
 
-__all__ = ["LoopMap", "sampled_loop", "continuous_loop", "continuous_step", "sampled_parameters",
-           "sampled_observer", "DIRECTIONS", "CHUNK", "MEASURED"]
-
-DIRECTIONS = 4   # columns of the tangent frame: the leading Lyapunov exponents
-CHUNK = 64       # ticks per call of the compiled map (mapaccum)
-MEASURED = [0, 1, 4, 5]  # p_x, p_y, ψ, ω of the plant state
-OBSERVER_INPUTS = 3      # w = (T R u1 / m, τ / J)
+__all__ = ["loop_functions"]
 
 
-@dataclass(frozen=True)
-class LoopMap:
-    """One tick of a closed loop and its tangent map, advanced n ticks per call.
+class _Params:
+    """The fields of the symbolic `params` vector (see flights.Offsets)."""
 
-    tick: (s, t, params) → (s⁺, outputs: ‖z1‖, T, τ)
-    tangent: (s, Q, t, params) → (s⁺, Q⁺, outputs, log stretches (k)), Q orthonormal n × k
-    jacobian: (s, t, params) → ∂s⁺/∂s (n × n)
-    """
-
-    name: str
-    size: int
-    tick: ca.Function
-    _maps: dict = field(default_factory=dict, compare=False, repr=False)
-
-    @cached_property
-    def tangent(self) -> ca.Function:
-        s, t, params = (ca.SX.sym(n, self.tick.size1_in(i)) for i, n in enumerate("stp"))
-        s_next, outputs = self.tick(s, t, params)
-        Q = ca.SX.sym("Q", self.size, min(DIRECTIONS, self.size))
-        Q_next, logs = _gram_schmidt(ca.jtimes(s_next, s, Q))
-        return ca.Function(f"{self.name}_tangent", [s, Q, t, params],
-                           [s_next, Q_next, outputs, logs])
-
-    @cached_property
-    def jacobian(self) -> ca.Function:
-        s, t, params = (ca.SX.sym(n, self.tick.size1_in(i)) for i, n in enumerate("stp"))
-        return ca.Function(f"{self.name}_jacobian", [s, t, params],
-                           [ca.jacobian(self.tick(s, t, params)[0], s)])
-
-    def advance(self, s: np.ndarray, frame: np.ndarray | None, t: np.ndarray, params: np.ndarray,
-                kind: str = "tick") -> tuple[np.ndarray, np.ndarray | None, np.ndarray,
-                                             np.ndarray | None]:
-        """Fly the ticks at times t (n,) with `kind` = tick, tangent (frame Q re-orthonormalised
-        each tick) or product (frame P ← J P, the plain product of the tick Jacobians): the
-        states (size × n) after each tick, the frame after the last, the outputs (3 × n) and,
-        for tangent, the log stretches (k × n)."""
-        states, outputs, logs = [], [], []
-        for first, size in _chunks(len(t)):
-            times = t[first:first + size][None, :]
-            if kind == "tangent":
-                history, frames, out, stretch = self._map(times.shape[1], True)(s, frame, times,
-                                                                                  params)
-                frame = np.array(frames)[:, -frame.shape[1]:]
-                logs.append(np.array(stretch))
-            else:
-                history, out = self._map(times.shape[1], False)(s, times, params)
-            history = np.array(history)
-            if kind == "product":
-                before = np.hstack([np.asarray(s).reshape(-1, 1), history[:, :-1]])
-                frame = _chained(self._jacobians(times.shape[1])(before, times, params),
-                                 self.size) @ frame
-            s = history[:, -1]
-            states.append(history)
-            outputs.append(np.array(out))
-        return (np.concatenate(states, axis=1), frame, np.concatenate(outputs, axis=1),
-                np.concatenate(logs, axis=1) if logs else None)
-
-    def _map(self, n: int, tangent: bool) -> ca.Function:
-        if (n, tangent) not in self._maps:
-            base = self.tangent if tangent else self.tick
-            accumulated = [0, 1] if tangent else [0]
-            self._maps[n, tangent] = base.mapaccum(f"{base.name()}_{n}", n, accumulated,
-                                                   accumulated)
-        return self._maps[n, tangent]
-
-    def _jacobians(self, n: int) -> ca.Function:
-        if (n, "jacobian") not in self._maps:
-            self._maps[n, "jacobian"] = self.jacobian.map(n)
-        return self._maps[n, "jacobian"]
+    def __init__(self, params: ca.SX):
+        o = Offsets()
+        self.h = params[o.h]
+        self.Phi = ca.reshape(params[o.Phi:o.Gamma], 9, 9)
+        self.Gamma = ca.reshape(params[o.Gamma:o.L], 9, OBSERVER_INPUTS)
+        self.L = ca.reshape(params[o.L:o.ratios], 9, 3)
+        self.mass_ratio, self.inertia_ratio = params[o.ratios], params[o.ratios + 1]
+        x = symbols()
+        named = {s.name: s for s in (x.m, x.J, x.k1, x.k2, x.k3, *x.delta, x.sigma_v,
+                                     x.sigma_w, x.zeta_v, x.zeta_w)}
+        self.constants = {named[name]: params[o.constants + i] for i, name in enumerate(CONSTANTS)}
+        self.limits = tuple(params[o.limits + i] for i in range(3))
+        self.theta = ca.vertcat(self.constants[x.m] * self.mass_ratio,
+                                self.constants[x.J] * self.inertia_ratio)
 
 
-def _chunks(n: int) -> list[tuple[int, int]]:
-    """(first, size) of calls covering n ticks: CHUNK-sized, then powers of two, so that a
-    few compiled maps serve every window length."""
-    sizes = [CHUNK] * (n // CHUNK) + [1 << b for b in reversed(range(CHUNK.bit_length()))
-                                      if n % CHUNK & (1 << b)]
-    return list(zip(np.cumsum([0, *sizes[:-1]]).tolist(), sizes))
+def _symbols(reference_width: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    return (ca.SX.sym("core", CORE), ca.SX.sym("y", len(MEASURED)), ca.SX.sym("r", reference_width),
+            ca.SX.sym("params", PARAMETERS))
 
 
-def _chained(jacobians: ca.DM, n: int) -> np.ndarray:
-    """J_m ⋯ J_1 of the horizontally stacked J_1, …, J_m (pairwise, by halves)."""
-    stack = np.array(jacobians).reshape(n, -1, n).transpose(1, 0, 2)
-    while len(stack) > 1:
-        if len(stack) % 2:
-            stack = np.concatenate([stack, np.eye(n)[None]])
-        stack = stack[1::2] @ stack[0::2]
-    return stack[0]
+def _law(p: _Params, y: ca.SX, xhat: ca.SX, r: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(command, applied command, x̂⁺): the generated step's graph, every number free."""
+    return step_graph(ObserverMatrices(p.Phi, p.Gamma), p.L, y, xhat, r, p.constants, p.limits)
 
 
-def _reference(design: Design, t: ca.SX) -> ca.SX:
-    """(p_d, ṗ_d, p̈_d, p⃛_d) at t, from the design's reference trajectory."""
-    return reference_casadi(reference_trajectory(design), t)[:8]
-
-
-def _gram_schmidt(W: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Q, log diag R of W = Q R (modified Gram-Schmidt)."""
-    columns, logs = [], []
-    for j in range(W.shape[1]):
-        v = W[:, j]
-        for q in columns:
-            v = v - ca.dot(q, v) * q
-        norm = ca.norm_2(v)
-        logs.append(ca.log(norm))
-        columns.append(v / norm)
-    return ca.horzcat(*columns), ca.vertcat(*logs)
-
-
-def _loop_map(name: str, s: ca.SX, t: ca.SX, params: ca.SX, s_next: ca.SX,
-              outputs: ca.SX) -> LoopMap:
-    tick = ca.Function(f"{name}_tick", [s, t, params], [s_next, outputs])
-    return LoopMap(name, s.shape[0], tick)
+def _with_jacobian(name: str, inputs: list[ca.SX], outputs: list[ca.SX], of: ca.SX,
+                   wrt: ca.SX) -> tuple[ca.Function, ca.Function]:
+    """name: inputs → outputs, and name_jacobian: inputs → (outputs, ∂of/∂wrt dense)."""
+    return (ca.Function(name, inputs, outputs),
+            ca.Function(f"{name}_jacobian", inputs, [*outputs, ca.densify(ca.jacobian(of, wrt))]))
 
 
 @cache
-def _law(design: Design) -> ca.Function:
-    """(y, x̂, r, Φ, Γ, L) → (command, applied command, x̂⁺): the generated step's graph."""
-    y, xhat, r = ca.SX.sym("y", 4), ca.SX.sym("xhat", 9), ca.SX.sym("r", 8)
-    Phi, Gamma = ca.SX.sym("Phi", 9, 9), ca.SX.sym("Gamma", 9, OBSERVER_INPUTS)
-    L = ca.SX.sym("L", 9, 3)
-    outs = step_graph(design, ObserverMatrices(Phi, Gamma), L, y, xhat, r)
-    return ca.Function("law", [y, xhat, r, Phi, Gamma, L], list(outs))
+def _sampled_parts(substeps: int) -> tuple[ca.Function, ...]:
+    """The law (core, y, r, params) → (command, applied, x̂⁺) and one RK4 substep of the
+    plant (x, u, params) → x after h / substeps (the simulator's, with the command held),
+    each with its Jacobian: ∂(applied, x̂⁺)/∂(core, y), ∂x/∂(x, u)."""
+    core, y, r, params = _symbols(8)
+    p = _Params(params)
+    command, applied, xhat_next = _law(p, y, core[6:], r)
+    law = _with_jacobian("law", [core, y, r, params], [command, applied, xhat_next],
+                         ca.vertcat(applied, xhat_next), ca.vertcat(core, y))
+    x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 2)
+    x_next = rk4(x, u, p.theta, ca.DM.zeros(3 * 3), 1, p.h / substeps)
+    plant = _with_jacobian("substep", [x, u, params], [x_next], x_next, ca.vertcat(x, u))
+    return (*law, *plant)
 
 
-PARAMETERS = 1 + 81 + 9 * OBSERVER_INPUTS + 27 + 2  # h, Φ, Γ, L (column-major), m, J ratios
+def _outputs(core: ca.MX, r: ca.MX, command: ca.MX) -> ca.MX:
+    return ca.vertcat(ca.norm_2(core[:2] - r[:2]), command)
 
 
-def sampled_parameters(observer: DiscreteObserver, mass_ratio: float = 1.0,
-                       inertia_ratio: float = 1.0) -> np.ndarray:
-    """The parameter vector of `sampled_loop` for one sampled observer and plant."""
-    return np.concatenate([[observer.period], observer.Phi.ravel("F"),
-                           observer.Gamma.ravel("F"), observer.L.ravel("F"),
-                           [mass_ratio, inertia_ratio]])
+def _arguments(reference_width: int) -> list[ca.MX]:
+    return [ca.MX.sym("core", CORE), ca.MX.sym("y", len(MEASURED)),
+            ca.MX.sym("r", reference_width), ca.MX.sym("params", PARAMETERS)]
+
+
+def _sampled(substeps: int) -> list[ca.Function]:
+    """The loop that flies: core = (plant x (6), estimate x̂ (9)), r = (p_d … p⃛_d) at the
+    tick; its Jacobians by the chain rule through the law's and the plant's substeps."""
+    law, law_jacobian, substep, substep_jacobian = _sampled_parts(substeps)
+    core, y, r, params = arguments = _arguments(8)
+    command, applied, xhat_next = law(*arguments)
+    x = core[:6]
+    for _ in range(substeps):
+        x = substep(x, applied, params)
+    tick = ca.Function("sampled_tick", arguments,
+                       [ca.vertcat(x, xhat_next), _outputs(core, r, command)])
+    command, applied, xhat_next, d_law = law_jacobian(*arguments)
+    x, d_x = core[:6], ca.horzcat(ca.MX.eye(6), ca.MX.zeros(6, 2))  # ∂x/∂(x₀, u)
+    for _ in range(substeps):
+        x, d_step = substep_jacobian(x, applied, params)
+        d_x = ca.mtimes(d_step, ca.vertcat(d_x, ca.horzcat(ca.MX.zeros(2, 6), ca.MX.eye(2))))
+    d_core = ca.vertcat(ca.horzcat(d_x[:, :6], ca.MX.zeros(6, CORE - 6 + len(MEASURED)))
+                        + ca.mtimes(d_x[:, 6:], d_law[:2, :]), d_law[2:, :])
+    jacobian = ca.Function("sampled_jacobian", arguments,
+                           [ca.vertcat(x, xhat_next), _outputs(core, r, command),
+                            ca.densify(d_core[:, :CORE]), ca.densify(d_core[:, CORE:])])
+    return [tick, jacobian]
 
 
 @cache
-def sampled_loop(design: Design, delay: int = 0) -> LoopMap:
-    """The loop that flies, with `delay` whole samples of measurement delay.
-
-    s = (plant x (6), estimate x̂ (9), the last `delay` measurements, oldest first);
-    params = `sampled_parameters`: the period, the observer's matrices at that period and
-    the plant's mass and inertia as ratios to the design's (the controller is unchanged).
-    """
-    n = 15 + 4 * delay
-    s, t, params = ca.SX.sym("s", n), ca.SX.sym("t"), ca.SX.sym("params", PARAMETERS)
-    h, rest = params[0], params[1:]
-    Phi = ca.reshape(rest[:81], 9, 9)
-    Gamma = ca.reshape(rest[81:81 + 9 * OBSERVER_INPUTS], 9, OBSERVER_INPUTS)
-    L = ca.reshape(rest[81 + 9 * OBSERVER_INPUTS:-2], 9, 3)
-    ratios = rest[-2:]
-    x, xhat, past = s[:6], s[6:15], s[15:]
-    now = ca.vertcat(x[0], x[1], wrap_angle(x[4]), x[5])  # the heading sensor's [-π, π)
-    y = past[:4] if delay else now
-    r = _reference(design, t)
-    command, applied, xhat_next = _law(design)(y, xhat, r, Phi, Gamma, L)
-    theta = ca.vertcat(design.vehicle.mass * ratios[0], design.vehicle.inertia * ratios[1])
-    substeps = design.simulation.substeps
-    x_next = rk4(x, applied, theta, ca.DM.zeros(3 * (2 * substeps + 1)), substeps, h)
-    s_next = ca.vertcat(x_next, xhat_next, past[4:], now) if delay else ca.vertcat(x_next, xhat_next)
-    outputs = ca.vertcat(ca.norm_2(x[:2] - r[:2]), command)
-    return _loop_map(f"sampled{delay}", s, t, params, s_next, outputs)
+def _field() -> tuple[ca.Function, ca.Function]:
+    """d/dt (x, x̂) of the continuous-time loop and the unsaturated command, (s, r, params) →
+    (rate, command), and with ∂rate/∂s."""
+    core, _, r, params = _symbols(8)
+    rate, command = _continuous_field(_Params(params), core, r)
+    return _with_jacobian("field", [core, r, params], [rate, command], rate, core)
 
 
-def _continuous_field(design: Design, s: ca.SX, t: ca.SX, ratios: ca.SX) -> tuple[ca.SX, ca.SX]:
+def _continuous_field(p: _Params, s: ca.SX, r: ca.SX) -> tuple[ca.SX, ca.SX]:
     """d/dt (x, x̂) of the continuous-time loop and the unsaturated command (T, τ): the
     generated step's law (its first output does not depend on the observer's matrices)."""
     x = symbols()
-    values = symbol_values(design)
-    y = ca.vertcat(s[0], s[1], s[4], s[5])
-    command = _law(design)(y, s[6:15], _reference(design, t), ca.DM.zeros(9, 9),
-                           ca.DM.zeros(9, OBSERVER_INPUTS), ca.DM.zeros(9, 3))[0]
+    command = _law(p, ca.vertcat(s[0], s[1], s[4], s[5]), s[6:15], r)[0]
     env = {x.p[0]: s[0], x.p[1]: s[1], x.v[0]: s[2], x.v[1]: s[3], x.psi: s[4], x.w: s[5],
            x.c: ca.cos(s[4]), x.s: ca.sin(s[4]), x.T: command[0], x.tau: command[1],
            x.f_v[0]: 0, x.f_v[1]: 0, x.f_w: 0}
-    env |= dict(zip(state_symbols(), ca.vertsplit(s[6:15])))
-    true_plant = env | {x.m: design.vehicle.mass * ratios[0], x.J: design.vehicle.inertia * ratios[1]}
+    env |= dict(zip(state_symbols(), ca.vertsplit(s[6:15]))) | p.constants
+    true_plant = env | {x.m: p.theta[0], x.J: p.theta[1]}
     plant, observer = plant_rhs(x), observer_rhs(x, a=3, b=3, zeta_v=x.zeta_v, zeta_w=x.zeta_w)
     rates = [to_casadi(plant[v], true_plant) for v in (*x.p, *x.v, x.psi, x.w)]
-    rates += [to_casadi(observer[v].subs(values), env) for v in state_symbols()]
+    rates += [to_casadi(observer[v], env) for v in state_symbols()]
     return ca.vertcat(*rates), command
 
 
-def continuous_step(design: Design) -> float:
-    """The RK4 step of the continuous-time loop: |λ| h ≤ 1 for the fastest observer pole
-    (|σ eig C| < 1.75 σ), inside RK4's stability region (2.78) and accurate for the slow
-    modes that set the leading exponent; at most 20 ms."""
-    fastest = 1.75 * max(design.observer.sigma_v, design.observer.sigma_omega)
-    return min(0.02, 1.0 / fastest)
+def _continuous() -> list[ca.Function]:
+    """The continuous-time loop of Theorem 3 (no sampling, no saturation), one RK4 step of
+    h; r = the reference at t, t + h/2 and t + h; y is not used (the law reads the state).
+    Its Jacobian by the chain rule through the four stages."""
+    field, field_jacobian = _field()
+    core, y, r, params = arguments = _arguments(24)
+    h, at = params[Offsets().h], (r[:8], r[8:16], r[8:16], r[16:])
+    scales = (h / 2, h / 2, h, None)
+    state, rates, command = core, [], None
+    for stage, (ref, scale) in enumerate(zip(at, scales)):
+        rate, out = field(state, ref, params)
+        command = out if stage == 0 else command
+        rates.append(rate)
+        state = core + scale * rate if scale is not None else state
+    k1, k2, k3, k4 = rates
+    core_next = core + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    outputs = _outputs(core, r, command)
+    tick = ca.Function("continuous_tick", arguments, [core_next, outputs])
+    state, stretch, total = core, ca.MX.eye(CORE), ca.MX.zeros(CORE, CORE)
+    weights = (1, 2, 2, 1)
+    for ref, scale, weight in zip(at, scales, weights):
+        rate, _, d_rate = field_jacobian(state, ref, params)
+        k = ca.mtimes(d_rate, stretch)  # ∂k_i/∂s
+        total += weight * k
+        if scale is not None:
+            state, stretch = core + scale * rate, ca.MX.eye(CORE) + scale * k
+    jacobian = ca.Function("continuous_jacobian", arguments,
+                           [core_next, outputs, ca.densify(ca.MX.eye(CORE) + h / 6 * total),
+                            ca.densify(ca.MX.zeros(CORE, len(MEASURED)))])
+    return [tick, jacobian]
+
+
+def _measure() -> ca.Function:
+    core = ca.SX.sym("core", CORE)
+    heading = MEASURED.index(4)
+    y = ca.vertcat(*(wrap_angle(core[i]) if k == heading else core[i]
+                     for k, i in enumerate(MEASURED)))
+    return ca.Function("measure", [core], [y, ca.densify(ca.jacobian(y, core))])
 
 
 @cache
-def continuous_loop(design: Design, step: float) -> LoopMap:
-    """The continuous-time loop of Theorem 3 (no sampling, no saturation), one RK4 step of
-    `step` seconds per tick; params = (m, J ratios)."""
-    s, t, params = ca.SX.sym("s", 15), ca.SX.sym("t"), ca.SX.sym("params", 2)
-    field = ca.Function("field", [s, t, params], list(_continuous_field(design, s, t, params)))
-    f = lambda state, time: field(state, time, params)[0]  # noqa: E731
-    k1 = f(s, t)
-    k2 = f(s + step / 2 * k1, t + step / 2)
-    k3 = f(s + step / 2 * k2, t + step / 2)
-    k4 = f(s + step * k3, t + step)
-    s_next = s + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    command = field(s, t, params)[1]
-    r = _reference(design, t)
-    outputs = ca.vertcat(ca.norm_2(s[:2] - r[:2]), command)
-    return _loop_map("continuous", s, t, params, s_next, outputs)
-
-
-def sampled_observer(design: Design, rate_hz: float) -> DiscreteObserver:
-    """The design's sampled observer at another rate."""
-    return discretise(design.replace(loop={"rate_hz": rate_hz}))
+def loop_functions(substeps: int) -> list[ca.Function]:
+    """measure, then each loop's tick and tick_jacobian (sampled with the simulator's RK4 of
+    `substeps`, continuous)."""
+    return [_measure(), *_sampled(substeps), *_continuous()]

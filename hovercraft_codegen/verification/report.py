@@ -13,7 +13,7 @@ from ..symbolic import paper
 from ..symbolic.backstepping import lyapunov_analysis
 from ..symbolic.certificate import NORMS
 from .claims import paper_findings
-from .sampled import certify_sampled, limits_entry, render_sampled, sampled_entry
+from .sampled import certify_sampled, limits_entry, prepare_sampled, render_sampled, sampled_entry
 
 __all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
 
@@ -100,6 +100,7 @@ def _conditions_entry(c: Conditions) -> dict:
 def verify(design: Design, eps: float | None = None) -> dict:
     """The complete verification report (JSON-ready)."""
     demand = reference_demand(design)  # first: a reference that cannot be built is bad input
+    prepare_sampled(design)  # the compiler runs while the derivation's checks do
     cert = certify(design, eps)
     lyap = lyapunov_analysis()
     experiment = parse_design(paper.EXPERIMENT, "paper section 6")

@@ -13,26 +13,21 @@ ratios are its inputs), warm-started from the steady flight of the design.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
+from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
 from ..emit.reference import common_period
 from ..simulation.verdict import divergence_bound
-from .loops import (
-    DIRECTIONS,
-    LoopMap,
-    continuous_loop,
-    continuous_step,
-    sampled_loop,
-    sampled_observer,
-    sampled_parameters,
-)
+from .flights import fly, parameters, prepare
 
-__all__ = ["SampledCertificate", "Outcome", "certify_sampled", "reference_period", "TOLERANCE",
-           "reference_start",
+__all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled",
+           "reference_period", "reference_start", "sampled_observer", "continuous_step", "TOLERANCE",
            "sampled_entry", "limits_entry", "render_sampled",
            "MAX_RATE_HZ", "RATIO_SPAN", "MAX_DELAY"]
 
@@ -48,6 +43,7 @@ MEASURE_WINDOWS = 40      # at most, after the steady state is reached
 MIN_MEASURED = 4          # windows; converged when the last two don't move the mean by TOLERANCE
 TRANSIENT_FACTOR = 100.0  # a transient beyond 100 × the steady-state bound is lost already
 SEED = 12
+DIRECTIONS = 4            # columns of the tangent frame: the leading Lyapunov exponents
 
 
 def reference_period(design: Design) -> float | None:
@@ -63,13 +59,20 @@ class _Start:
 
 @dataclass
 class _Flight:
-    """A loop flown window by window from a start."""
+    """A loop ("sampled" or "continuous") flown window by window from a start; r(t) the
+    reference (p_d … p⃛_d) at an array of times."""
 
-    loop: LoopMap
+    loop: str
+    substeps: int
     params: np.ndarray
     h: float
+    r: Callable[[np.ndarray], np.ndarray]
     s: np.ndarray
     t: float
+
+    @property
+    def size(self) -> int:
+        return len(self.s)
 
     def window(self, ticks: int, kind: str = "tick",
                frame: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None,
@@ -77,9 +80,12 @@ class _Flight:
         """Fly `ticks` ticks: the outputs (3 × ticks), the frame after them and, for the
         tangent, the log stretches (k × ticks)."""
         times = self.t + np.arange(ticks) * self.h
-        states, frame, outputs, logs = self.loop.advance(self.s, frame, times, self.params, kind)
-        self.s, self.t = states[:, -1], self.t + ticks * self.h
-        return outputs, frame, logs
+        reference = self.r(times) if self.loop == "sampled" else np.hstack(
+            [self.r(times), self.r(times + self.h / 2), self.r(times + self.h)])
+        self.s, outputs, frame, logs = fly(self.substeps, self.loop, self.s, reference,
+                                           self.params, kind, frame)
+        self.t += ticks * self.h
+        return outputs.T, frame, None if logs is None else logs.T
 
 
 @dataclass(frozen=True)
@@ -144,7 +150,7 @@ def _window_product(flight: _Flight, ticks: int, bound: float) -> tuple[str | No
                                                                          np.ndarray]:
     """The product of the tick Jacobians over one window: its eigenvalues (by modulus,
     descending) and an orthonormal basis of its leading invariant subspace (n × k)."""
-    n = flight.loop.size
+    n = flight.size
     out, M, _ = flight.window(ticks, "product", np.eye(n))
     problem = _check(out, flight.t, bound)
     if problem or not np.all(np.isfinite(M)):
@@ -152,19 +158,36 @@ def _window_product(flight: _Flight, ticks: int, bound: float) -> tuple[str | No
     values, vectors = np.linalg.eig(M)
     order = np.argsort(-np.abs(values))
     k = min(DIRECTIONS, n)
-    leading = vectors[:, order[:k]]
-    basis = np.linalg.qr(np.hstack([leading.real, leading.imag]))[0]
-    frame = basis[:, :k] if np.linalg.matrix_rank(basis[:, :k]) == k else _frame(n)
+    leading = _real_basis(values[order], vectors[:, order])[:, :k]
+    basis = np.linalg.qr(leading)[0]
+    frame = basis if np.linalg.matrix_rank(leading) == k else _frame(n)
     return None, values[order], frame
 
 
-def _fly(loop: LoopMap, params: np.ndarray, h: float, start: _Start, window: float, bound: float,
-         *, settle: tuple[int, int], sign_only: bool = False) -> Outcome:
+def _real_basis(values: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """Real vectors spanning the invariant subspaces, in the order of `values`: a real
+    eigenvalue's vector, a complex pair's real and imaginary parts once (the real parts of
+    λ and λ̄ alone are the same vector, and would leave the frame a direction short)."""
+    columns, used = [], np.zeros(len(values), dtype=bool)
+    for i, value in enumerate(values):
+        if used[i]:
+            continue
+        used[i] = True
+        columns.append(vectors[:, i].real)
+        if value.imag != 0:
+            columns.append(vectors[:, i].imag)
+            partner = np.where(~used, np.abs(values - value.conjugate()), np.inf).argmin()
+            used[partner] = True
+    return np.column_stack(columns)
+
+
+def _fly(flight: _Flight, window: float, bound: float, *, settle: tuple[int, int],
+         sign_only: bool = False) -> Outcome:
     """Fly until steady, take the product of the tick Jacobians over one window (its
     leading invariant subspace is the starting frame), then re-orthonormalise the frame
     window by window until the running mean of the exponents moves by less than TOLERANCE.
     sign_only (margin searches) stops at the window product."""
-    flight = _Flight(loop, params, h, start.s, start.t)
+    h = flight.h
     lengths = _boundaries(h, window, settle[1] + MEASURE_WINDOWS + 1)
     problem, used = _settle(flight, lengths, settle, bound)
     if problem:
@@ -204,6 +227,12 @@ def _frame(n: int) -> np.ndarray:
     return np.linalg.qr(np.random.default_rng(SEED).standard_normal((n, min(DIRECTIONS, n))))[0]
 
 
+def _reference(design: Design) -> Callable[[np.ndarray], np.ndarray]:
+    """r(t): (p_d, ṗ_d, p̈_d, p⃛_d) of the design's reference at an array of times (n × 8)."""
+    trajectory = reference_trajectory(design)
+    return lambda times: trajectory.evaluate(times)[:, :8]
+
+
 def reference_start(design: Design) -> np.ndarray:
     """A plant state on the reference at t = 0, (p, v, ψ, ω): p = p_d, v = ṗ_d, the heading
     of the feedforward thrust T R u1 = m p̈_d and its rate (along ṗ_d, ω = 0, where p̈_d = 0).
@@ -218,13 +247,34 @@ def reference_start(design: Design) -> np.ndarray:
     return np.array([*pd, *pd1, psi, omega])
 
 
-def _nominal_start(design: Design, size: int) -> _Start:
+def _nominal_start(design: Design, delay: int) -> _Start:
     """The plant on the reference, the estimate exact (f̂ = f = 0), the measurement history
     filled with the first measurement."""
     x = reference_start(design)
     xhat = np.array([x[0], x[1], x[2], x[3], 0, 0, math.remainder(x[4], 2 * math.pi), x[5], 0])
     now = np.array([x[0], x[1], math.remainder(x[4], 2 * math.pi), x[5]])
-    return _Start(np.concatenate([x, xhat, np.tile(now, (size - 15) // 4)]), 0.0)
+    return _Start(np.concatenate([x, xhat, np.tile(now, delay)]), 0.0)
+
+
+def _nominal_flight(design: Design, loop: str, h: float, params: np.ndarray,
+                    delay: int = 0) -> _Flight:
+    start = _nominal_start(design, delay)
+    return _Flight(loop, design.simulation.substeps, params, h, _reference(design), start.s,
+                   start.t)
+
+
+@cache
+def sampled_observer(design: Design, rate_hz: float) -> DiscreteObserver:
+    """The design's sampled observer at another rate."""
+    return discretise(design.replace(loop={"rate_hz": rate_hz}))
+
+
+def continuous_step(design: Design) -> float:
+    """The RK4 step of the continuous-time loop: |λ| h ≤ 1 for the fastest observer pole
+    (|σ eig C| < 1.75 σ), inside RK4's stability region (2.78) and accurate for the slow
+    modes that set the leading exponent; at most 20 ms."""
+    fastest = 1.75 * max(design.observer.sigma_v, design.observer.sigma_omega)
+    return min(0.02, 1.0 / fastest)
 
 
 @dataclass(frozen=True)
@@ -260,10 +310,11 @@ class _Searches:
     def stable(self, *, rate_hz: float | None = None, delay: int = 0, mass: float = 1.0,
                inertia: float = 1.0) -> bool:
         rate = rate_hz or self.design.loop.rate_hz
-        params = sampled_parameters(sampled_observer(self.design, rate), mass, inertia)
-        return _fly(sampled_loop(self.design, delay), params, 1 / rate,
-                    _nominal_start(self.design, 15 + 4 * delay), self.window, self.bound,
-                    settle=_settle_windows(self.design, self.window), sign_only=True).stable
+        params = parameters(self.design, 1 / rate, sampled_observer(self.design, rate), mass,
+                            inertia)
+        flight = _nominal_flight(self.design, "sampled", 1 / rate, params, delay)
+        return _fly(flight, self.window, self.bound, settle=_settle_windows(self.design, self.window),
+                    sign_only=True).stable
 
     def min_rate(self, top: float) -> float:
         good, bad = top, 0.0
@@ -306,15 +357,20 @@ def _settle_windows(design: Design, window: float) -> tuple[int, int]:
 
 
 def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
-    params = sampled_parameters(sampled_observer(design, rate_hz))
-    return _fly(sampled_loop(design), params, 1 / rate_hz, _nominal_start(design, 15), window,
-                bound, settle=_settle_windows(design, window))
+    params = parameters(design, 1 / rate_hz, sampled_observer(design, rate_hz))
+    return _fly(_nominal_flight(design, "sampled", 1 / rate_hz, params), window, bound,
+                settle=_settle_windows(design, window))
 
 
 def _continuous(design: Design, window: float, bound: float) -> Outcome:
     step = continuous_step(design)
-    return _fly(continuous_loop(design, step), np.ones(2), step, _nominal_start(design, 15),
-                window, bound, settle=_settle_windows(design, window))
+    return _fly(_nominal_flight(design, "continuous", step, parameters(design, step)), window,
+                bound, settle=_settle_windows(design, window))
+
+
+def prepare_sampled(design: Design) -> None:
+    """Start building what `certify_sampled` flies, if it is not built yet, in the background."""
+    prepare(design.simulation.substeps)
 
 
 def certify_sampled(design: Design) -> SampledCertificate:

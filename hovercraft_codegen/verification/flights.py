@@ -1,0 +1,186 @@
+"""The analysed loops (`loops`) compiled to C once per version of the code and flown tick by
+tick: one call flies a window of n ticks of a loop, with the measurement delay's shift
+register, and carries a frame by the tick Jacobians when asked (their product, or the
+tangent frame re-orthonormalised each tick).
+
+The loops depend on no design (period, observer matrices, plant ratios, the law's
+parameters and the limits are the `params` vector laid out by `Offsets`; the reference at
+each tick is an input), so the extension is built once per version of the code and kept in
+the user's cache under a key computed without generating anything: a warm run imports
+neither CasADi nor the generator. A library that does not load is built again; a cache
+folder that cannot be written gets a build in a temporary folder, with a warning.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import sysconfig
+import tempfile
+import warnings
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, fields
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+from ..analysis.discretise import DiscreteObserver
+from ..analysis.values import parameter_values
+from ..design import Design
+from ..layout import Variant
+from ..paths import cache_root
+from ..runtime.build import BUILD, compile_shared, load_extension
+from ..symbolic.derived import code_key
+
+__all__ = ["CORE", "MEASURED", "OBSERVER_INPUTS", "OUTPUTS", "CONSTANTS", "Offsets", "PARAMETERS",
+           "LOOPS", "parameters", "fly", "prepare", "compiled"]
+
+CORE = 15                 # plant x (6), estimate x̂ (9)
+MEASURED = (0, 1, 4, 5)   # p_x, p_y, ψ, ω of the plant state
+OBSERVER_INPUTS = 3       # w = (T R u1 / m, τ / J)
+OUTPUTS = 3               # ‖z1‖, T, τ (unsaturated)
+CONSTANTS = ("m", "J", "k1", "k2", "k3", "delta_1", "delta_2", "sigma_v", "sigma_omega",
+             "zeta_v", "zeta_omega")  # the law's and the observer's parameters, by symbol name
+LOOPS = {"sampled": (0, 8), "continuous": (1, 24)}  # index, reals of r per tick
+MODES = {"tick": 0, "product": 1, "tangent": 2}
+MODULE = "_loops"
+# the extensions' flags at -O1: a third of -O2's compile time for these straight-line
+# kernels (one build per version of the code, inside a cold `verify`)
+FLAGS = tuple("-O1" if flag == "-O2" else flag for flag in BUILD.extension)
+_VARIANT = Variant("loops", "double", "d")
+
+
+@dataclass(frozen=True)
+class Offsets:
+    """Where each field of `params` starts: the period (or RK4 step) h, Φ (9 × 9), Γ (9 × 3)
+    and L (9 × 3) column-major, the plant's mass and inertia ratios, CONSTANTS, then
+    (thrust_min, thrust_max, torque_max)."""
+
+    h: int = 0
+    Phi: int = 1
+    Gamma: int = 1 + 81
+    L: int = 1 + 81 + 9 * OBSERVER_INPUTS
+    ratios: int = 1 + 81 + 9 * OBSERVER_INPUTS + 27
+    constants: int = 1 + 81 + 9 * OBSERVER_INPUTS + 27 + 2
+    limits: int = 1 + 81 + 9 * OBSERVER_INPUTS + 27 + 2 + len(CONSTANTS)
+
+
+PARAMETERS = max(f.default for f in fields(Offsets)) + 3
+
+
+def parameters(design: Design, h: float, observer: DiscreteObserver | None = None,
+               mass_ratio: float = 1.0, inertia_ratio: float = 1.0) -> np.ndarray:
+    """The `params` of a design's loop: the sampled observer's matrices (none for the
+    continuous loop), the true plant's mass and inertia as ratios to the design's."""
+    matrices = (np.zeros(81 + 9 * OBSERVER_INPUTS + 27) if observer is None else
+                np.concatenate([observer.Phi.ravel("F"), observer.Gamma.ravel("F"),
+                                observer.L.ravel("F")]))
+    values, limits = parameter_values(design), design.limits
+    return np.concatenate([[h], matrices, [mass_ratio, inertia_ratio],
+                           [values[name] for name in CONSTANTS],
+                           [limits.thrust_min, limits.thrust_max, limits.torque_max]])
+
+
+def fly(substeps: int, loop: str, state: np.ndarray, reference: np.ndarray, params: np.ndarray,
+        kind: str = "tick", frame: np.ndarray | None = None
+        ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """n ticks of `loop` from state (core, then the delayed measurements, oldest first),
+    reference (n × reals per tick): the state after them, the outputs (n × 3), the frame
+    (state size × k, for kind "product" and "tangent") after them and, for "tangent", the
+    log stretches (n × k)."""
+    index, _ = LOOPS[loop]
+    ticks = reference.shape[0]
+    state = np.array(state, dtype=float)
+    core, shift = state[:CORE].copy(), state[CORE:].copy()
+    out = np.empty((ticks, OUTPUTS))
+    carried = np.empty(0) if kind == "tick" else np.array(frame, dtype=float, order="C")
+    logs = np.empty((ticks, carried.shape[1])) if kind == "tangent" else np.empty(0)
+    compiled(substeps).fly(index, core, shift, np.ascontiguousarray(reference, dtype=float),
+                           np.ascontiguousarray(params, dtype=float), out, carried, logs,
+                           MODES[kind])
+    return (np.concatenate([core, shift]), out, None if kind == "tick" else carried,
+            logs if kind == "tangent" else None)
+
+
+def _template() -> str:
+    return resources.files(__package__).joinpath("templates", "flights_module.c").read_text()
+
+
+def _key(substeps: int) -> str:
+    """The build's key: the package's code, CasADi's version, the template, the flags."""
+    parts = [code_key(), importlib.metadata.version("casadi"), str(substeps), _template(),
+             BUILD.compiler, *FLAGS, sysconfig.get_config_var("EXT_SUFFIX") or ".so"]
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:16]
+
+
+def _library(substeps: int) -> Path:
+    return cache_root() / "loops" / _key(substeps) / (MODULE + (sysconfig.get_config_var("EXT_SUFFIX")
+                                                            or ".so"))
+
+
+_BUILDS: dict[int, Future] = {}
+
+
+def prepare(substeps: int) -> None:
+    """Start the compiler on the loops' extension when the cache does not hold it, in a
+    thread that waits on it, so that the build runs beside the caller's other work (a cold
+    `verify` derives and checks the paper's findings meanwhile); `compiled` waits for it."""
+    if substeps in _BUILDS or _library(substeps).exists():
+        return
+    sources = _sources(substeps)
+    _BUILDS[substeps] = ThreadPoolExecutor(1).submit(_compile, sources, _library(substeps))
+
+
+@cache
+def compiled(substeps: int) -> ModuleType:
+    """The loops' extension for the simulator's RK4 of `substeps`, built once into the
+    cache (again when it does not load) and loaded once per process."""
+    library = _library(substeps)
+    if substeps in _BUILDS:
+        try:
+            _BUILDS.pop(substeps).result()
+        except OSError:
+            pass  # built again below
+    if library.exists():
+        try:
+            return load_extension(library, MODULE)
+        except (ImportError, OSError):
+            pass  # damaged: built again below
+    sources = _sources(substeps)
+    try:
+        return load_extension(_compile(sources, library), MODULE)
+    except OSError as error:
+        warnings.warn(f"loop cache not written ({error}); building in a temporary folder",
+                      stacklevel=2)
+        scratch = Path(tempfile.mkdtemp(prefix="hovercraft_loops_"))
+        return load_extension(_compile(sources, scratch / library.name), MODULE)
+
+
+def _sources(substeps: int) -> dict[str, str]:
+    from ..emit.casadi_output import generate_raw, normalise
+    from ..emit.rendering import environment, render_template
+    from .loops import loop_functions
+
+    source, header = (normalise(text, _VARIANT)
+                      for text in generate_raw(loop_functions(substeps), "loop_kernels", _VARIANT))
+    values = dict(stamp=f"/* the analysed loops, the plant by RK4 in {substeps} substeps */",
+                  module=MODULE, format="d", real="double", core=CORE, measured=len(MEASURED),
+                  parameters=PARAMETERS, outputs=OUTPUTS,
+                  loops=[dict(name=name, reference=width) for name, (_, width) in LOOPS.items()])
+    values["buffers"] = render_template("buffers.c", **values)
+    module = environment(__package__).get_template("flights_module.c").render(**values)
+    return {"loop_kernels.c": source, "loop_kernels.h": header, "loops_module.c": module}
+
+
+def _compile(sources: dict[str, str], library: Path) -> Path:
+    python = Path(sysconfig.get_paths()["include"])
+    library.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=library.parent) as scratch:
+        files = []
+        for name, text in sources.items():
+            (Path(scratch) / name).write_text(text)
+            files += [Path(scratch) / name] if name.endswith(".c") else []
+        return compile_shared(files, library, flags=FLAGS, include=[Path(scratch), python])
