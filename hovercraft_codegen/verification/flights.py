@@ -14,7 +14,7 @@ folder that cannot be written gets a build in a temporary folder, with a warning
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata
+import importlib.util
 import sysconfig
 import tempfile
 import warnings
@@ -109,9 +109,17 @@ def _template() -> str:
     return resources.files(__package__).joinpath("templates", "flights_module.c").read_text()
 
 
+def _casadi_version() -> str:
+    """The installed CasADi's distribution (its dist-info folder), without importing it."""
+    spec = importlib.util.find_spec("casadi")
+    if spec is None or spec.origin is None:
+        return "no casadi"
+    return ",".join(sorted(p.name for p in Path(spec.origin).parent.parent.glob("casadi-*")))
+
+
 def _key(substeps: int) -> str:
     """The build's key: the package's code, CasADi's version, the template, the flags."""
-    parts = [code_key(), importlib.metadata.version("casadi"), str(substeps), _template(),
+    parts = [code_key(), _casadi_version(), str(substeps), _template(),
              BUILD.compiler, *FLAGS, sysconfig.get_config_var("EXT_SUFFIX") or ".so"]
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:16]
 

@@ -1,0 +1,155 @@
+"""The analysed loops in compiled C against the same CasADi Functions in CasADi's virtual
+machine (the flight driver's delay register, Jacobian product and tangent frame written out
+in numpy here), and the build cache of the extension: built once, rebuilt when damaged,
+built in a temporary folder when the cache cannot be written."""
+
+from __future__ import annotations
+
+import warnings
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from hovercraft_codegen.verification import flights
+from hovercraft_codegen.verification.flights import CORE, MEASURED, fly, parameters
+from hovercraft_codegen.verification.loops import loop_functions
+from hovercraft_codegen.verification.sampled import (
+    _nominal_start,
+    _reference,
+    continuous_step,
+    sampled_observer,
+)
+
+TICKS = 6
+
+
+def _vm_flight(functions: dict[str, ca.Function], loop: str, state: np.ndarray,
+               reference: np.ndarray, params: np.ndarray, frame: np.ndarray,
+               orthonormalise: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The driver's loop in numpy, each tick by the CasADi Functions: the delay register
+    (oldest first), the frame by the full state's Jacobian, modified Gram-Schmidt."""
+    delay = (len(state) - CORE) // len(MEASURED)
+    n, outputs, logs = len(state), [], []
+    for r in reference:
+        core, shift = state[:CORE], state[CORE:].reshape(delay, len(MEASURED))
+        now, d_now = (np.array(v) for v in functions["measure"](core))
+        y = shift[0] if delay else now.ravel()
+        core_next, out, d_core, d_y = (np.array(v) for v in
+                                       functions[f"{loop}_jacobian"](core, y, r, params))
+        J = np.zeros((n, n))
+        J[:CORE, :CORE] = d_core + (0 if delay else d_y @ d_now)
+        if delay:
+            J[:CORE, CORE:CORE + len(MEASURED)] = d_y
+            J[CORE:n - len(MEASURED), CORE + len(MEASURED):] = np.eye(n - CORE - len(MEASURED))
+            J[n - len(MEASURED):, :CORE] = d_now
+        frame = J @ frame
+        if orthonormalise:
+            q, rr = np.linalg.qr(frame)
+            signs = np.sign(np.diag(rr))
+            frame, logs = q * signs, [*logs, np.log(np.abs(np.diag(rr)))]
+        state = np.concatenate([core_next.ravel(), *shift[1:], now.ravel()] if delay
+                               else [core_next.ravel()])
+        outputs.append(out.ravel())
+    return state, np.array(outputs), frame, np.array(logs)
+
+
+@pytest.fixture(scope="module")
+def functions(design):
+    return {f.name(): f for f in loop_functions(design.simulation.substeps)}
+
+
+@pytest.mark.parametrize("delay", [0, 2])
+@pytest.mark.parametrize("kind", ["product", "tangent"])
+def test_the_compiled_sampled_loop_is_the_casadi_loop(design, functions, delay, kind):
+    h = design.loop.period
+    params = parameters(design, h, sampled_observer(design, design.loop.rate_hz), 1.3, 0.7)
+    state = _nominal_start(design, delay).s + 0.01  # off the reference: every term at work
+    reference = _reference(design)(np.arange(TICKS) * h)
+    k = 4 if kind == "tangent" else len(state)
+    frame = np.linalg.qr(np.random.default_rng(3).standard_normal((len(state), k)))[0]
+    expected = _vm_flight(functions, "sampled", state, reference, params, frame,
+                          kind == "tangent")
+    got_state, got_out, got_frame, got_logs = fly(design.simulation.substeps, "sampled", state,
+                                                  reference, params, kind, frame)
+    np.testing.assert_allclose(got_state, expected[0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got_out, expected[1], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got_frame, expected[2], rtol=1e-10, atol=1e-12)
+    if kind == "tangent":
+        np.testing.assert_allclose(got_logs, expected[3], rtol=1e-10, atol=1e-12)
+    ticks_only = fly(design.simulation.substeps, "sampled", state, reference, params)
+    np.testing.assert_array_equal(ticks_only[0], got_state)
+    assert ticks_only[2] is None and ticks_only[3] is None
+
+
+def test_the_compiled_continuous_loop_is_the_casadi_loop(design, functions):
+    h = continuous_step(design)
+    params = parameters(design, h, None, 0.9, 1.1)
+    state = _nominal_start(design, 0).s + 0.01
+    t = np.arange(TICKS) * h
+    r = _reference(design)
+    reference = np.hstack([r(t), r(t + h / 2), r(t + h)])
+    expected = _vm_flight(functions, "continuous", state, reference, params, np.eye(CORE), False)
+    got = fly(design.simulation.substeps, "continuous", state, reference, params, "product",
+              np.eye(CORE))
+    for have, want in zip(got[:3], expected[:3]):
+        np.testing.assert_allclose(have, want, rtol=1e-10, atol=1e-12)
+
+
+def test_a_wrong_size_is_refused(design):
+    with pytest.raises(ValueError, match="wrong size"):
+        flights.compiled(design.simulation.substeps).fly(
+            0, np.zeros(CORE), np.zeros(3), np.zeros(8), np.zeros(flights.PARAMETERS),
+            np.zeros(3), np.empty(0), np.empty(0), 0)
+
+
+def _fresh(monkeypatch, cache) -> None:
+    monkeypatch.setenv("HOVERCRAFT_CODEGEN_CACHE", str(cache))
+    flights.compiled.cache_clear()
+
+
+def test_the_extension_is_built_once_in_the_background(design, tmp_path, monkeypatch):
+    substeps = design.simulation.substeps
+    try:
+        _fresh(monkeypatch, tmp_path)
+        library = flights._library(substeps)
+        assert not library.exists()
+        flights.prepare(substeps)  # the compiler started in the background
+        assert substeps in flights._BUILDS
+        flights.compiled(substeps)  # waits for it
+        assert library.exists() and [p.name for p in library.parent.iterdir()] == [library.name]
+        flights.prepare(substeps)
+        assert substeps not in flights._BUILDS  # nothing to build
+        built = library.stat().st_mtime_ns
+        flights.compiled.cache_clear()
+        flights.compiled(substeps)
+        assert library.stat().st_mtime_ns == built  # loaded, not built again
+    finally:
+        flights.compiled.cache_clear()
+
+
+def test_a_damaged_extension_is_built_again(design, tmp_path, monkeypatch):
+    substeps = design.simulation.substeps
+    try:
+        _fresh(monkeypatch, tmp_path)
+        library = flights._library(substeps)
+        library.parent.mkdir(parents=True)
+        library.write_bytes(b"not a shared library")
+        module = flights.compiled(substeps)
+        assert library.read_bytes()[:4] == b"\x7fELF" and hasattr(module, "fly")
+    finally:
+        flights.compiled.cache_clear()
+
+
+def test_an_unwritable_cache_builds_in_a_temporary_folder(design, tmp_path, monkeypatch):
+    blocked = tmp_path / "a_file"
+    blocked.write_text("")
+    try:
+        _fresh(monkeypatch, blocked)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            module = flights.compiled(design.simulation.substeps)
+        assert hasattr(module, "fly")
+        assert any("loop cache not written" in str(w.message) for w in caught)
+    finally:
+        flights.compiled.cache_clear()
