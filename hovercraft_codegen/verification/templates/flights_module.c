@@ -2,9 +2,6 @@
 /* CPython binding of the analysed loops: n ticks of a loop per call, with the measurement
    delay's shift register, and optionally the frame P carried by the tick Jacobians
    (P <- J P), re-orthonormalised each tick by modified Gram-Schmidt. */
-/* The frame products below are the driver's hot loops: optimised fully (the CasADi kernels
-   beside them build at the extension's lower level, for compile time). */
-#pragma GCC optimize("O3")
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
