@@ -6,8 +6,8 @@ Stability is the largest Lyapunov exponent of the product of tick Jacobians alon
 steady flight (QR re-orthonormalisation, window by window, until the estimate moves by less
 than TOLERANCE): the flight is locally stable when it reaches a steady state and that
 exponent is negative. A window is one period of the reference when it is periodic, else
-WINDOW_S seconds. Margins reuse the same compiled tick (period, observer matrices and plant
-ratios are its inputs), warm-started from the steady flight of the design.
+WINDOW_S seconds. Margins fly the same compiled loop (`flights`: period, observer matrices,
+plant ratios and every number of the design are its inputs), each from the nominal start.
 """
 
 from __future__ import annotations
