@@ -12,6 +12,7 @@ is not counted as the path's demand.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 
@@ -20,6 +21,7 @@ import sympy as sp
 
 from ..design import Design
 from ..symbolic.backstepping import control_law
+from ..symbolic.derived import derived
 from ..symbolic.model import plant_rhs, symbols
 from .trajectory import reference_trajectory
 from .values import symbol_values
@@ -52,43 +54,85 @@ class Demand:
                 flown and bool(self.peak_torque <= torque_max))
 
 
+@derived
+def _nominal_source() -> tuple[tuple[str, ...], str]:
+    """Python source of the nominal loop's numeric functions, for every design (the law's
+    and the plant's parameters are the argument `k`, named by the first element): the law
+    (T, τ) with exact estimates (v̂ = v, f̂ = 0), the plant's rates given (T, τ), and the
+    yaw rate that makes z3 = 0 (z3 is affine in ω: ω = −z3|ω=0 / ∂z3/∂ω). Derived once per
+    version of the code; each process compiles the text once (`_nominal_loop`)."""
+    from sympy.printing.pycode import pycode
+
+    x, law = symbols(), control_law()
+    exact = dict(zip(x.v_hat, x.v)) | dict(zip(x.f_v_hat, (0, 0))) | {x.f_w_hat: 0}
+    trig = {x.c: sp.cos(x.psi), x.s: sp.sin(x.psi)}
+    state = [*x.p, *x.v, x.psi, x.w]
+    reference = [c for k in range(4) for c in x.pd[k]]
+    gains = [x.m, x.J, x.k1, x.k2, x.k3, *x.delta]
+
+    def compact(e: sp.Expr) -> sp.Expr:  # c (…) + s (…) + …, each factored over the gains
+        parts = sp.collect(sp.expand(e.xreplace(exact)), [x.c, x.s], evaluate=False)
+        return sum(k * sp.factor_terms(sp.collect(v, gains)) for k, v in parts.items())
+
+    T, tau, z3 = (compact(e) for e in (law.T, law.tau, law.z3))
+    slope = sp.diff(z3, x.w)
+    if sp.diff(slope, x.w) != 0:
+        raise AssertionError("z3 is not affine in the yaw rate")
+    T, tau, omega = (e.xreplace(trig) for e in (T, tau, -z3.xreplace({x.w: 0}) / slope))
+    field = plant_rhs(x)
+    still = dict(zip(x.f_v, (0, 0))) | {x.f_w: 0} | trig
+    rates = [field[v].xreplace(still) for v in state]
+    known = set(state) | set(reference) | {x.T, x.tau}
+    constants = sorted({s for e in (T, tau, omega, *rates) for s in e.free_symbols} - known,
+                       key=lambda s: s.name)
+    names = {s: sp.Symbol(f"_{i}") for i, s in enumerate([*constants, *state, *reference])}
+    k, z, r = (", ".join(names[s].name for s in group) + ","
+               for group in (constants, state, reference))
+
+    def body(name: str, arguments: str, exprs: list[sp.Expr]) -> str:
+        shared, reduced = sp.cse([e.xreplace(names) for e in exprs], optimizations=None)
+        lines = [f"def {name}({arguments}):", f"    {k} = k"]
+        lines += [f"    {a} = {pycode(b)}" for a, b in shared]
+        return "\n".join(lines + [f"    return ({', '.join(pycode(e) for e in reduced)},)"])
+
+    plant = [e.xreplace({x.T: sp.Symbol("_T"), x.tau: sp.Symbol("_tau")}) for e in rates]
+    source = "\n\n".join([
+        body("commands", f"k, {z} {r}", [T, tau]),
+        body("plant", f"k, {z} _T, _tau", plant),
+        body("omega", f"k, {z} {r}", [omega])])
+    return tuple(s.name for s in constants), source
+
+
 @cache
 def _nominal_loop(design: Design):
     """Numeric functions of the design's nominal loop, of (state, p_d to p_d⁽³⁾): the law
-    (T, τ) with exact estimates (v̂ = v, f̂ = 0), the plant's rates given (T, τ), and the yaw
-    rate that makes z3 = 0."""
-    x, law = symbols(), control_law()
-    values = {k: sp.Float(v) for k, v in symbol_values(design).items()}
-    exact = values | dict(zip(x.v_hat, x.v)) | dict(zip(x.f_v_hat, (0, 0))) | {x.f_w_hat: 0}
-    trig = {x.c: sp.cos(x.psi), x.s: sp.sin(x.psi)}
-    state = [*x.p, *x.v, x.psi, x.w]
-    inputs = [*state, *(c for k in range(4) for c in x.pd[k])]
-    law_of = lambda e: sp.expand(e.xreplace(exact)).xreplace(trig)  # noqa: E731
-    commands = sp.lambdify(inputs, [law_of(law.T), law_of(law.tau)], modules="math", cse=True)
-    field = plant_rhs(x)
-    still = values | dict(zip(x.f_v, (0, 0))) | {x.f_w: 0} | trig
-    plant = sp.lambdify([*state, x.T, x.tau], [field[v].xreplace(still) for v in state],
-                        modules="math")
-    omega = sp.lambdify(inputs, sp.solve(law_of(law.z3), x.w)[0], modules="math")
-    return commands, plant, omega
+    (T, τ), the plant's rates given (T, τ), and the yaw rate that makes z3 = 0."""
+    names, source = _nominal_source()
+    values = {s.name: float(v) for s, v in symbol_values(design).items()}
+    k = tuple(values[name] for name in names)
+    namespace: dict = {"math": math}
+    exec(compile(source, "<nominal loop>", "exec"), namespace)  # our own derived text
+    commands, plant, omega = (namespace[f] for f in ("commands", "plant", "omega"))
+    return (lambda *a: commands(k, *a)), (lambda *a: plant(k, *a)), (lambda *a: omega(k, *a))
 
 
 def _fly(rates, state0: np.ndarray, refs: np.ndarray, h: float) -> np.ndarray:
-    """Classical RK4 with step h; refs holds the reference at every half step. A loop that
-    diverges leaves NaN from there on."""
+    """Classical RK4 with step h, in Python floats; refs holds the reference at every half
+    step. A loop that diverges leaves NaN from there on."""
     states = np.full(((len(refs) - 1) // 2 + 1, len(state0)), np.nan)
-    states[0] = z = state0
+    states[0] = state0
+    z, rows, half, sixth = tuple(float(v) for v in state0), refs.tolist(), 0.5 * h, h / 6
     for n in range(1, len(states)):
-        r0, r_half, r1 = refs[2 * n - 2], refs[2 * n - 1], refs[2 * n]
+        r0, r_half, r1 = rows[2 * n - 2], rows[2 * n - 1], rows[2 * n]
         try:
             k1 = rates(z, r0)
-            k2 = rates(z + 0.5 * h * k1, r_half)
-            k3 = rates(z + 0.5 * h * k2, r_half)
-            k4 = rates(z + h * k3, r1)
+            k2 = rates([a + half * b for a, b in zip(z, k1)], r_half)
+            k3 = rates([a + half * b for a, b in zip(z, k2)], r_half)
+            k4 = rates([a + h * b for a, b in zip(z, k3)], r1)
         except (ValueError, OverflowError):  # math.cos(inf): the loop has diverged
             break
-        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not np.all(np.abs(z) < DIVERGED):
+        z = tuple(a + sixth * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(z, k1, k2, k3, k4))
+        if not all(abs(v) < DIVERGED for v in z):
             break
         states[n] = z
     return states
@@ -104,12 +148,12 @@ def _nominal_flight(design: Design, start: float) -> tuple[np.ndarray, np.ndarra
     half_steps = start + np.arange(2 * steps + 1) * (h / 2)
     refs = trajectory.evaluate(half_steps)
 
-    def rates(z: np.ndarray, r: np.ndarray) -> np.ndarray:
-        return np.array(plant(*z, *commands(*z, *r)))
+    def rates(z, r):
+        return plant(*z, *commands(*z, *r))
 
     r0 = refs[0]  # on the reference, heading 0: z1 = 0, z2 = 0 (v = ṗ_d + δ), z3 = 0
     state0 = np.array([*r0[0:2], *(r0[2:4] + c.delta), 0.0, 0.0])
-    state0[5] = omega(*state0, *r0[:8])
+    state0[5] = omega(*state0, *r0[:8])[0]
     states = _fly(rates, state0, refs[:, :8], h)
     keep = half_steps[::2] >= 0.0
     return half_steps[::2][keep], states[keep], refs[::2][keep]

@@ -16,8 +16,6 @@ from __future__ import annotations
 from math import factorial
 
 import numpy as np
-import scipy.sparse as sparse
-from scipy.sparse.linalg import splu
 
 from ..design import WaypointsReference
 from ..errors import DesignError
@@ -65,6 +63,8 @@ def waypoint_times(ref: WaypointsReference) -> np.ndarray:
 def kkt_system(points: np.ndarray, times: np.ndarray, closed: bool):
     """(Q, A, b) in the normalised coefficients: cost aᵀ Q a, constraints A a = b (b has
     a column per axis). `points` has one row per time (closed: the first point again)."""
+    import scipy.sparse as sparse  # here: only waypoint references need SciPy's sparse solvers
+
     h = np.diff(times)
     pieces = len(h)
     H = _snap_gram()
@@ -106,6 +106,9 @@ def minimum_snap(points: np.ndarray, times: np.ndarray, closed: bool = False) ->
     times = np.asarray(times, float)
     if closed:
         points = np.vstack([points, points[:1]])
+    import scipy.sparse as sparse
+    from scipy.sparse.linalg import splu
+
     Q, A, b = kkt_system(points, times, closed)
     n, m = Q.shape[0], A.shape[0]
     K = sparse.bmat([[2 * Q, A.T], [A, None]], format="csc")

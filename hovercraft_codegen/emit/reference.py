@@ -33,6 +33,7 @@ from ..symbolic.reference import (
     ExpressionTrajectory,
     PiecewiseTrajectory,
     Trajectory,
+    common_period,
     derivative_coefficients,
     phase_symbols,
 )
@@ -218,18 +219,3 @@ def reference_casadi(trajectory: Trajectory, t: ca.SX) -> ca.SX:
     if isinstance(trajectory, PiecewiseTrajectory):
         return _pieces_casadi(trajectory, t)
     return ca.vertcat(*(to_casadi(e, {T: t}) for e in trajectory.components))
-
-
-def common_period(trajectory: Trajectory, denominator: int = 16) -> float | None:
-    """The common period of a periodic reference (a closed loop's, or of phases whose rates
-    are in ratios of small integers), None when there is none."""
-    if isinstance(trajectory, PiecewiseTrajectory):
-        return trajectory.period if trajectory.closed else None
-    rates = [w for w in trajectory.frequencies if w > 0]
-    if trajectory.phased is None or not rates:
-        return None
-    slowest = min(rates)
-    ratios = [Fraction(w / slowest).limit_denominator(denominator) for w in rates]
-    if any(abs(r - w / slowest) > 1e-9 * r for r, w in zip(ratios, rates)):
-        return None
-    return 2 * math.pi * math.lcm(*(r.denominator for r in ratios)) / slowest

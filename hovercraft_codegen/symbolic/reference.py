@@ -15,7 +15,9 @@ generated C is measured.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import cached_property
 from math import factorial
 
@@ -34,7 +36,7 @@ from .expression import T, parse_expression
 from .model import REFERENCE_ORDER
 
 __all__ = ["ExpressionTrajectory", "PiecewiseTrajectory", "Trajectory", "expression_trajectory",
-           "position_expression", "phase_symbols", "T", "check_finite"]
+           "position_expression", "phase_symbols", "T", "check_finite", "common_period"]
 
 COLUMNS = 2 * REFERENCE_ORDER  # p_d, ṗ_d, ..., p_d⁽⁴⁾, (x, y) each
 _PERIODIC = (sp.sin, sp.cos, sp.tan)
@@ -256,3 +258,18 @@ def check_finite(trajectory: ExpressionTrajectory, span: tuple[float, float], st
         raise DesignError(f"{source}: [reference] p_d or a derivative up to the fourth {what} "
                           f"near t = {at:.6g} s, inside the flight's time span [{span[0]:g}, "
                           f"{span[1]:g}] s")
+
+
+def common_period(trajectory: Trajectory, denominator: int = 16) -> float | None:
+    """The common period of a periodic reference (a closed loop's, or of phases whose rates
+    are in ratios of small integers), None when there is none."""
+    if isinstance(trajectory, PiecewiseTrajectory):
+        return trajectory.period if trajectory.closed else None
+    rates = [w for w in trajectory.frequencies if w > 0]
+    if trajectory.phased is None or not rates:
+        return None
+    slowest = min(rates)
+    ratios = [Fraction(w / slowest).limit_denominator(denominator) for w in rates]
+    if any(abs(r - w / slowest) > 1e-9 * r for r, w in zip(ratios, rates)):
+        return None
+    return 2 * math.pi * math.lcm(*(r.denominator for r in ratios)) / slowest

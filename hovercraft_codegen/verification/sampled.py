@@ -22,8 +22,8 @@ import numpy as np
 from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
-from ..emit.reference import common_period
 from ..simulation.verdict import divergence_bound
+from ..symbolic.reference import common_period
 from .flights import fly, parameters, prepare
 
 __all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled",
