@@ -39,7 +39,6 @@ from functools import cache
 
 import numpy as np
 import sympy as sp
-from scipy.linalg import expm, solve_continuous_lyapunov
 
 from ..symbolic.derived import derived
 from ..symbolic.observer import channel, error_dynamics
@@ -87,6 +86,7 @@ class ImpulseResponse:
 @cache
 def _operators(matrix_bytes: bytes, n: int, h: float) -> tuple[np.ndarray, ...]:
     """E = e^{Mh}, Φ = ∫₀^h e^{Mτ}dτ, V = ∫₀^h e^{Mτ}⊗e^{Mτ}dτ and E^1..E^SEGMENT."""
+    from scipy.linalg import expm  # here: a warm `verify` reads the radii from the cache
     M = np.frombuffer(matrix_bytes).reshape(n, n)
     block = expm(np.block([[M, np.eye(n)], [np.zeros((n, 2 * n))]]) * h)
     K = np.kron(M, np.eye(n)) + np.kron(np.eye(n), M)
@@ -117,6 +117,8 @@ def impulse_response(M: np.ndarray, b: np.ndarray, resolution: float,
 
 def _grid(M: np.ndarray, b: np.ndarray, eig: np.ndarray, resolution: float,
           tail_share: float) -> ImpulseResponse | None:
+    from scipy.linalg import solve_continuous_lyapunov
+
     n = len(b)
     beta = float(-eig.real.max())
     slowest = float(np.abs(eig[np.argmax(eig.real)]))
