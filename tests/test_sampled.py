@@ -151,3 +151,38 @@ def test_simulate_fails_a_lost_flight_and_says_why(tmp_path, design_text, capsys
                  "--out", str(tmp_path / "mc")]) == 1
     line = capsys.readouterr().out
     assert "100.0 % of 3 runs" in line and "saturated" in line
+
+
+@pytest.fixture(scope="module")
+def hover():
+    return load_design("design/examples/point.toml")
+
+
+def test_a_hover_is_judged_by_its_orbital_stability(hover, paper_cert):
+    """A constant reference makes the loop time-invariant: its steady flight (at rest 0.05 m
+    from the point) can be turned about the point and spun, two directions whose exponents
+    are zero whatever the stability. They are left out, and the exponents transverse to
+    them decide; a periodic reference keeps the plain Lyapunov exponents."""
+    cert = certify_sampled(hover)
+    n = cert.nominal
+    assert n.measure == "orbital" and n.neutral_directions == 2
+    assert cert.stable and n.converged and n.exponent < -0.01
+    assert all(abs(v) > 1e-3 for v in n.exponents)  # no neutral exponent left among them
+    assert cert.continuous.measure == "orbital" and cert.continuous.exponent < 0
+    assert paper_cert.nominal.measure == "lyapunov" and paper_cert.nominal.neutral_directions == 0
+
+
+def test_an_unstable_hover_is_still_reported_unstable(hover):
+    cert = certify_sampled(hover.replace(loop={"rate_hz": 1.0}))  # below its min rate (1.67 Hz)
+    assert not cert.stable
+
+
+def test_verify_passes_the_hover_with_the_orbital_measure(capsys):
+    import json
+
+    from hovercraft_codegen.cli import main
+
+    main(["verify", "--json", "design/examples/point.toml"])
+    report = json.loads(capsys.readouterr().out)
+    assert report["sampled"]["stable"] and report["sampled"]["measure"] == "orbital"
+    assert report["sampled"]["exponent_per_s"] < 0 and report["limits"]["within"]

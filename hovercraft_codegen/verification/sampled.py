@@ -5,9 +5,11 @@ commands that flight needs against the actuator limits.
 Stability is the largest Lyapunov exponent of the product of tick Jacobians along the
 steady flight (QR re-orthonormalisation, window by window, until the estimate moves by less
 than TOLERANCE): the flight is locally stable when it reaches a steady state and that
-exponent is negative. A window is one period of the reference when it is periodic, else
-WINDOW_S seconds. Margins fly the same compiled loop (`flights`: period, observer matrices,
-plant ratios and every number of the design are its inputs), each from the nominal start.
+exponent is negative. For a constant reference (a hover) the loop is time-invariant and the
+measure is orbital: the largest exponent transverse to the family of steady flights. A
+window is one period of the reference when it is periodic, else WINDOW_S seconds. Margins
+fly the same compiled loop (`flights`: period, observer matrices, plant ratios and every
+number of the design are its inputs), each from the nominal start.
 """
 
 from __future__ import annotations
@@ -24,10 +26,11 @@ from ..analysis.trajectory import reference_trajectory
 from ..design import Design
 from ..simulation.verdict import divergence_bound
 from ..symbolic.reference import common_period
-from .flights import fly, parameters, prepare
+from .flights import CORE, MEASURED, fly, parameters, prepare
 
 __all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled",
-           "reference_period", "reference_start", "sampled_observer", "continuous_step", "TOLERANCE",
+           "reference_period", "reference_start", "autonomous", "sampled_observer", "continuous_step",
+           "TOLERANCE",
            "sampled_entry", "limits_entry", "render_sampled",
            "MAX_RATE_HZ", "RATIO_SPAN", "MAX_DELAY"]
 
@@ -43,12 +46,23 @@ MEASURE_WINDOWS = 40      # at most, after the steady state is reached
 MIN_MEASURED = 4          # windows; converged when the last two don't move the mean by TOLERANCE
 TRANSIENT_FACTOR = 100.0  # a transient beyond 100 × the steady-state bound is lost already
 SEED = 12
+NEUTRAL = 1e-9            # relative size below which a motion or a multiplier's distance to 1 is nil
 DIRECTIONS = 4            # columns of the tangent frame: the leading Lyapunov exponents
 
 
 def reference_period(design: Design) -> float | None:
     """The common period of the reference, or None when it has none (or is not known)."""
     return common_period(reference_trajectory(design))
+
+
+@cache
+def autonomous(design: Design) -> bool:
+    """Whether the reference is constant (a hover) over the flight's time span: the closed
+    loop is then time-invariant, and its steady flights come in families (turned about the
+    point, spun, shifted in time) along which the exponents are zero whatever the stability."""
+    grid = np.linspace(0.0, design.simulation.duration, 257)
+    refs = reference_trajectory(design).evaluate(grid)
+    return bool(np.all(refs[:, 2:] == 0) and np.all(refs[:, :2] == refs[0, :2]))
 
 
 @dataclass
@@ -87,6 +101,50 @@ class _Flight:
         self.t += ticks * self.h
         return outputs.T, frame, None if logs is None else logs.T
 
+    def _references(self, ticks: int) -> np.ndarray:
+        times = self.t + np.arange(ticks) * self.h
+        return self.r(times) if self.loop == "sampled" else np.hstack(
+            [self.r(times), self.r(times + self.h / 2), self.r(times + self.h)])
+
+    def neutral(self) -> np.ndarray | None:
+        """An orthonormal basis (n × m) of the directions along the family of steady flights
+        through the state, for a time-invariant loop, or None when there are none: the
+        flight's own direction when it moves (an orbit: its phase), else, at rest, the
+        one-tick Jacobian's generalised eigenspace of multiplier 1 when it holds the rotation
+        about the point (a hover at rest can be turned about the point, and spun at any
+        slow rate: the rotation and the spin are a Jordan pair at 1). Flown on copies."""
+        r = self._references(2)
+        s1 = fly(self.substeps, self.loop, self.s, r[:1], self.params)[0]
+        s2 = fly(self.substeps, self.loop, s1, r[1:], self.params)[0]
+        scale = max(1.0, float(np.linalg.norm(self.s)))
+        direction = (-3 * self.s + 4 * s1 - s2) / 2
+        if np.linalg.norm(direction) > NEUTRAL * scale:
+            return (direction / np.linalg.norm(direction))[:, None]
+        n = self.size
+        M = fly(self.substeps, self.loop, self.s, r[:1], self.params, "product", np.eye(n))[2]
+        A = M - np.eye(n)
+        _, values, rows = np.linalg.svd(A @ A)
+        basis = rows[values < NEUTRAL * max(1.0, values[0])].T
+        turn = _rotation(self.s, r[0, :2])
+        if basis.shape[1] == 0 or np.linalg.norm(turn - basis @ (basis.T @ turn)) > \
+                1e-6 * np.linalg.norm(turn):
+            return None
+        return basis
+
+
+def _rotation(state: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """d/dθ of the state turned by θ about the point `centre`: positions about it, velocities
+    and the estimated force as vectors, headings by 1 (core, then the delayed measurements)."""
+    turn = lambda x, y: (-y, x)  # noqa: E731
+    g = np.zeros_like(state)
+    px, py = state[0] - centre[0], state[1] - centre[1]
+    g[0:2], g[2:4], g[4] = turn(px, py), turn(*state[2:4]), 1.0
+    g[6:8] = turn(state[6] - centre[0], state[7] - centre[1])
+    g[8:10], g[10:12], g[12] = turn(*state[8:10]), turn(*state[10:12]), 1.0
+    for k in range(CORE, len(state), len(MEASURED)):
+        g[k:k + 2], g[k + 2] = turn(state[k] - centre[0], state[k + 1] - centre[1]), 1.0
+    return g
+
 
 @dataclass(frozen=True)
 class Outcome:
@@ -101,6 +159,8 @@ class Outcome:
     peak_thrust: float = math.nan
     peak_torque: float = math.nan
     thrust_range: tuple[float, float] = (math.nan, math.nan)
+    measure: str = "lyapunov"      # or "orbital": exponents transverse to the steady orbit
+    neutral_directions: int = 0    # orbital: directions along the family of steady flights
 
     @property
     def exponent(self) -> float:
@@ -182,11 +242,18 @@ def _real_basis(values: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 
 def _fly(flight: _Flight, window: float, bound: float, *, settle: tuple[int, int],
-         sign_only: bool = False) -> Outcome:
+         sign_only: bool = False, orbital: bool = False) -> Outcome:
     """Fly until steady, take the product of the tick Jacobians over one window (its
     leading invariant subspace is the starting frame), then re-orthonormalise the frame
     window by window until the running mean of the exponents moves by less than TOLERANCE.
-    sign_only (margin searches) stops at the window product."""
+    sign_only (margin searches) stops at the window product.
+
+    orbital (a time-invariant loop, `autonomous`): the steady flight belongs to a family of
+    steady flights (`_Flight.neutral`), along which the exponents are zero whatever the
+    stability. The frame's first columns are then that family's directions, set anew at
+    each window: Gram-Schmidt keeps them first, so the other columns measure the exponents
+    transverse to the family (orbital stability). There is no shortcut for sign_only then
+    (the window product's spectral radius is a neutral multiplier's, 1)."""
     h = flight.h
     lengths = _boundaries(h, window, settle[1] + MEASURE_WINDOWS + 1)
     problem, used = _settle(flight, lengths, settle, bound)
@@ -196,8 +263,13 @@ def _fly(flight: _Flight, window: float, bound: float, *, settle: tuple[int, int
     if problem:
         return Outcome(False, problem, (), False, 0.0)
     floquet = tuple(float(v) for v in np.log(np.abs(multipliers[:DIRECTIONS])) / window)
-    if sign_only:
+    neutral = flight.neutral() if orbital else None
+    orbital = neutral is not None
+    if sign_only and not orbital:
         return Outcome(floquet[0] < 0, "", floquet, True, window, floquet)
+    first = neutral.shape[1] if orbital else 0
+    if orbital:
+        frame = np.linalg.qr(np.column_stack([neutral, frame]))[0]
     rates, outs, converged = [], [], False
     for ticks in lengths[used + 1:used + 1 + MEASURE_WINDOWS]:
         out, frame, logs = flight.window(int(ticks), "tangent", frame)
@@ -207,19 +279,32 @@ def _fly(flight: _Flight, window: float, bound: float, *, settle: tuple[int, int
             return _lost(problem)
         outs.append(out)
         rates.append(logs.sum(axis=1) / (ticks * h))
+        if orbital:  # the neutral directions where the flight is now, first
+            now = flight.neutral()
+            if now is None or now.shape[1] != first:
+                return _lost("it leaves the family of steady flights")
+            frame = np.linalg.qr(np.column_stack([now, frame[:, first:]]))[0]
         mean = np.mean(rates, axis=0)
+        lead = lambda m: m[first:].max() if orbital else m[0]  # noqa: E731
         if len(rates) >= MIN_MEASURED and all(
-                abs(mean[0] - np.mean(rates[:-back], axis=0)[0]) < TOLERANCE for back in (1, 2)):
+                abs(lead(mean) - lead(np.mean(rates[:-back], axis=0))) < TOLERANCE
+                for back in (1, 2)):
             converged = True
             break
-    exponents = tuple(float(v) for v in np.sort(mean)[::-1])
+    exponents = tuple(float(v) for v in np.sort(mean[first:])[::-1])
     out = np.hstack(outs)
     horizon = len(rates) * window
-    reason = (f"steady flight, largest Lyapunov exponent {exponents[0]:.4g} /s "
-              f"({'converged' if converged else 'not converged'} over {horizon:.4g} s)")
+    state = (f"{'converged' if converged else 'not converged'} over {horizon:.4g} s")
+    if orbital:
+        reason = (f"steady flight of a constant reference, largest exponent transverse to its "
+                  f"family of steady flights {exponents[0]:.4g} /s ({state}; {first} neutral "
+                  f"direction{'s' if first > 1 else ''} along the family left out)")
+    else:
+        reason = f"steady flight, largest Lyapunov exponent {exponents[0]:.4g} /s ({state})"
     return Outcome(exponents[0] < 0, reason, exponents, converged, horizon, floquet,
                    float(np.abs(out[1]).max()), float(np.abs(out[2]).max()),
-                   (float(out[1].min()), float(out[1].max())))
+                   (float(out[1].min()), float(out[1].max())),
+                   "orbital" if orbital else "lyapunov", first)
 
 
 def _frame(n: int) -> np.ndarray:
@@ -249,8 +334,15 @@ def reference_start(design: Design) -> np.ndarray:
 
 def _nominal_start(design: Design, delay: int) -> _Start:
     """The plant on the reference, the estimate exact (f̂ = f = 0), the measurement history
-    filled with the first measurement."""
+    filled with the first measurement. A hover (`autonomous`) starts moving at the body's
+    velocity δ: at rest on the point the loop is at an equilibrium (T = τ = 0) that the
+    nominal flight would never leave, while every flight off it, as `simulate` flies them,
+    settles on the orbit around the point."""
     x = reference_start(design)
+    if autonomous(design):
+        c, s = math.cos(x[4]), math.sin(x[4])
+        d = design.controller.delta
+        x[2:4] += (c * d[0] - s * d[1], s * d[0] + c * d[1])
     xhat = np.array([x[0], x[1], x[2], x[3], 0, 0, math.remainder(x[4], 2 * math.pi), x[5], 0])
     now = np.array([x[0], x[1], math.remainder(x[4], 2 * math.pi), x[5]])
     return _Start(np.concatenate([x, xhat, np.tile(now, delay)]), 0.0)
@@ -314,7 +406,7 @@ class _Searches:
                             inertia)
         flight = _nominal_flight(self.design, "sampled", 1 / rate, params, delay)
         return _fly(flight, self.window, self.bound, settle=_settle_windows(self.design, self.window),
-                    sign_only=True).stable
+                    sign_only=True, orbital=autonomous(self.design)).stable
 
     def min_rate(self, top: float) -> float:
         good, bad = top, 0.0
@@ -359,13 +451,13 @@ def _settle_windows(design: Design, window: float) -> tuple[int, int]:
 def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
     params = parameters(design, 1 / rate_hz, sampled_observer(design, rate_hz))
     return _fly(_nominal_flight(design, "sampled", 1 / rate_hz, params), window, bound,
-                settle=_settle_windows(design, window))
+                settle=_settle_windows(design, window), orbital=autonomous(design))
 
 
 def _continuous(design: Design, window: float, bound: float) -> Outcome:
     step = continuous_step(design)
     return _fly(_nominal_flight(design, "continuous", step, parameters(design, step)), window,
-                bound, settle=_settle_windows(design, window))
+                bound, settle=_settle_windows(design, window), orbital=autonomous(design))
 
 
 def prepare_sampled(design: Design) -> None:
@@ -401,6 +493,7 @@ def sampled_entry(cert: SampledCertificate) -> dict:
     pair = lambda m: None if m is None else [_rounded(v) for v in m]  # noqa: E731
     return {
         "stable": n.stable, "reason": n.reason, "rate_hz": cert.rate_hz,
+        "measure": n.measure, "neutral_directions": n.neutral_directions,
         "discretisation": cert.discretisation,
         "exponent_per_s": _rounded(n.exponent), "exponents_per_s": [_rounded(v) for v in n.exponents],
         "converged": n.converged, "tolerance_per_s": TOLERANCE, "horizon_s": _rounded(n.horizon_s),
@@ -453,7 +546,9 @@ def render_sampled(sampled: dict, limits: dict) -> list[str]:
               else f"the reference is not periodic: over windows of {s['window_s']:g} s")
     lines = [head, f"  locally stable: {'yes' if s['stable'] else 'NO'}; {s['reason']}"]
     if s["exponent_per_s"] is not None:
-        lines += [f"  leading Lyapunov exponents {s['exponents_per_s']} /s ({window}); "
+        kind = ("leading exponents transverse to the orbit (orbital stability)"
+                if s["measure"] == "orbital" else "leading Lyapunov exponents")
+        lines += [f"  {kind} {s['exponents_per_s']} /s ({window}); "
                   f"continuous-time loop {s['continuous_exponent_per_s']} /s"]
     rate = ("none up to " + f"{s['max_rate_tried_hz']:g} Hz" if s["min_rate_hz"] is None else
             f"{s['min_rate_hz']:g} Hz (bisection to {RATE_RESOLUTION_HZ:g} Hz, "
