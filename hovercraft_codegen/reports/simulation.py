@@ -42,10 +42,17 @@ def _pyplot():
     return plt
 
 
+DPI = 110  # the figures are made at the PNG's resolution: tight_layout's text measurements
+# are then the ones savefig draws with (one renderer, its text-metric cache shared)
+
+
 def _save(fig, path: Path) -> str:
     fig.tight_layout()
+    # tight_layout leaves a placeholder engine, for which savefig draws the whole figure once
+    # more (render-disabled) before drawing it: the layout is final, so no engine at all
+    fig.set_layout_engine(None)
     # zlib level 1: the same pixels, encoded in a quarter of the time of the default 6
-    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
     _pyplot().close(fig)
     return path.name
 
@@ -115,7 +122,7 @@ class _Spans:
 
 def _grid(plt, rows: int, spans: _Spans, title: str):
     columns = len(spans.columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(7 + 4 * (columns - 1), 1.9 * rows + 1),
+    fig, axes = plt.subplots(rows, columns, figsize=(7 + 4 * (columns - 1), 1.9 * rows + 1), dpi=DPI,
                              sharex="col", squeeze=False,
                              gridspec_kw={"width_ratios": [1.4, 1][:columns]})
     for column, (label, _, _) in enumerate(spans.columns):
@@ -186,7 +193,7 @@ def _path_figure(result: SimulationResult, design: Design, out: Path) -> str:
     plt = _pyplot()
     t, x, ref = result.time, result.state, result.reference
     steady = t >= result.summary["steady_from_s"]
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = plt.subplots(figsize=(6, 6), dpi=DPI)
     p, pd = x[:, P], ref[:, PD]
     if np.ptp(pd, axis=0).max() > 0:
         ax.plot(*pd.T, "k--", lw=1.2, label="desired p_d")
@@ -237,7 +244,7 @@ def _velocity_figure(result: SimulationResult, out: Path) -> str:
     t, v, v_hat = result.time, result.state[:, V], result.estimate[:, V_HAT]
     end = min(WINDOW_S, float(t[-1]))
     early = t <= end
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6.5))
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6.5), dpi=DPI)
     for i, (ax, colour) in enumerate(zip(axes[:2], COLOURS)):
         ax.plot(t[early], v_hat[early, i], color=colour, label=rf"estimate $\hat v_{'xy'[i]}$")
         ax.plot(t[early], v[early, i], "--", color="k", lw=1, label=f"true $v_{'xy'[i]}$")
@@ -319,7 +326,7 @@ def _command_figure(result: SimulationResult, design: Design, out: Path) -> str:
 
 def _histogram(result: SimulationResult, out: Path) -> list[str]:
     plt = _pyplot()
-    fig, axes = plt.subplots(1, 4, figsize=(12, 3))
+    fig, axes = plt.subplots(1, 4, figsize=(12, 3), dpi=DPI)
     for ax, name in zip(axes, ERRORS):
         ax.hist(result.summary[f"rmse_{name}_runs"], bins=30)
         ax.set(xlabel=f"RMSE {LABELS[name]}", ylabel="runs")
