@@ -204,6 +204,12 @@ def _symbols_in() -> tuple[ca.SX, ca.SX, ca.SX]:
             ca.SX.sym("r", REFERENCE.size))
 
 
+def init_function() -> ca.Function:
+    """x̂ from the first measurement, the same for every design (no law, no observer)."""
+    y = ca.SX.sym("y", MEASUREMENT.size)
+    return ca.Function("init", [y], [_first_estimate(y)], ["y"], ["xhat"])
+
+
 def build_kernels(design: Design) -> Kernels:
     """Convert the derived law and the sampled observer of `design` to CasADi."""
     y, xhat, r = _symbols_in()
@@ -211,9 +217,8 @@ def build_kernels(design: Design) -> Kernels:
     command, applied, nxt = _step_graph(design, obs, y, xhat, r, {}, _constant(obs.L))
     trajectory = reference_trajectory(design)
     names = dict(input_names=["y", "xhat", "r"])
-    first = _first_estimate(y)
     return Kernels(
-        init=ca.Function("init", [y], [first], ["y"], ["xhat"]),
+        init=init_function(),
         control_law=ca.Function("control_law", [y, xhat, r], [command], *names.values(), ["u"]),
         step=ca.Function("step", [y, xhat, r], [command, applied, nxt], *names.values(),
                          ["u", "u_applied", "xhat_next"]),

@@ -74,32 +74,53 @@ def _figures(result: SimulationResult, design: Design, out: Path) -> list[str]:
 def _render(figures: list[Callable[[], str]]) -> list[str]:
     """Draw the figures (each returns its file name), every other one in a forked child
     when this process may use two cores: rendering is most of a flight's wall time."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-    if not hasattr(os, "fork") or cores < 2 or len(figures) < 2:
+    if len(figures) < 2:
         return [figure() for figure in figures]
     _pyplot()  # imported once, before the fork, not in both processes
+    theirs = beside(lambda: "\n".join(figure() for figure in figures[::2]))
+    try:
+        own = [figure() for figure in figures[1::2]]
+    finally:
+        names = theirs().split("\n")
+    return [name for pair in zip_longest(names, own) for name in pair if name is not None]
+
+
+def _two_cores() -> bool:
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    return hasattr(os, "fork") and cores >= 2
+
+
+def beside(work: Callable[[], str]) -> Callable[[], str]:
+    """Start work() (figures: it returns text) in a forked child when this process may use
+    two cores, else run it now; the returned function waits for it and gives its text.
+    The child only draws (no OpenMP, no threads of its own) and exits without cleanup."""
+    if not _two_cores():
+        text = work()
+        return lambda: text
     read, write = os.pipe()
     pid = os.fork()
-    if pid == 0:  # the child: its share, the names back through the pipe, no cleanup
+    if pid == 0:  # the child: the text back through the pipe, no cleanup
         code = 1
         try:
             os.close(read)
-            os.write(write, "\n".join(figure() for figure in figures[::2]).encode())
+            with os.fdopen(write, "wb") as pipe:
+                pipe.write(work().encode())
             code = 0
         except BaseException:
             traceback.print_exc()
         finally:
             os._exit(code)
     os.close(write)
-    try:
-        own = [figure() for figure in figures[1::2]]
-    finally:
+
+    def result() -> str:
         with os.fdopen(read, "rb") as pipe:
-            theirs = pipe.read().decode().split("\n")
+            text = pipe.read().decode()
         _, status = os.waitpid(pid, 0)
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise RuntimeError("drawing the figures failed in the child process (see above)")
-    return [name for pair in zip_longest(theirs, own) for name in pair if name is not None]
+        if os.waitstatus_to_exitcode(status) != 0:
+            raise RuntimeError("drawing the figures failed in the child process (see above)")
+        return text
+
+    return result
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from ..emit.codegen import render
 from ..simulation.sim import simulate
 from ..tuning.search import TuneResult, candidate_design, pareto_front
 from ..verification.report import verify
+from .simulation import beside
 
 __all__ = ["write_tuned", "side_by_side"]
 
@@ -60,15 +61,15 @@ def side_by_side(original: Design, tuned: Design) -> list[str]:
     return lines + [f"| {key} | {left[key]} | {right[key]} |" for key in left]
 
 
-def _pareto_plot(result: TuneResult, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def _pareto_plot(result: TuneResult, path: Path) -> str:
+    """The plot as PNG at path; a Figure of its own, so pyplot (and its GUI machinery) is
+    not imported."""
+    from matplotlib.figure import Figure
 
     eligible = [c for c in result.candidates if c.eligible]
     front = pareto_front(result.candidates)
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig = Figure(figsize=(6, 4.5), dpi=110)
+    ax = fig.subplots()
     ax.scatter([c.bound for c in eligible], [c.simulated["nominal"]["rmse_z1"] for c in eligible],
                s=12, alpha=0.5, label="certified, stable, flights pass")
     ax.plot([c.bound for c in front], [c.simulated["nominal"]["rmse_z1"] for c in front], "r.-",
@@ -80,8 +81,9 @@ def _pareto_plot(result: TuneResult, path: Path) -> None:
            ylabel="simulated RMSE ‖z1‖, nominal (m)", title="Certificate vs performance")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.set_layout_engine(None)  # the layout is final: no second, render-disabled draw
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
+    return path.name
 
 
 def write_tuned(design: Design, result: TuneResult, out: Path, seed: int, budget: int) -> list[Path]:
@@ -90,17 +92,26 @@ def write_tuned(design: Design, result: TuneResult, out: Path, seed: int, budget
         raise DesignError(f"no candidate of {len(result.candidates)} is certified, stable and "
                           "within the limits; raise --budget or free more gains")
     tuned = candidate_design(design, result.winner.gains)
-    with contextlib.redirect_stdout(io.StringIO()):
-        recheck(tuned)
     out.parent.mkdir(parents=True, exist_ok=True)
+    plot = out.with_name(out.stem + "_pareto.png")
+    drawing = plot.with_name(plot.name + ".tmp.png")
+    drawn = beside(lambda: _pareto_plot(result, drawing))  # drawn while the winner is re-checked
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            recheck(tuned)
+    except BaseException:
+        with contextlib.suppress(Exception):  # the re-check's error is the one to report
+            drawn()
+        drawing.unlink(missing_ok=True)
+        raise
+    drawn()
     header = (f"Tuned by hovercraft-codegen tune from {design.source} (seed {seed}, budget "
               f"{budget}, free: {', '.join(result.free)}).\nCertified ultimate bound on ‖z‖: "
               f"{result.winner.bound:.6g}.")
     tmp = out.with_name(out.name + ".tmp")
     tmp.write_text(dump_design(tuned, header), encoding="utf-8")
     tmp.replace(out)
-    plot = out.with_name(out.stem + "_pareto.png")
-    _pareto_plot(result, plot)
+    drawing.replace(plot)
     counts = (sum(c.feasible for c in result.candidates), sum(c.stable for c in result.candidates),
               sum(c.eligible for c in result.candidates))
     lines = [f"# Tuning of `{design.source}`", "",

@@ -27,7 +27,7 @@ from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import certificate_values
 from ..design import Design, DesignError
 from ..emit.casadi_output import emit_casadi
-from ..emit.kernels import build_kernels, tuning_parameters, tuning_step
+from ..emit.kernels import init_function, tuning_parameters, tuning_step
 from ..layout import COMMAND, LAYOUT, Variant
 from ..simulation.flight import LoopController
 from ..simulation.flight import template as flight_template
@@ -92,8 +92,8 @@ class CandidateBatch:
 
     def __init__(self, design: Design, params: np.ndarray):
         self.period = design.loop.period
-        kernels = _kernels(design)
-        self._init, self._trajectory = kernels.init, reference_trajectory(design)
+        # only the first estimate: the law's kernels (0.6 s per design) are the tuning step's
+        self._init, self._trajectory = _init(), reference_trajectory(design)
         self._design, self.params = design, np.ascontiguousarray(params, dtype=float)
 
     @property
@@ -121,8 +121,8 @@ class CandidateBatch:
 
 
 @cache
-def _kernels(design: Design):
-    return build_kernels(design)
+def _init() -> ca.Function:
+    return init_function()
 
 
 @cache
@@ -322,15 +322,15 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
 def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
     """A Dask client: to `scheduler` if given, else an in-process local cluster of `workers`
     processes; None (serial) for workers = 0 or without the `distributed` extra."""
+    if scheduler is None and workers == 0:  # serial: distributed is not even imported
+        yield None
+        return
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         print("tune: the optional 'distributed' extra is not installed "
               "(pip install 'hovercraft_codegen[distributed]'); evaluating serially",
               file=sys.stderr)
-        yield None
-        return
-    if scheduler is None and workers == 0:
         yield None
         return
     if scheduler is not None:
