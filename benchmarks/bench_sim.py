@@ -166,6 +166,16 @@ def tuning_rows(design) -> list[Row]:
     serial = _timed(lambda: search(design, budget=200, seed=0))
     with cluster(workers=2) as client:
         dask = _timed(lambda: search(design, budget=200, seed=0, client=client))
+    with tempfile.TemporaryDirectory() as out:
+        def tune(*options: str) -> float:
+            command = [str(CLI), "tune", str(DESIGN), *options, "--out", f"{out}/tuned.toml"]
+            return _timed(lambda: subprocess.run(command, check=True, capture_output=True,
+                                                 cwd=ROOT))
+
+        tune("--workers", "0")  # warm the caches
+        cli = min(tune("--workers", "0") for _ in range(2))
+        serial_1000 = tune("--budget", "1000", "--workers", "0")
+        local_1000 = tune("--budget", "1000")  # the default: a local cluster of 2 workers
     return [
         ("tuning flights of 40 s per second: CasADi map, Python loop (before)", before,
          "flights/s", None, None, None),
@@ -173,8 +183,16 @@ def tuning_rows(design) -> list[Row]:
          after >= 200, floor_rate),
         ("tune, default budget (200), serial, in process", serial, "s", "≤ 6 s", serial <= 6,
          None),
+        ("`hovercraft-codegen tune` default budget, --workers 0, end to end", cli, "s", "≤ 6 s",
+         cli <= 6, serial),
         ("tune, 200 candidates, local Dask cluster (2 workers, cold)", dask, "s", "≤ 60 s",
          dask <= 60, None),
+        ("`hovercraft-codegen tune --budget 1000 --workers 0`", serial_1000, "s", None, None,
+         None),
+        ("`hovercraft-codegen tune --budget 1000` (local cluster, 2 workers)", local_1000, "s",
+         None, None, None),
+        ("  local cluster against serial, budget 1000", local_1000 / serial_1000, "×", "≤ 1×",
+         local_1000 <= serial_1000, None),
     ]
 
 

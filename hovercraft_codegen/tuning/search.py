@@ -10,7 +10,10 @@ on a Dask cluster when the `distributed` extra is installed, else serially.
 from __future__ import annotations
 
 import math
+import os
 import sys
+import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -35,7 +38,7 @@ from ..simulation.sim import run
 from ..simulation.tracking import error_gains
 from . import MIN_BUDGET
 
-__all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
+__all__ = ["LocalStart", "SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
            "candidate_design", "pareto_front", "TuneResult", "cluster"]
 
 SEARCHED = ("k1", "k2", "k3", "sigma_v", "sigma_omega", "zeta_v", "zeta_omega")
@@ -270,6 +273,8 @@ def _chunks(items: list, size: int) -> list[list]:
 
 def _evaluate_all(design: Design, points: list[dict[str, float]], client,
                   progress) -> list[Candidate]:
+    if isinstance(client, LocalStart):
+        return client.share(design, _chunks(points, client.chunk(len(points))), progress)
     workers = len(client.scheduler_info()["workers"]) if client is not None else 1
     chunks = _chunks(points, max(1, math.ceil(len(points) / (2 * workers))))
     if client is None:
@@ -289,6 +294,128 @@ def _evaluate_all(design: Design, points: list[dict[str, float]], client,
     return [c for i in sorted(results) for c in results[i]]
 
 
+class LocalStart:
+    """A local Dask cluster that starts in a background thread while the search goes on in
+    this process (the certificate screen, the first chunks): this process is one more
+    worker, the cluster takes chunks only once it is up, and the chunks it still holds at
+    the end are also evaluated here, whichever finishes first counts (evaluate is
+    deterministic, so the result is the serial one). The cluster can then only add
+    throughput; what it took is counted and reported."""
+
+    MIN_CHUNK = 20  # candidates per task: ~0.2 s of certificates and flights, ≫ a task's overhead
+
+    STARTUP_CPU = 3.0  # s of CPU per worker: a process, its imports, the tuning step's build
+    # (measured on the 2-core VM); it competes with this process for the cores
+
+    def __init__(self, workers: int, Client, LocalCluster):
+        self.workers, self.on_cluster, self.in_process = workers, 0, 0
+        self._client = self._cluster = self.error = self._thread = None
+        self._classes, self.budget, self.decision = (Client, LocalCluster), None, None
+        self._seconds = self._cpu = 0.0
+        self._candidates = 0
+
+    def _start(self) -> None:
+        Client, LocalCluster = self._classes
+
+        def start() -> None:
+            try:
+                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                             processes=True, dashboard_address=None)
+                self._client = Client(self._cluster)
+            except Exception as error:  # noqa: BLE001 - the search goes on in process
+                self.error = error
+
+        self._thread = threading.Thread(target=start, name="dask-local-start", daemon=True)
+        self._thread.start()
+
+    def _decide(self) -> None:
+        """Start the cluster only if the work measured here so far says it pays: the spare
+        cores (neither this process's threads, measured as CPU per wall second, nor the
+        machine's other load) times the remaining work against the workers' start-up."""
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+        per_candidate = self._seconds / max(1, self._candidates)
+        remaining = per_candidate * max(0, (self.budget or 0) - self._candidates)
+        used = self._cpu / max(self._seconds, 1e-9)
+        others = max(0.0, os.getloadavg()[0] - used) if hasattr(os, "getloadavg") else 0.0
+        spare = max(0.0, min(cores, self.workers + used) - used - others)
+        gain = remaining * spare / (used + spare)
+        cost = self.STARTUP_CPU * self.workers / cores
+        self.decision = (f"measured {per_candidate * 1e3:.1f} ms per candidate using "
+                         f"{used:.2f} cores of {cores} (other load {others:.2f}): the cluster "
+                         f"would save ~{gain:.1f} s of the ~{remaining:.1f} s left against "
+                         f"~{cost:.1f} s to start its workers")
+        if gain > cost:
+            self._start()
+
+    def _here(self, design: Design, chunk: list) -> list[Candidate]:
+        wall, cpu = time.perf_counter(), time.process_time()
+        out = evaluate(design, chunk)
+        self._seconds += time.perf_counter() - wall
+        self._cpu += time.process_time() - cpu
+        self._candidates += len(chunk)
+        if self.decision is None:
+            self._decide()
+        return out
+
+    def chunk(self, n: int) -> int:
+        return max(self.MIN_CHUNK, math.ceil(n / (4 * (self.workers + 1))))
+
+    def ready(self):
+        return None if self._thread is None or self._thread.is_alive() else self._client
+
+    def share(self, design: Design, chunks: list[list], progress) -> list[Candidate]:
+        results: dict[int, list[Candidate]] = {}
+        queue, pending = list(range(len(chunks))), {}
+
+        def done(i: int, candidates: list[Candidate], here: bool) -> None:
+            if i not in results:
+                results[i] = candidates
+                progress(len(candidates))
+                if here:
+                    self.in_process += 1
+                else:
+                    self.on_cluster += 1
+
+        while len(results) < len(chunks):
+            client = self.ready()
+            if client is not None:
+                for future in [f for f in pending if f.done()]:
+                    i = pending.pop(future)
+                    if future.status == "finished":
+                        done(i, future.result(), here=False)
+                    elif i not in results:  # failed or lost there: done here
+                        queue.insert(0, i)
+                while len(pending) < self.workers and len(queue) > 1:  # the next stays here
+                    i = queue.pop()
+                    pending[client.submit(evaluate, design, chunks[i], pure=False)] = i
+            if queue:
+                i = queue.pop(0)
+            else:  # only the cluster's chunks are left: the oldest, here as well
+                i = min((i for i in pending.values() if i not in results), default=None)
+                if i is None:
+                    continue
+            done(i, self._here(design, chunks[i]), here=True)
+        for future in pending:
+            future.cancel()
+        return [c for i in sorted(results) for c in results[i]]
+
+    @property
+    def executor(self) -> str:
+        chunks = self.on_cluster + self.in_process
+        if self._thread is None:
+            return "serial: the local cluster was not started, see above"
+        return (f"dask local cluster ({self.workers} workers) beside this process: "
+                f"{self.on_cluster} of {chunks} chunks on the cluster")
+
+    def close(self) -> None:
+        if self._thread is not None:
+            self._thread.join()
+        if self._client is not None:
+            self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
 def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed: int = 0,
            client=None, progress=lambda n: None) -> TuneResult:
     """Deterministic for a seed: a Latin hypercube, then two rounds of refinement around the
@@ -300,6 +427,8 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
     if budget < MIN_BUDGET:
         raise DesignError(f"--budget = {budget}: must be at least {MIN_BUDGET}")
     free = [g for g in SEARCHED if g not in fix]
+    if isinstance(client, LocalStart):
+        client.budget = budget
     if not free:
         candidates = _evaluate_all(design, [current_gains(design)], client, progress)
     else:
@@ -314,14 +443,22 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
                   _screened(design, free, n, seed + 1 + round_))  # nothing yet: explore anew
         candidates += _evaluate_all(design, points, client, progress)
     eligible = sorted((c for c in candidates if c.eligible), key=_rank)
-    executor = "serial" if client is None else f"dask {client.scheduler.address}"
+    executor = ("serial" if client is None else client.executor
+                if isinstance(client, LocalStart) else f"dask {client.scheduler.address}")
+    if isinstance(client, LocalStart) and client.on_cluster == 0:
+        why = (f"not started: {client.decision}" if client.ready() is None and not client.error
+               else f"it failed: {client.error}" if client.error else
+               "it was not up before the work was done here")
+        print(f"tune: the local cluster was not used ({why}); the candidates were evaluated "
+              "serially in this process", file=sys.stderr)
     return TuneResult(candidates, eligible[0] if eligible else None, free, executor)
 
 
 @contextmanager
 def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
-    """A Dask client: to `scheduler` if given, else an in-process local cluster of `workers`
-    processes; None (serial) for workers = 0 or without the `distributed` extra."""
+    """A Dask client to `scheduler` if given, else a local cluster of `workers` processes
+    starting beside the search (`LocalStart`); None (serial) for workers = 0 or without the
+    `distributed` extra."""
     if scheduler is None and workers == 0:  # serial: distributed is not even imported
         yield None
         return
@@ -337,6 +474,8 @@ def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
         with Client(scheduler, timeout="10s") as client:
             yield client
         return
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as local, Client(local) as client:
-        yield client
+    starting = LocalStart(workers, Client, LocalCluster)
+    try:
+        yield starting
+    finally:
+        starting.close()
