@@ -14,6 +14,7 @@ from hovercraft_codegen.simulation.tracking import error_gains
 from hovercraft_codegen.tuning.search import (
     SEARCHED,
     CandidateBatch,
+    LocalStart,
     cluster,
     pareto_front,
     screen_values,
@@ -89,13 +90,25 @@ def test_fixed_gains_are_held(design):
 
 
 @pytest.mark.slow
-def test_dask_local_cluster_gives_the_serial_result(design, serial):
+def test_dask_local_cluster_gives_the_serial_result(design, serial, monkeypatch):
+    monkeypatch.setattr(LocalStart, "STARTUP_CPU", -1.0)  # started whatever was measured
     with cluster(workers=2) as client:
         assert client is not None
         parallel = search(design, budget=BUDGET, seed=1, client=client)
     assert [c.gains for c in parallel.candidates] == [c.gains for c in serial.candidates]
     assert parallel.winner.gains == serial.winner.gains
-    assert parallel.executor.startswith("dask")
+    assert parallel.executor.startswith("dask local cluster (2 workers) beside this process")
+
+
+def test_a_local_cluster_that_would_not_pay_is_not_started_and_says_so(design, serial,
+                                                                       monkeypatch, capsys):
+    monkeypatch.setattr(LocalStart, "STARTUP_CPU", float("inf"))
+    with cluster(workers=2) as client:
+        result = search(design, budget=BUDGET, seed=1, client=client)
+        assert client.ready() is None and client.on_cluster == 0
+    assert [c.gains for c in result.candidates] == [c.gains for c in serial.candidates]
+    assert result.executor.startswith("serial: the local cluster was not started")
+    assert "the local cluster was not used (not started: measured" in capsys.readouterr().err
 
 
 def test_without_the_extra_it_runs_serially(monkeypatch, capsys):
