@@ -7,6 +7,7 @@ from functools import cache
 
 from ..design import Design, WaypointsReference
 from ..symbolic.reference import Trajectory, check_finite, expression_trajectory
+from .minsnap import waypoints_trajectory
 
 __all__ = ["reference_trajectory", "CHECKS_PER_TICK"]
 
@@ -20,8 +21,6 @@ def reference_trajectory(design: Design) -> Trajectory:
     ([0, [simulation] duration]) is a DesignError."""
     ref = design.reference
     if isinstance(ref, WaypointsReference):
-        from .minsnap import waypoints_trajectory  # SciPy's sparse solver, for waypoints only
-
         return waypoints_trajectory(ref)
     trajectory = expression_trajectory(ref, design.source)
     step = design.loop.period / CHECKS_PER_TICK
