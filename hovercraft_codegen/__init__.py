@@ -19,7 +19,7 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 from ._version import __version__
-from .errors import BuildError, DesignError, GenerationError, HovercraftError
+from .errors import BuildError, DesignError, GenerationError, HovercraftError, OutputError, VerdictError
 
 if TYPE_CHECKING:
     from .analysis.conditions import certify
@@ -32,7 +32,7 @@ if TYPE_CHECKING:
 
 __all__ = ["__version__", "load_design", "Design", "verify", "certify", "generate",
            "load_generated", "simulate", "search", "HovercraftError", "DesignError",
-           "GenerationError", "BuildError"]
+           "GenerationError", "BuildError", "OutputError", "VerdictError"]
 
 _LAZY = {  # name -> the module that defines it
     "load_design": ".design",

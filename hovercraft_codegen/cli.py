@@ -1,28 +1,45 @@
 """Command line: `hovercraft-codegen verify|generate|simulate|compare|tune|pil|fmu`.
 
-Exit codes: 0 all conditions hold, 1 a condition fails, 2 unusable input, 3 the target or
-its tools failed (pil).
+Exit codes: 0 every condition holds (the flight passes), 1 a condition or verdict fails,
+2 unusable input (a design value, an argument, an output path; one line naming it),
+3 an internal error (one line; the traceback with --debug), or for pil the target or its
+tools failed.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+import traceback
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 from ._version import __version__
-from .design import DesignError, load_design
+from .design import Design, load_design
+from .errors import HovercraftError, OutputError, VerdictError, gathered_warnings
+from .paths import DESIGN_FILE, default_design
 from .tuning import MIN_BUDGET
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_PASS", "EXIT_FAIL", "EXIT_USAGE", "EXIT_INTERNAL"]
 
-DEFAULT_DESIGN = "design/hovercraft.toml"
+EXIT_PASS, EXIT_FAIL, EXIT_USAGE, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+PROG = "hovercraft-codegen"
 LONG_FLIGHT_S = 600  # simulated seconds (runs × duration) from which simulate reports progress
 
 
-class UsageError(Exception):
+class UsageError(HovercraftError):
     """Bad command-line input (exit 2)."""
+
+
+def _design(args: argparse.Namespace) -> Design:
+    """The design file given, else design/hovercraft.toml here or in the checkout."""
+    if args.design is not None:
+        return _load(args.design)
+    found = default_design()
+    if found is None:
+        raise UsageError("no design file given, and no design/hovercraft.toml in this folder "
+                         "(nor a checkout to take it from): pass the path of a design file")
+    return _load(found)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,54 +58,61 @@ def _load(path: str):
 
 
 def _verify(args: argparse.Namespace) -> int:
+    from .outputs import strict_json
     from .verification.report import render_table, verify
 
-    report = verify(_load(args.design), eps=args.eps)
-    print(json.dumps(report, indent=2, ensure_ascii=False) if args.json else render_table(report))
-    return 0 if report["passed"] else 1
+    report = verify(_design(args), eps=args.eps)
+    print(strict_json(report) if args.json else render_table(report), end="" if args.json else "\n")
+    return EXIT_PASS if report["passed"] else EXIT_FAIL
 
 
 def _generate(args: argparse.Namespace) -> int:
     from .emit.codegen import generate
 
-    result = generate(_load(args.design), args.out)
+    result = generate(_design(args), args.out, force=args.force)
     radius = result.manifest["spectral_radius"]
     print(f"wrote {len(result.files)} files to {result.directory} "
           f"({result.manifest['discretisation']} observer; discrete spectral radius "
           f"euler {radius['euler']:.6f}, exact {radius['exact']:.6f})")
-    return 0
+    return EXIT_PASS
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    from .outputs import output_folder
     from .reports.progress import Progress
     from .reports.simulation import write_outputs, write_scenario_table
-    from .simulation.sim import simulate
+    from .simulation.sim import estimate, simulate
 
-    design = _load(args.design)
+    design = _design(args)
     names = [s.name for s in design.scenarios] if args.scenario == "all" else [args.scenario]
-    duration = args.duration or design.simulation.duration
-    ticks = int(round(duration * design.loop.rate_hz))
-    results = []
     for name in names:
-        out = Path(args.out) / name if len(names) > 1 else Path(args.out)
-        with Progress(f"simulate {name}", ticks, "ticks") as progress:
-            result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
-                              seed=args.seed, progress=progress if args.progress or
-                              args.runs * duration > LONG_FLIGHT_S else False)
-        written = write_outputs(result, design, out)
-        s = result.summary
-        print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady "
-              f"state from {s['steady_from_s']:g} s: RMSE ‖z1‖ {s['rmse_z1']:.4f} m, ‖z2‖ "
-              f"{s['rmse_z2']:.4f} m/s, |z3| {s['rmse_z3']:.4f} rad/s, ‖ṽ‖ {s['rmse_vtilde']:.4f} "
-              f"m/s; saturated {100 * s['steady_saturated_fraction']:.2f} % of the steady ticks; "
-              + _verdict_text(s))
-        print(f"wrote {', '.join(written)} to {out}")
-        results.append(result)
-    if len(names) > 1:
-        print(f"wrote {write_scenario_table(results, design, Path(args.out))}")
-    return 0 if all(r.summary["verdict"] == "pass" for r in results) else 1
+        design.scenario(name)  # an unknown name fails before anything runs
+    cost = estimate(design, duration=args.duration, runs=args.runs)
+    duration = args.duration or design.simulation.duration
+    long_flight = args.progress or args.runs * duration > LONG_FLIGHT_S
+    results = []
+    with output_folder(args.out, force=args.force) as staging:
+        for name in names:
+            with Progress(f"simulate {name}", cost.ticks, "ticks") as progress:
+                result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
+                                  seed=args.seed, progress=progress if long_flight else False)
+            written = write_outputs(result, design, staging / name if len(names) > 1 else staging)
+            s = result.summary
+            print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady "
+                  f"state from {s['steady_from_s']:g} s: RMSE ‖z1‖ {s['rmse_z1']:.4f} m, ‖z2‖ "
+                  f"{s['rmse_z2']:.4f} m/s, |z3| {s['rmse_z3']:.4f} rad/s, ‖ṽ‖ "
+                  f"{s['rmse_vtilde']:.4f} m/s; saturated "
+                  f"{100 * s['steady_saturated_fraction']:.2f} % of the steady ticks; "
+                  + _verdict_text(s))
+            for line in s["warnings"]:
+                print(f"  numerical warning: {line}")
+            where = Path(args.out) / name if len(names) > 1 else Path(args.out)
+            print(f"wrote {', '.join(written)} to {where}")
+            results.append(result)
+        if len(names) > 1:
+            table = write_scenario_table(results, design, staging)
+            print(f"wrote {Path(args.out) / table.name}")
+    return EXIT_PASS if all(r.summary["verdict"] == "pass" for r in results) else EXIT_FAIL
 
 
 def _verdict_text(summary: dict) -> str:
@@ -101,56 +125,54 @@ def _verdict_text(summary: dict) -> str:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    from .outputs import output_files
     from .reports.progress import Progress
     from .simulation.compare import best_scheme, render_markdown, row_count, sampling_table
 
-    design = _load(args.design)
-    with Progress("compare", row_count(), "flights", steps=row_count()) as progress:
-        rows = sampling_table(design, duration=args.duration,
-                              progress=lambda label: progress.update(1, label))
-    text = render_markdown(rows) + (f"\n\nlowest ‖ṽ‖ at {design.loop.rate_hz:g} Hz: "
-                                    f"{best_scheme(rows, design.loop.rate_hz)}\n")
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text)
+    design = _design(args)
+    with output_files([args.out] if args.out else []) as temporaries:
+        with Progress("compare", row_count(), "flights", steps=row_count()) as progress:
+            rows = sampling_table(design, duration=args.duration,
+                                  progress=lambda label: progress.update(1, label))
+        text = render_markdown(rows) + (f"\n\nlowest ‖ṽ‖ at {design.loop.rate_hz:g} Hz: "
+                                        f"{best_scheme(rows, design.loop.rate_hz)}\n")
+        for temporary in temporaries:
+            temporary.write_text(text, encoding="utf-8")
     print(text, end="")
-    return 0
+    return EXIT_PASS
 
 
 def _tune(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    from .outputs import output_files
     from .reports.progress import Progress
-    from .reports.tuning import write_tuned
-    from .tuning.search import cluster, search
+    from .reports.tuning import tuned_outputs, write_tuned
+    from .tuning.search import check_search, cluster, search
 
-    design = _load(args.design)
+    design = _design(args)
     fix = tuple(f for f in (args.fix or "").split(",") if f)
-    try:
-        with cluster(args.scheduler, args.workers) as client, \
-                Progress("tune", args.budget, "candidates") as bar:
-            result = search(design, budget=args.budget, fix=fix, seed=args.seed, client=client,
-                            progress=bar.update)
-    except OSError as error:  # an unreachable --scheduler
-        raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
-    written = write_tuned(design, result, Path(args.out), args.seed, args.budget)
+    check_search(budget=args.budget, fix=fix, seed=args.seed)  # before a cluster starts
+    with output_files(tuned_outputs(Path(args.out))) as temporaries:
+        try:
+            with cluster(args.scheduler, args.workers) as client, \
+                    Progress("tune", args.budget, "candidates") as bar:
+                result = search(design, budget=args.budget, fix=fix, seed=args.seed, client=client,
+                                progress=bar.update)
+        except OSError as error:  # an unreachable --scheduler
+            raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
+        write_tuned(design, result, Path(args.out), args.seed, args.budget, into=temporaries)
     w = result.winner
     print(f"{len(result.candidates)} candidates ({result.executor}); winner: certified bound "
           f"{w.bound:.4g}, gains " + ", ".join(f"{k} {v:.4g}" for k, v in w.gains.items()))
-    print("wrote " + ", ".join(str(p) for p in written))
-    return 0
+    print("wrote " + ", ".join(str(p) for p in tuned_outputs(Path(args.out))))
+    return EXIT_PASS
 
 
 def _pil(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from .errors import BuildError
     from .pil import PilError, fly
     from .reports.pil import render_table, write_pil
 
-    design = _load(args.design)
+    design = _design(args)
     try:
         result = fly(design, scenario=args.scenario, duration=args.duration, seed=args.seed)
     except (PilError, BuildError) as error:
@@ -172,7 +194,7 @@ def _fmu(args: argparse.Namespace) -> int:
     from .interop.fmu import write_fmu
 
     try:
-        result = write_fmu(_load(args.design), args.out)
+        result = write_fmu(_design(args), args.out)
     except BuildError as error:
         raise UsageError(str(error)) from None
     built = (f"binary for {result.binary}" if result.binary else
@@ -218,8 +240,9 @@ examples:
   hovercraft-codegen pil --duration 60               the Cortex-M4F build flown on QEMU
   hovercraft-codegen fmu --out hovercraft.fmu        an FMI 2.0 co-simulation FMU of the controller
 
-exit codes: 0 every condition holds, 1 a condition fails, 2 unusable input,
-3 the target or its tools failed (pil).
+exit codes: 0 every condition holds, 1 a condition or verdict fails, 2 unusable input
+(one line naming it), 3 an internal error (--debug shows the traceback) or, for pil, the
+target or its tools failed.
 """
 
 
@@ -235,14 +258,13 @@ class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaults
         return super()._get_help_string(action)
 
 
-def _scenario_names(design: str) -> str:
+def _scenario_names(design: Path | None) -> str:
     """The scenarios of a design file, read without validation (for the help text)."""
     import tomllib
-    from pathlib import Path
 
     try:
-        names = list(tomllib.loads(Path(design).read_text())["scenario"])
-    except (OSError, KeyError, ValueError, TypeError):
+        names = list(tomllib.loads(design.read_text())["scenario"])
+    except (AttributeError, OSError, KeyError, ValueError, TypeError):
         return "its [scenario.NAME] tables"
     return ", ".join(["nominal"] + [n for n in names if n != "nominal"])
 
@@ -252,9 +274,15 @@ def _command(sub, name: str, help: str, run: Callable[[argparse.Namespace], int]
     parser = sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".",
                             formatter_class=_Formatter)
     if design:
-        parser.add_argument("design", nargs="?", default=DEFAULT_DESIGN, help="design file")
+        parser.add_argument("design", nargs="?", help=f"design file (default: {DESIGN_FILE})")
+    _debug_flag(parser, argparse.SUPPRESS)
     parser.set_defaults(run=run)
     return parser
+
+
+def _debug_flag(parser: argparse.ArgumentParser, default: object) -> None:
+    parser.add_argument("--debug", action="store_true", default=default,
+                        help="print the traceback of an error (default: one line)")
 
 
 def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argparse.ArgumentParser:
@@ -263,6 +291,7 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
                                  "and export the observer-based backstepping controller of a "
                                  "hovercraft.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    _debug_flag(parser, False)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
                                 title="commands", metavar="COMMAND")
     verify = _command(sub, "verify", "check the paper's claims and a design's conditions",
@@ -273,13 +302,15 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     generate = _command(sub, "generate", "emit C and the Python binding for a design",
                         commands["generate"])
     generate.add_argument("--out", default="generated", metavar="DIR", help="output folder")
+    generate.add_argument("--force", action="store_true",
+                          help="replace the folder even if it holds files generate did not write")
     simulate = _command(sub, "simulate", "fly the generated C against the true plant",
                         commands["simulate"])
     simulate.add_argument("--duration", type=_positive_float, metavar="S",
                           help="seconds (default: the design's [simulation] duration)")
     simulate.add_argument("--scenario", default="nominal", metavar="NAME",
                           help="a scenario of the design file, or all; in "
-                               f"{DEFAULT_DESIGN}: {_scenario_names(DEFAULT_DESIGN)} "
+                               f"{DESIGN_FILE}: {_scenario_names(default_design())} "
                                "(default: %(default)s)")
     simulate.add_argument("--runs", type=_positive_int, default=1, metavar="N",
                           help="Monte Carlo runs (random initial conditions, disturbances, noise)")
@@ -287,6 +318,8 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
                           help="random seed (default: the design's [simulation] seed)")
     simulate.add_argument("--out", default="out/simulation", metavar="DIR",
                           help="output folder (one subfolder per scenario for all)")
+    simulate.add_argument("--force", action="store_true",
+                          help="replace the folder even if it holds files simulate did not write")
     simulate.add_argument("--progress", action="store_true",
                           help="report progress on any flight (default: only on long ones)")
     compare = _command(sub, "compare", "what sampling costs: discretisations vs continuous time",
@@ -328,13 +361,60 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "tune": _tune, "pil": _pil, "fmu": _fmu}
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser(COMMANDS).parse_args(argv)
+def _with_flag(error: HovercraftError, args: argparse.Namespace) -> str:
+    """The library's message with the command line's flag for the parameter it names."""
+    message = str(error).splitlines()[0] if str(error) else type(error).__name__
+    parameter = error.parameter
+    if parameter is None or parameter == "design" or not hasattr(args, parameter):
+        return message
+    flag = "--" + parameter.replace("_", "-")
+    if isinstance(error, OutputError):
+        hint = "; --force replaces it anyway" if error.forcible and hasattr(args, "force") else ""
+        return f"{flag} {message}{hint}"
+    if message.startswith(f"{parameter} = "):
+        return f"{flag} {message[len(parameter) + 3:]}"
+    return f"{flag}: {message}"
+
+
+def _say(message: str) -> None:
+    print(f"{PROG}: {message}", file=sys.stderr)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command, with the exit code of each way it can end."""
+    debug = getattr(args, "debug", False)
     try:
         return args.run(args)
-    except (DesignError, UsageError) as error:
-        print(f"hovercraft-codegen: {error}", file=sys.stderr)
-        return 2
+    except VerdictError as error:
+        _say(_with_flag(error, args))
+        return EXIT_FAIL
+    except HovercraftError as error:
+        if debug:
+            traceback.print_exc()
+        _say(_with_flag(error, args) + ("" if debug or "\n" not in str(error) else
+                                        " (--debug shows the full output)"))
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        _say("interrupted; the previous outputs are as they were")
+        return EXIT_INTERRUPTED
+    except Exception as error:  # a crash is never a finding
+        if debug:
+            traceback.print_exc()
+        text = str(error).splitlines()[0] if str(error) else ""
+        _say(f"internal error ({type(error).__name__}{': ' + text if text else ''}); please "
+             "report it with the command and the design file" +
+             ("" if debug else "; --debug shows the traceback"))
+        return EXIT_INTERNAL
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; returns its exit code (see the module's docstring)."""
+    args = _parser(COMMANDS).parse_args(argv)  # a usage error exits 2 here, with one line
+    with gathered_warnings() as found:
+        code = _run(args)
+    for line in found:
+        _say(f"warning: {line}")
+    return code
 
 
 if __name__ == "__main__":

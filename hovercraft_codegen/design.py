@@ -9,6 +9,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import numbers
+import re
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -203,7 +205,8 @@ class Design:
             if scenario.name == name:
                 return scenario
         names = ", ".join(s.name for s in self.scenarios)
-        raise DesignError(f"{self.source}: no scenario {name!r}; defined: {names}")
+        raise DesignError(f"scenario = {shown(name)}: no such scenario in {self.source}; "
+                          f"defined: {names}", parameter="scenario")
 
     @property
     def digest(self) -> str:
@@ -212,173 +215,265 @@ class Design:
         return hashlib.sha256(repr(sorted(content.items())).encode()).hexdigest()
 
     def replace(self, **sections: Any) -> "Design":
-        """A copy with whole sections, or `section={key: value}` updates, replaced."""
+        """A copy with whole sections, or `section={key: value}` updates, replaced, and
+        validated as the loader validates a file (DesignError naming the key)."""
         changes = {}
         for name, value in sections.items():
+            if name not in {f.name for f in dataclasses.fields(self)} - {"source"}:
+                raise DesignError(f"no section {shown(name)} to replace", parameter=name)
             current = getattr(self, name)
-            changes[name] = dataclasses.replace(current, **value) if isinstance(value, dict) else value
-        return dataclasses.replace(self, **changes)
+            try:
+                changes[name] = (dataclasses.replace(current, **value) if isinstance(value, dict)
+                                 else value)
+            except TypeError as error:  # a key the section does not have
+                raise DesignError(f"[{name}]: {error}", parameter=name) from None
+        return parse_design(design_data(dataclasses.replace(self, **changes)), self.source)
+
 
 
 # --- validation rules -------------------------------------------------------
 
 Check = Callable[[Any], str | None]  # returns None when fine, else what is allowed
+SHOWN = 60  # characters of a refused value quoted in a message
+
+
+def shown(value: Any) -> str:
+    """The repr of a refused value, cut to a readable length."""
+    text = repr(value)
+    return text if len(text) <= SHOWN else text[:SHOWN - 1] + "…"
+
+
+def _name(key: str) -> str:
+    """A key or section name as written, or quoted when it is not a plain name."""
+    return key if re.fullmatch(r"[\w.-]{1,60}", key) else shown(key)
 
 
 def _finite(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer beyond the largest double
+        return False
 
 
-def number(low: float = -math.inf, high: float = math.inf, *, open_low: bool = True,
-           open_high: bool = True, nonzero: bool = False) -> Check:
-    """A finite number in an interval (open or closed at each end)."""
+def number(low: float, high: float, unit: str = "", *, open_low: bool = False,
+           open_high: bool = False) -> Check:
+    """A finite number in an interval (closed at each end unless said otherwise)."""
     left, right = ("(" if open_low else "["), (")" if open_high else "]")
-    allowed = f"a finite number in {left}{low:g}, {high:g}{right}" + (", not 0" if nonzero else "")
+    allowed = f"a finite number in {left}{low:g}, {high:g}{right}" + (f" {unit}" if unit else "")
 
     def check(value: Any) -> str | None:
         if not _finite(value):
             return allowed
         if value < low or value > high or (open_low and value == low) or (open_high and value == high):
             return allowed
-        if nonzero and value == 0:
-            return allowed
         return None
 
+    check.allowed = allowed  # type: ignore[attr-defined]
+    check.bounds = (low, high)  # type: ignore[attr-defined]
     return check
 
 
-def integer(low: int) -> Check:
-    """A whole number ≥ low."""
+def integer(low: int, high: int) -> Check:
+    """A whole number in [low, high]."""
+    allowed = f"a whole number in [{low}, {high}]"
 
     def check(value: Any) -> str | None:
-        ok = isinstance(value, int) and not isinstance(value, bool) and value >= low
-        return None if ok else f"a whole number ≥ {low}"
+        ok = isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
+        return None if ok else allowed
 
     check.integer = True  # type: ignore[attr-defined]
+    check.allowed = allowed  # type: ignore[attr-defined]
+    check.bounds = (low, high)  # type: ignore[attr-defined]
     return check
 
 
 def pair(element: Check) -> Check:
     """A list of two numbers, each passing `element`."""
+    each = element.allowed.removeprefix("a finite number ")  # type: ignore[attr-defined]
+    allowed = f"a list of 2 numbers, each {each}"
 
     def check(value: Any) -> str | None:
-        if not isinstance(value, list) or len(value) != 2:
-            return "a list of 2 numbers"
-        return next((f"a list of 2 numbers, each {e}" for e in map(element, value) if e), None)
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            return allowed
+        return allowed if any(map(element, value)) else None
 
+    check.allowed = allowed  # type: ignore[attr-defined]
+    check.element = element  # type: ignore[attr-defined]
     return check
 
 
 def one_of(*choices: str) -> Check:
-    def check(value: Any) -> str | None:
-        return None if value in choices else "one of " + ", ".join(f'"{c}"' for c in choices)
+    allowed = "one of " + ", ".join(f'"{c}"' for c in choices)
 
+    def check(value: Any) -> str | None:
+        return None if isinstance(value, str) and value in choices else allowed
+
+    check.allowed = allowed  # type: ignore[attr-defined]
     return check
 
 
 def text() -> Check:
-    def check(value: Any) -> str | None:
-        return None if isinstance(value, str) and value.strip() else "a non-empty string"
+    allowed = "a non-empty string"
 
+    def check(value: Any) -> str | None:
+        return None if isinstance(value, str) and value.strip() else allowed
+
+    check.allowed = allowed  # type: ignore[attr-defined]
     return check
 
 
 def boolean() -> Check:
-    def check(value: Any) -> str | None:
-        return None if isinstance(value, bool) else "true or false"
+    allowed = "true or false"
 
+    def check(value: Any) -> str | None:
+        return None if isinstance(value, bool) else allowed
+
+    check.allowed = allowed  # type: ignore[attr-defined]
     return check
 
 
-def points(minimum: int) -> Check:
-    """A list of at least `minimum` [x, y] pairs of finite numbers."""
-    allowed = f"a list of at least {minimum} [x, y] pairs of finite numbers"
+def points(minimum: int, maximum: int, element: Check) -> Check:
+    """A list of `minimum` to `maximum` [x, y] pairs, each number passing `element`."""
+    each = element.allowed.removeprefix("a finite number ")  # type: ignore[attr-defined]
+    allowed = f"a list of {minimum} to {maximum} [x, y] pairs, each number {each}"
 
     def check(value: Any) -> str | None:
-        if not isinstance(value, list) or len(value) < minimum:
+        if not isinstance(value, list) or not minimum <= len(value) <= maximum:
             return allowed
-        return allowed if any(pair(ANY)(v) for v in value) else None
+        return allowed if any(pair(element)(v) for v in value) else None
 
+    check.allowed = allowed  # type: ignore[attr-defined]
     return check
 
 
-def increasing() -> Check:
-    """A list of finite numbers, each greater than the one before."""
-    allowed = "a list of finite numbers, strictly increasing"
+def increasing(element: Check) -> Check:
+    """A list of numbers passing `element`, each greater than the one before."""
+    each = element.allowed.removeprefix("a finite number ")  # type: ignore[attr-defined]
+    allowed = f"a list of numbers {each}, strictly increasing"
 
     def check(value: Any) -> str | None:
-        if not isinstance(value, list) or not value or not all(map(_finite, value)):
+        if not isinstance(value, list) or not value or any(map(element, value)):
             return allowed
         return None if all(a < b for a, b in zip(value, value[1:])) else allowed
 
+    check.allowed = allowed  # type: ignore[attr-defined]
     return check
 
 
-POSITIVE = number(0.0)
-ANY = number()
-NONNEGATIVE = number(0.0, open_low=False)
+def _check_delta(value: Any) -> str | None:
+    if pair(OFFSET)(value):
+        return _check_delta.allowed  # type: ignore[attr-defined]
+    return _check_delta.allowed if abs(value[0]) < 1e-3 else None  # type: ignore[attr-defined]
+
+
+_check_delta.allowed = "a list of 2 numbers, each in [-10, 10] m, delta[0] not within 0.001 of 0"  # type: ignore
+
+# The ranges.
+MASS = number(1e-3, 1e4, "kg")
+INERTIA = number(1e-6, 1e4, "kg m²")
+GAIN = number(1e-3, 1e4)                # k1, k2, k3
+OFFSET = number(-10.0, 10.0, "m")       # the components of δ
+SIGMA = number(1e-2, 1e4, "1/s")
+ZETA = number(1e-4, 9.0, open_high=True)  # Theorem 2: C(ζ) is Hurwitz iff 0 < ζ < 9
+DERIVATIVE_BOUND = number(0.0, 1e6)     # bounds on |ḟ_v| (m/s³), |ḟ_ω| (rad/s³)
+RATE = number(0.1, 2000.0, "Hz")   # compare flies 2 kHz; verify's sampled-loop analysis
+                                    # costs minutes there (4.5 min on 2 cores)
+FORCE = number(-1e6, 1e6, "N")
+TORQUE = number(1e-6, 1e6, "N m")
+LENGTH = number(-1e4, 1e4, "m")
+ANGULAR_RATE = number(-100.0, 100.0, "rad/s")
+DURATION = number(0.0, 1e6, "s", open_low=True)  # and at least MIN_TICKS control periods
+SUBSTEPS = integer(1, 64)               # the RK4 plant is unrolled: compile time grows fast
+SEED = integer(0, 2**63 - 1)
+ACCELERATION = number(-1e3, 1e3)        # m/s² of f_v, rad/s² of f_ω
+FREQUENCY = number(1e-6, 1e3, "rad/s")
+NOISE_LENGTH = number(0.0, 1e3)         # standard deviation per sample: m of p, rad/s of ω
+NOISE_ANGLE = number(0.0, 10.0, "rad")
+DELAY = integer(0, 1000)                # samples
+ANGLE = number(-1e3, 1e3, "rad")
+SPEED = number(-1e3, 1e3)               # m/s of v0, rad/s of ω0
+SCENARIO_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")  # a scenario name is a folder name
 
 SCHEMA: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
     # section: (dataclass, key -> check, optional keys)
-    "vehicle": (Vehicle, {"mass": POSITIVE, "inertia": POSITIVE}, frozenset()),
-    "controller": (Controller, {"k1": POSITIVE, "k2": POSITIVE, "k3": POSITIVE, "delta": None},
+    "vehicle": (Vehicle, {"mass": MASS, "inertia": INERTIA}, frozenset()),
+    "controller": (Controller, {"k1": GAIN, "k2": GAIN, "k3": GAIN, "delta": _check_delta},
                    frozenset()),
-    "observer": (Observer, {"sigma_v": POSITIVE, "sigma_omega": POSITIVE,
-                            "zeta_v": number(0.0, 9.0), "zeta_omega": number(0.0, 9.0)}, frozenset()),
-    "disturbance_bounds": (DisturbanceBounds, {"fv_dot": NONNEGATIVE, "fomega_dot": NONNEGATIVE},
-                           frozenset()),
-    "loop": (Loop, {"rate_hz": POSITIVE, "discretisation": one_of(*DISCRETISATIONS)},
+    "observer": (Observer, {"sigma_v": SIGMA, "sigma_omega": SIGMA, "zeta_v": ZETA,
+                            "zeta_omega": ZETA}, frozenset()),
+    "disturbance_bounds": (DisturbanceBounds, {"fv_dot": DERIVATIVE_BOUND,
+                                               "fomega_dot": DERIVATIVE_BOUND}, frozenset()),
+    "loop": (Loop, {"rate_hz": RATE, "discretisation": one_of(*DISCRETISATIONS)},
              frozenset({"discretisation"})),
-    "limits": (Limits, {"thrust_min": ANY, "thrust_max": ANY, "torque_max": POSITIVE},
+    "limits": (Limits, {"thrust_min": FORCE, "thrust_max": FORCE, "torque_max": TORQUE},
                frozenset({"thrust_min", "thrust_max", "torque_max"})),
     "reference": (EllipseReference, {}, frozenset()),  # by kind: REFERENCE_SCHEMAS
-    "simulation": (Simulation, {"duration": POSITIVE, "steady_from": NONNEGATIVE,
-                                "substeps": integer(1), "seed": integer(0),
-                                "max_saturated_fraction": number(0.0, 1.0, open_low=False,
-                                                                 open_high=False)},
+    "simulation": (Simulation, {"duration": DURATION, "steady_from": number(0.0, 1e6, "s"),
+                                "substeps": SUBSTEPS, "seed": SEED,
+                                "max_saturated_fraction": number(0.0, 1.0)},
                    frozenset({"duration", "steady_from", "substeps", "seed",
                               "max_saturated_fraction"})),
 }
 SCENARIO_KEYS: dict[str, Check] = {
-    "disturbance": one_of(*DISTURBANCES), "fv": pair(ANY), "fomega": ANY, "frequency": POSITIVE,
-    "fv_bias": pair(ANY), "fomega_bias": ANY,
-    "noise_p": NONNEGATIVE, "noise_psi": NONNEGATIVE, "noise_omega": NONNEGATIVE,
-    "delay": integer(0), "p_offset": pair(ANY), "psi0": ANY, "v0": pair(ANY), "omega0": ANY,
-    "mass": POSITIVE, "inertia": POSITIVE,
+    "disturbance": one_of(*DISTURBANCES), "fv": pair(ACCELERATION), "fomega": ACCELERATION,
+    "frequency": FREQUENCY, "fv_bias": pair(ACCELERATION), "fomega_bias": ACCELERATION,
+    "noise_p": NOISE_LENGTH, "noise_psi": NOISE_ANGLE, "noise_omega": NOISE_LENGTH,
+    "delay": DELAY, "p_offset": pair(LENGTH), "psi0": ANGLE, "v0": pair(SPEED),
+    "omega0": SPEED, "mass": MASS, "inertia": INERTIA,
 }
 SCHEMA["scenario"] = (Scenario, SCENARIO_KEYS, frozenset(SCENARIO_KEYS))
 OPTIONAL_SECTIONS = frozenset({"limits", "simulation", "scenario"})
+MIN_TICKS = 2  # a flight of fewer control periods has no statistics
+
+
 KIND = one_of(*REFERENCE_KINDS)
+FREQUENCIES = number(0.0, 100.0, "rad/s")
+TIME = number(0.0, 1e6, "s")
+SPEED_ALONG = number(0.0, 1e3, "m/s", open_low=True)
+MAX_WAYPOINTS = 1000  # the minimum-snap pieces are one sparse linear system
 # [reference] by kind: (dataclass, key -> check, optional keys)
 REFERENCE_SCHEMAS: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
-    "ellipse": (EllipseReference, {"kind": KIND, "dx": ANY, "dy": ANY, "rx": ANY, "ry": ANY,
-                                   "center": pair(ANY)}, frozenset()),
-    "point": (PointReference, {"kind": KIND, "position": pair(ANY)}, frozenset()),
-    "lissajous": (LissajousReference, {"kind": KIND, "amplitude": pair(ANY),
-                                       "frequency": pair(NONNEGATIVE), "phase": pair(ANY),
-                                       "center": pair(ANY)}, frozenset({"phase", "center"})),
+    "ellipse": (EllipseReference, {"kind": KIND, "dx": LENGTH, "dy": LENGTH, "rx": ANGULAR_RATE,
+                                   "ry": ANGULAR_RATE, "center": pair(LENGTH)}, frozenset()),
+    "point": (PointReference, {"kind": KIND, "position": pair(LENGTH)}, frozenset()),
+    "lissajous": (LissajousReference, {"kind": KIND, "amplitude": pair(LENGTH),
+                                       "frequency": pair(FREQUENCIES), "phase": pair(ANGLE),
+                                       "center": pair(LENGTH)}, frozenset({"phase", "center"})),
     "expression": (ExpressionReference, {"kind": KIND, "x": text(), "y": text()}, frozenset()),
-    "waypoints": (WaypointsReference, {"kind": KIND, "points": points(2), "times": increasing(),
-                                       "speed": POSITIVE, "closed": boolean()},
+    "waypoints": (WaypointsReference, {"kind": KIND, "points": points(2, MAX_WAYPOINTS, LENGTH),
+                                       "times": increasing(TIME), "speed": SPEED_ALONG,
+                                       "closed": boolean()},
                   frozenset({"times", "speed", "closed"})),
 }
 
 
-def _check_delta(value: Any) -> str | None:
-    problem = pair(ANY)(value)
-    if problem:
-        return problem
-    return "a list of 2 finite numbers with delta[0] != 0" if value[0] == 0 else None
+def ranges() -> list[tuple[str, str]]:
+    """Every key of the design file with what it allows (the README's table)."""
+    rows = []
+    for section, (_, checks, _) in SCHEMA.items():
+        if section == "reference":
+            rows.append(("[reference] kind", KIND.allowed))  # type: ignore[attr-defined]
+            rows += [(f'[reference] {key} (kind = "{kind}")', check.allowed)  # type: ignore
+                     for kind, (_, keys, _) in REFERENCE_SCHEMAS.items()
+                     for key, check in keys.items() if key != "kind"]
+            continue
+        name = "scenario.NAME" if section == "scenario" else section
+        rows += [(f"[{name}] {key}", check.allowed)  # type: ignore[attr-defined]
+                 for key, check in checks.items()]
+    return rows
 
 
 def _section(where: str, name: str, table: Any, schema: str | None = None,
              extra: dict[str, Any] | None = None) -> Any:
     cls, checks, optional = REFERENCE_SCHEMAS.get(schema) or SCHEMA[schema or name]
     if not isinstance(table, dict):
-        raise DesignError(f"{where}: [{name}] must be a table, found {table!r}")
+        raise DesignError(f"{where}: [{name}] must be a table, found {shown(table)}")
     for key in table:
         if key not in checks:
-            raise DesignError(f"{where}: unknown key [{name}] {key}; allowed: {', '.join(checks)}")
+            raise DesignError(f"{where}: unknown key [{name}] {_name(key)}; allowed: "
+                              f"{', '.join(checks)}")
     values = {}
     for key, check in checks.items():
         if key not in table:
@@ -386,9 +481,9 @@ def _section(where: str, name: str, table: Any, schema: str | None = None,
                 continue
             raise DesignError(f"{where}: missing key [{name}] {key}")
         value = table[key]
-        problem = (check or _check_delta)(value)
+        problem = check(value)
         if problem:
-            raise DesignError(f"{where}: [{name}] {key} = {value!r}: must be {problem}")
+            raise DesignError(f"{where}: [{name}] {key} = {shown(value)}: must be {problem}")
         if isinstance(value, list):
             value = _floats(value)
         elif _finite(value) and not getattr(check, "integer", False):
@@ -405,16 +500,16 @@ def _floats(value: list) -> tuple:
 def _reference(where: str, table: Any) -> Reference:
     """[reference]: the keys of its kind; waypoints with times or speed, not both."""
     if not isinstance(table, dict):
-        raise DesignError(f"{where}: [reference] must be a table, found {table!r}")
+        raise DesignError(f"{where}: [reference] must be a table, found {shown(table)}")
     if "kind" not in table:
         raise DesignError(f"{where}: missing key [reference] kind")
     kind = table["kind"]
     if KIND(kind):
-        raise DesignError(f"{where}: [reference] kind = {kind!r}: must be {KIND(kind)}")
+        raise DesignError(f"{where}: [reference] kind = {shown(kind)}: must be {KIND(kind)}")
     _, checks, _ = REFERENCE_SCHEMAS[kind]
     for key in table:
         if key not in checks:
-            raise DesignError(f"{where}: unknown key [reference] {key} for kind = \"{kind}\"; "
+            raise DesignError(f"{where}: unknown key [reference] {_name(key)} for kind = \"{kind}\"; "
                               f"allowed: {', '.join(checks)}")
     reference = _section(where, "reference", table, kind)
     if isinstance(reference, WaypointsReference):
@@ -441,6 +536,10 @@ def _check_waypoints(where: str, ref: WaypointsReference) -> None:
 def _scenarios(where: str, tables: Any) -> tuple[Scenario, ...]:
     if not isinstance(tables, dict) or not all(isinstance(t, dict) for t in tables.values()):
         raise DesignError(f"{where}: [scenario] must hold named tables such as [scenario.nominal]")
+    for name in tables:
+        if not SCENARIO_NAME.fullmatch(name):
+            raise DesignError(f"{where}: scenario name {shown(name)}: must be 1 to 64 letters, "
+                              "digits, _ or -")
     named = {name: _section(where, f"scenario.{name}", table, "scenario", {"name": name})
              for name, table in tables.items()}
     named.setdefault("nominal", NOMINAL)
@@ -451,7 +550,8 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
     """Validate a parsed TOML document into a :class:`Design`."""
     for name in data:
         if name not in SCHEMA:
-            raise DesignError(f"{source}: unknown section [{name}]; allowed: {', '.join(SCHEMA)}")
+            raise DesignError(f"{source}: unknown section [{_name(name)}]; allowed: "
+                              f"{', '.join(SCHEMA)}")
     for name in SCHEMA:
         if name not in data and name not in OPTIONAL_SECTIONS:
             raise DesignError(f"{source}: missing section [{name}]")
@@ -464,7 +564,37 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
     if limits.thrust_min >= limits.thrust_max:
         raise DesignError(f"{source}: [limits] thrust_min = {limits.thrust_min:g} must be below "
                           f"thrust_max = {limits.thrust_max:g}")
-    return Design(**sections, source=source)
+    design = Design(**sections, source=source)
+    ticks = design.simulation.duration * design.loop.rate_hz
+    if ticks < MIN_TICKS:
+        raise DesignError(f"{source}: [simulation] duration = {design.simulation.duration:g} s is "
+                          f"{ticks:.3g} control periods at {design.loop.rate_hz:g} Hz; must be at "
+                          f"least {MIN_TICKS}")
+    return design
+
+
+def _table_data(obj: Any, skip: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The keys of a section as the design file holds them (defaults left out)."""
+    table = {}
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        optional = field.default is not dataclasses.MISSING
+        if field.name in skip or value is None or (optional and value == field.default):
+            continue
+        table[field.name] = _lists(value)
+    return table
+
+
+def _lists(value: Any) -> Any:
+    """Tuples (of tuples) as the lists of a TOML document."""
+    return [_lists(v) for v in value] if isinstance(value, tuple) else value
+
+
+def design_data(design: Design) -> dict[str, Any]:
+    """The design as the parsed TOML document that :func:`parse_design` validates."""
+    data = {name: _table_data(getattr(design, name)) for name in SCHEMA if name != "scenario"}
+    data["scenario"] = {s.name: _table_data(s, skip=("name",)) for s in design.scenarios}
+    return data
 
 
 def _toml_value(value: Any) -> str:
@@ -472,33 +602,20 @@ def _toml_value(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, tuple):
+    if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, float):
-        return "inf" if value == math.inf else "-inf" if value == -math.inf else repr(value)
     return repr(value)
-
-
-def _toml_table(header: str, obj: Any, skip: tuple[str, ...] = ()) -> list[str]:
-    lines = [f"[{header}]"]
-    defaults = {f.name: f.default for f in dataclasses.fields(obj)}
-    for field in dataclasses.fields(obj):
-        value = getattr(obj, field.name)
-        optional = field.default is not dataclasses.MISSING
-        if field.name in skip or value is None or (optional and value == defaults[field.name]):
-            continue
-        lines.append(f"{field.name} = {_toml_value(value)}")
-    return lines + [""]
 
 
 def dump_design(design: Design, comment: str = "") -> str:
     """TOML text that :func:`parse_design` reads back into an equal design."""
     lines = [f"# {line}" for line in comment.splitlines()] + ([""] if comment else [])
-    for name in SCHEMA:
-        if name != "scenario" and hasattr(design, name):
-            lines += _toml_table(name, getattr(design, name))
-    for scenario in design.scenarios:
-        lines += _toml_table(f"scenario.{scenario.name}", scenario, skip=("name",))
+    data = design_data(design)
+    scenarios = data.pop("scenario")
+    tables = [(name, table) for name, table in data.items()]
+    tables += [(f"scenario.{name}", table) for name, table in scenarios.items()]
+    for header, table in tables:
+        lines += [f"[{header}]", *(f"{k} = {_toml_value(v)}" for k, v in table.items()), ""]
     return "\n".join(lines)
 
 

@@ -1,12 +1,29 @@
-"""The errors of the library: each message is one line for the user, naming the value."""
+"""The errors of the library, and its warnings gathered as findings.
+
+Each message is one line for the user, naming the value and what is allowed. A message
+names the library's own parameter (`eps`, `budget`); the command line adds its flag.
+"""
 
 from __future__ import annotations
 
-__all__ = ["HovercraftError", "DesignError", "GenerationError", "BuildError"]
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+__all__ = ["HovercraftError", "DesignError", "GenerationError", "BuildError", "OutputError",
+           "VerdictError", "gathered_warnings"]
 
 
 class HovercraftError(Exception):
-    """Base of every error the library raises on purpose."""
+    """Base of every error the library raises on purpose.
+
+    parameter: the argument of the library function the message is about, if any.
+    """
+
+    def __init__(self, message: str, *, parameter: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
 
 
 class DesignError(HovercraftError, ValueError):
@@ -19,3 +36,36 @@ class GenerationError(HovercraftError):
 
 class BuildError(HovercraftError, RuntimeError):
     """A compiler invocation failed; the message carries its diagnostics."""
+
+
+class OutputError(HovercraftError, OSError):
+    """An output that cannot be written or may not be replaced (exit 2).
+
+    forcible: replacing it anyway (force=True) would succeed, deleting files of others.
+    """
+
+    def __init__(self, message: str, *, path: Path, forcible: bool = False):
+        super().__init__(message, parameter="out")
+        self.path = path
+        self.forcible = forcible
+
+
+class VerdictError(HovercraftError):
+    """The input was usable and the work done, but its result fails its own check: no
+    tuned candidate is eligible, or the winner fails re-verification (exit 1)."""
+
+
+@contextmanager
+def gathered_warnings() -> Iterator[list[str]]:
+    """Collect the warnings raised inside the block (numpy's RuntimeWarnings among them)
+    instead of printing them: yields a list that holds, after the block, one line per
+    distinct warning, with its count."""
+    found: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield found
+    counts: dict[str, int] = {}
+    for w in caught:
+        line = f"{w.category.__name__}: {str(w.message).splitlines()[0] if str(w.message) else ''}"
+        counts[line] = counts.get(line, 0) + 1
+    found += [line if n == 1 else f"{line} ({n} times)" for line, n in counts.items()]

@@ -5,10 +5,12 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["PACKAGE", "checkout_root", "default_generated", "cache_root"]
+__all__ = ["PACKAGE", "checkout_root", "default_generated", "default_design", "cache_root",
+           "DESIGN_FILE"]
 
 PACKAGE = Path(__file__).resolve().parent
 CACHE_VARIABLE = "HOVERCRAFT_CODEGEN_CACHE"
+DESIGN_FILE = Path("design", "hovercraft.toml")
 
 
 def checkout_root() -> Path | None:
@@ -21,6 +23,15 @@ def default_generated() -> Path | None:
     """The checkout's generated/ folder, or None outside a checkout."""
     root = checkout_root()
     return root / "generated" if root is not None else None
+
+
+def default_design() -> Path | None:
+    """The design file used when none is given: design/hovercraft.toml in the working
+    folder, else the checkout's; None when there is neither."""
+    if DESIGN_FILE.is_file():
+        return DESIGN_FILE
+    root = checkout_root()
+    return root / DESIGN_FILE if root is not None and (root / DESIGN_FILE).is_file() else None
 
 
 def cache_root() -> Path:

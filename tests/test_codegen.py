@@ -18,9 +18,10 @@ import sympy as sp
 
 from hovercraft_codegen.analysis.discretise import discretise
 from hovercraft_codegen.analysis.values import symbol_values
-from hovercraft_codegen.design import DesignError, load_design
+from hovercraft_codegen.design import load_design
 from hovercraft_codegen.emit.codegen import generate, render, uncarried_inputs, unchecked_lvalues
 from hovercraft_codegen.emit.kernels import _compact, build_kernels
+from hovercraft_codegen.errors import GenerationError
 from hovercraft_codegen.symbolic.backstepping import control_law
 from hovercraft_codegen.symbolic.model import symbols
 from tests.inputs import kernel_columns, random_points
@@ -57,12 +58,12 @@ def leftovers(parent: Path, name: str) -> list[str]:
 
 
 def previous_output(parent: Path) -> Path:
-    """A folder an earlier `generate` wrote (it has a manifest), with one stray file."""
+    """A folder an earlier `generate` wrote: its manifest lists its files."""
     out = parent / "out"
     out.mkdir()
-    (out / "manifest.json").write_text("{}\n")
+    (out / "manifest.json").write_text('{"files": {"hovercraft.c": "0", "old.c": "0"}}\n')
     (out / "hovercraft.c").write_text("/* previous contents */\n")
-    (out / "keep.txt").write_text("not generated\n")
+    (out / "old.c").write_text("/* a file of an older generator */\n")
     return out
 
 
@@ -166,13 +167,13 @@ def unstable(design):
 def test_unstable_observer_is_refused(unstable, tmp_path):
     previous = previous_output(tmp_path)
     before = snapshot(previous)
-    with pytest.raises(DesignError) as info:
+    with pytest.raises(GenerationError) as info:
         generate(unstable, previous)
     message = str(info.value)
     assert "\n" not in message and "unstable" in message and "spectral radius" in message
     assert snapshot(previous) == before
     assert leftovers(tmp_path, "out") == []
-    with pytest.raises(DesignError):
+    with pytest.raises(GenerationError):
         generate(unstable, tmp_path / "fresh")
     assert not (tmp_path / "fresh").exists() and leftovers(tmp_path, "fresh") == []
 
@@ -193,7 +194,7 @@ def test_generate_replaces_the_folder(design, rendered, tmp_path):
     previous = previous_output(tmp_path)
     result = generate(design, previous)
     assert result.directory == previous.resolve()
-    assert sorted(p.name for p in previous.iterdir()) == sorted(rendered)  # keep.txt is gone
+    assert sorted(p.name for p in previous.iterdir()) == sorted(rendered)  # old.c is gone
     assert all((previous / n).read_text(encoding="utf-8") == t for n, t in rendered.items())
     assert result.manifest == json.loads(rendered["manifest.json"])
     assert leftovers(tmp_path, "out") == []

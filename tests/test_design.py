@@ -32,7 +32,7 @@ def test_digest_depends_on_content_only(design, design_text, tmp_path):
 
 
 BAD = [
-    ("k1 = 2.0", "k1 = -2.0", r"\[controller\] k1 = -2.0: must be a finite number in \(0, inf\)"),
+    ("k1 = 2.0", "k1 = -2.0", r"\[controller\] k1 = -2.0: must be a finite number in \[0.001, 10000\]"),
     ("k1 = 2.0", "k1 = nan", r"\[controller\] k1 = nan"),
     ("k1 = 2.0", "k1 = inf", r"\[controller\] k1 = inf"),
     ("k1 = 2.0", 'k1 = "two"', r"\[controller\] k1 = 'two'"),
@@ -42,9 +42,9 @@ BAD = [
     ("mass = 0.5", "mass = 0.0", r"\[vehicle\] mass = 0.0"),
     ("inertia = 0.008", "inertia = -1", r"\[vehicle\] inertia = -1"),
     ("sigma_v = 30.0", "sigma_v = 0", r"\[observer\] sigma_v = 0"),
-    ("zeta_v = 0.01", "zeta_v = 9.0", r"\[observer\] zeta_v = 9.0: must be a finite number in \(0, 9\)"),
+    ("zeta_v = 0.01", "zeta_v = 9.0", r"\[observer\] zeta_v = 9.0: must be a finite number in \[0.0001, 9\)"),
     ("zeta_omega = 0.002", "zeta_omega = 0", r"\[observer\] zeta_omega = 0"),
-    ("delta = [-0.15, 0.0]", "delta = [0.0, 0.1]", r"delta\[0\] != 0"),
+    ("delta = [-0.15, 0.0]", "delta = [0.0, 0.1]", r"delta\[0\] not within 0.001 of 0"),
     ("delta = [-0.15, 0.0]", "delta = [1.0]", r"delta = \[1.0\]: must be a list of 2"),
     ("rate_hz = 45.0", "rate_hz = 0.0", r"\[loop\] rate_hz = 0.0"),
     ('discretisation = "exact"', 'discretisation = "rk4"', r'one of "euler", "exact"'),

@@ -110,7 +110,7 @@ def test_one_hour_endurance(design):
 
 
 def test_bad_arguments(design):
-    with pytest.raises(DesignError, match="no scenario 'windy'"):
+    with pytest.raises(DesignError, match="scenario = 'windy': no such scenario"):
         simulate(design, duration=1, scenario="windy")
     with pytest.raises(DesignError, match="runs"):
         simulate(design, duration=1, runs=0)
@@ -133,4 +133,4 @@ def test_cli_writes_outputs(tmp_path, capsys):
 
 def test_an_oversized_run_is_refused_before_allocating(design):
     with pytest.raises(DesignError, match="GiB"):
-        simulate(design, duration=1e9)
+        simulate(design, duration=1e6)

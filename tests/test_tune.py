@@ -85,7 +85,7 @@ def test_search_is_deterministic_and_certified(design, serial):
 def test_fixed_gains_are_held(design):
     result = search(design, budget=8, seed=1, fix=("k1", "zeta_v"))
     assert all(c.gains["k1"] == 2.0 and c.gains["zeta_v"] == 0.01 for c in result.candidates)
-    with pytest.raises(DesignError, match="--fix k9"):
+    with pytest.raises(DesignError, match="fix = .k9.: not a searched gain"):
         search(design, budget=8, fix=("k9",))
 
 
@@ -122,9 +122,8 @@ def test_without_the_extra_it_runs_serially(monkeypatch, capsys):
         return real(name, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "__import__", no_distributed)
-    with cluster(workers=2) as client:
+    with pytest.warns(UserWarning, match="not installed"), cluster(workers=2) as client:
         assert client is None
-    assert "not installed" in capsys.readouterr().err
 
 
 @pytest.mark.slow

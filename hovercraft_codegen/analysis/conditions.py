@@ -3,14 +3,13 @@ certificate, the feasible ε, the best ε and the ultimate bound."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
 import sympy as sp
 
-from ..design import Design
+from ..design import Design, number, shown
 from ..errors import DesignError
 from ..symbolic.certificate import EPS, PARAMETERS, derived_thetas, parameter_symbols
 from ..symbolic.derived import derived
@@ -20,6 +19,9 @@ from .values import certificate_values, numpy_function
 __all__ = ["Conditions", "conditions", "theta_coefficient_expressions", "feasible_eps",
            "theta_coefficients", "positive_interval", "maximise_min_theta", "ultimate_bound",
            "Certificate", "certify"]
+
+
+EPS_RANGE = number(1e-9, 1e9)  # Young's ε: ϑ_i(ε) = α_i - β_i ε - γ_i/ε stays finite
 
 
 @dataclass(frozen=True)
@@ -182,8 +184,8 @@ class Certificate:
 
 def certify(design: Design, eps: float | None = None) -> Certificate:
     """Lyapunov matrices and Theorem 3's conditions for a design (at ε, or the best ε)."""
-    if eps is not None and not (math.isfinite(eps) and eps > 0):
-        raise DesignError(f"--eps = {eps!r}: must be a finite number > 0")
+    if eps is not None and EPS_RANGE(eps):
+        raise DesignError(f"eps = {shown(eps)}: must be {EPS_RANGE(eps)}", parameter="eps")
     q_v = lyapunov_matrix("v", design.observer.zeta_v)
     q_w = lyapunov_matrix("omega", design.observer.zeta_omega)
     eigen = [0.5, q_v.lambda_min, q_v.lambda_max, q_w.lambda_min, q_w.lambda_max]

@@ -21,7 +21,7 @@ from ..symbolic.observer import error_dynamics
 from ..symbolic.observer_form import observer_form
 from .values import numpy_function, parameter_values
 
-__all__ = ["DiscreteObserver", "discretise", "ackermann"]
+__all__ = ["DiscreteObserver", "discretise", "ackermann", "continuous_poles"]
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ def _numeric(name: str):
     return lambda values: np.array(function(*(values[s.name] for s in order)), dtype=float)
 
 
-def _continuous_poles(design: Design) -> dict[str, np.ndarray]:
+def continuous_poles(design: Design) -> dict[str, np.ndarray]:
     """σ eig(C) of each channel, from the derived error dynamics."""
     values = parameter_values(design)
     return {name: np.linalg.eigvals(_numeric(f"drift_{name}")(values)) for name in ("v", "omega")}
@@ -113,7 +113,7 @@ def discretise(design: Design, scheme: str | None = None) -> DiscreteObserver:
         raise ValueError(f"unknown discretisation {scheme!r}; expected 'euler' or 'exact'")
     Phi, Gamma = _nilpotent_exponential(A, B, h)
     L = np.zeros((OBSERVER.size, 3))
-    poles = _continuous_poles(design)
+    poles = continuous_poles(design)
     for column, channel in enumerate(("v", "v", "omega")):
         rows = [OBSERVER.offset(name) + (column if channel == "v" else 0) for name in _CHAINS[channel]]
         block = Phi[np.ix_(rows, rows)]

@@ -9,10 +9,7 @@ import hashlib
 import itertools
 import json
 import operator
-import os
 import re
-import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -20,10 +17,12 @@ from pathlib import Path
 import casadi as ca
 
 from .._version import __version__
-from ..analysis.discretise import DiscreteObserver, discretise
+from ..analysis.discretise import DiscreteObserver, continuous_poles, discretise
 from ..analysis.trajectory import reference_trajectory
-from ..design import Design, DesignError
+from ..design import Design
+from ..errors import GenerationError
 from ..layout import LAW_INPUTS, LAYOUT, REFERENCE_EXTRA, Struct, Variant, variants
+from ..outputs import output_folder
 from ..toolchain import BuildConfig
 from .casadi_output import DEFAULT_OPTIONS, api_kernels
 from .kernels import Kernels, build_kernels
@@ -206,11 +205,22 @@ def check_stable(design: Design) -> DiscreteObserver:
     """The design's sampled observer, refused when it is unstable at the loop rate."""
     observer = discretise(design)
     if not observer.stable:
-        raise DesignError(
-            f"{design.source}: the {observer.scheme} observer is unstable at "
-            f"{design.loop.rate_hz:g} Hz (discrete spectral radius {observer.spectral_radius:.6f} "
-            "≥ 1); lower σ, raise the rate or choose another discretisation")
+        raise GenerationError(f"{design.source}: {unstable_advice(observer, design)}")
     return observer
+
+
+def unstable_advice(observer: DiscreteObserver, design: Design) -> str:
+    """Why a sampled observer is refused, and what changes it."""
+    found = (f"the {observer.scheme} observer is unstable at {design.loop.rate_hz:g} Hz "
+             f"(discrete spectral radius {observer.spectral_radius:.9f} ≥ 1)")
+    if observer.scheme == "euler":
+        return found + "; lower σ, raise the rate or choose the exact discretisation"
+    # The exact observer maps each pole s to e^{sT}, inside the unit circle: a radius of 1
+    # means the slowest pole is too close to the imaginary axis for double precision at this
+    # period (ζ near either end of Theorem 2's interval (0, 9), or a small σ).
+    slowest = max(float(p.real.max()) for p in continuous_poles(design).values())
+    return (found + f"; its slowest continuous pole (Re s = {slowest:.3g} /s) rounds to the unit "
+            "circle at this period: raise σ, move ζ away from 0 and 9, or lower the rate")
 
 
 # --- the text ------------------------------------------------------------------------
@@ -274,38 +284,23 @@ def _manifest(design: Design, kernels: Kernels, files: dict[str, str], config: E
     }
 
 
-def _check_replaceable(out: Path) -> None:
-    """Only a missing or empty folder, or one that `generate` wrote, may be replaced."""
-    if out.exists() and not out.is_dir():
-        raise DesignError(f"--out {out}: is a file, not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / "manifest.json").exists():
-        raise DesignError(f"--out {out}: not empty and not written by generate (no "
-                          "manifest.json); refusing to replace it")
+def _generated_files(folder: Path) -> set[str]:
+    """The files an earlier `generate` wrote into `folder`, from its manifest."""
+    try:
+        files = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))["files"]
+        return {*files, "manifest.json"} if isinstance(files, dict) else set()
+    except (OSError, ValueError, KeyError, TypeError):
+        return set()
 
 
 def generate(design: Design, out_dir: str | Path, *, config: EmitConfig | None = None,
-             build: BuildConfig | None = None) -> GeneratedFiles:
+             build: BuildConfig | None = None, force: bool = False) -> GeneratedFiles:
     """Render everything, then replace `out_dir` in one step: on any failure the previous
-    contents stay as they were."""
-    out = Path(out_dir).resolve()
-    _check_replaceable(out)
-    files = render(design, config, build)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
-    retired = out.parent / f".{out.name}.old-{staging.name.rsplit('-', 1)[-1]}"
-    try:
-        umask = os.umask(0o022)
-        os.umask(umask)
-        staging.chmod(0o777 & ~umask)  # mkdtemp's 0700 would make generated/ private
+    contents stay as they were. A folder holding files that `generate` did not write is
+    refused (OutputError) unless `force`."""
+    with output_folder(out_dir, force=force, ours=_generated_files) as staging:
+        files = render(design, config, build)
         for name, text in files.items():
             (staging / name).write_text(text, encoding="utf-8")
-        if out.exists():
-            out.rename(retired)
-        staging.rename(out)
-    except BaseException:
-        if retired.exists() and not out.exists():
-            retired.rename(out)  # the swap failed half way: put the previous folder back
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    shutil.rmtree(retired, ignore_errors=True)
-    return GeneratedFiles(out, tuple(sorted(files)), json.loads(files["manifest.json"]))
+    return GeneratedFiles(Path(out_dir).resolve(), tuple(sorted(files)),
+                          json.loads(files["manifest.json"]))

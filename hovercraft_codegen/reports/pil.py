@@ -3,13 +3,12 @@ flights and of the target's instruction counts tick by tick."""
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..layout import COMMAND, PLANT, REFERENCE
+from ..outputs import output_folder, strict_json
 from ..pil.flight import PilResult
 from .simulation import _pyplot, _save
 
@@ -89,16 +88,11 @@ def _figure(result: PilResult, out: Path) -> str:
     return _save(fig, out / "pil.png")
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(text)
-    os.replace(partial, path)
-
-
 def write_pil(result: PilResult, out: Path) -> list[str]:
-    """pil.json, pil.md and pil.png in `out`."""
-    out.mkdir(parents=True, exist_ok=True)
-    names = [_figure(result, out)]
-    _write_atomic(out / "pil.md", render_table(result.summary) + "\n")
-    _write_atomic(out / "pil.json", json.dumps(result.summary, indent=2, ensure_ascii=False) + "\n")
+    """Replace the folder `out` with pil.json, pil.md and pil.png (atomically: a failure
+    leaves the previous folder as it was)."""
+    with output_folder(out) as staging:
+        names = [_figure(result, staging)]
+        (staging / "pil.md").write_text(render_table(result.summary) + "\n", encoding="utf-8")
+        (staging / "pil.json").write_text(strict_json(result.summary), encoding="utf-8")
     return [*names, "pil.md", "pil.json"]

@@ -5,7 +5,7 @@ window; every figure says which span it shows."""
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import os
 import traceback
 from collections.abc import Callable
@@ -17,6 +17,7 @@ import numpy as np
 
 from ..design import Design
 from ..layout import COMMAND, LAYOUT, OBSERVER, PLANT, REFERENCE
+from ..outputs import output_folder, strict_json
 from ..simulation.sim import SimulationResult
 from ..simulation.tracking import ERRORS
 from ..symbolic import paper_data as paper
@@ -235,11 +236,15 @@ def _path_figure(result: SimulationResult, design: Design, out: Path) -> str:
 def _square(ax, points: np.ndarray, half: float) -> None:
     """Equal axes around the points, at least ±half wide, so a hover is not magnified to
     its noise."""
-    low, high = points.min(axis=0), points.max(axis=0)
+    points = points[np.all(np.isfinite(points), axis=1)]
+    low, high = (points.min(axis=0), points.max(axis=0)) if len(points) else (np.zeros(2),) * 2
     centre, span = (low + high) / 2, max(float((high - low).max()) / 2 * 1.08, half)
-    ax.set_xlim(centre[0] - span, centre[0] + span)
-    ax.set_ylim(centre[1] - span, centre[1] + span)
-    ax.set_aspect("equal", adjustable="box")
+    if np.isfinite(span) and np.all(np.isfinite(centre)):
+        ax.set_xlim(centre[0] - span, centre[0] + span)
+        ax.set_ylim(centre[1] - span, centre[1] + span)
+        ax.set_aspect("equal", adjustable="box")
+    else:  # a lost flight beyond the doubles: let matplotlib choose the limits
+        ax.set_aspect("equal", adjustable="datalim")
 
 
 def _error_figure(result: SimulationResult, design: Design, out: Path) -> str:
@@ -349,7 +354,8 @@ def _histogram(result: SimulationResult, out: Path) -> list[str]:
     plt = _pyplot()
     fig, axes = plt.subplots(1, 4, figsize=(12, 3), dpi=DPI)
     for ax, name in zip(axes, ERRORS):
-        ax.hist(result.summary[f"rmse_{name}_runs"], bins=30)
+        values = np.asarray(result.summary[f"rmse_{name}_runs"], dtype=float)
+        ax.hist(values[np.isfinite(values)], bins=30)
         ax.set(xlabel=f"RMSE {LABELS[name]}", ylabel="runs")
     fig.suptitle(f"Steady-state RMSE over {result.summary['runs']} runs")
     return [_save(fig, out / "mc_histogram.png")]
@@ -397,20 +403,35 @@ def _report(result: SimulationResult, design: Design, figures: list[str]) -> str
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(result: SimulationResult, design: Design, out: Path) -> list[str]:
-    """Write everything for `result` into `out`; returns the file names."""
-    out.mkdir(parents=True, exist_ok=True)
-    series = {"time": result.time, **{f"err_{k}": v for k, v in result.errors.items()}}
-    if result.state is not None:
-        series |= {"state": result.state, "estimate": result.estimate, "command": result.command,
-                   "status": result.status, "reference": result.reference,
-                   "disturbance": result.disturbance}
-    np.savez(out / "timeseries.npz", **series)  # uncompressed: 86 MB of Monte Carlo in 0.1 s, not 4 s
-    figures = (_figures(result, design, out) if result.state is not None
-               else _histogram(result, out))
-    summary = {k: v for k, v in result.summary.items() if not k.endswith("_runs")}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / "report.md").write_text(_report(result, design, figures))
+def _drawable(result: SimulationResult) -> SimulationResult:
+    """The result with every non-finite value as NaN (a gap in a curve), so that the
+    figures of a lost flight still draw."""
+    def finite(a: np.ndarray | None) -> np.ndarray | None:
+        return None if a is None else np.where(np.isfinite(a), a, np.nan)
+
+    return dataclasses.replace(
+        result, errors={k: finite(v) for k, v in result.errors.items()},
+        state=finite(result.state), estimate=finite(result.estimate),
+        command=finite(result.command), reference=finite(result.reference),
+        disturbance=finite(result.disturbance))
+
+
+def write_outputs(result: SimulationResult, design: Design, out: Path, *,
+                  force: bool = False) -> list[str]:
+    """Replace the folder `out` with everything for `result` (atomically: a failure leaves
+    the previous folder as it was); returns the file names."""
+    with output_folder(out, force=force) as staging:
+        series = {"time": result.time, **{f"err_{k}": v for k, v in result.errors.items()}}
+        if result.state is not None:
+            series |= {"state": result.state, "estimate": result.estimate,
+                       "command": result.command, "status": result.status,
+                       "reference": result.reference, "disturbance": result.disturbance}
+        np.savez(staging / "timeseries.npz", **series)  # uncompressed: 86 MB of Monte Carlo in 0.1 s, not 4 s
+        figures = (_figures(_drawable(result), design, staging) if result.state is not None
+                   else _histogram(result, staging))
+        summary = {k: v for k, v in result.summary.items() if not k.endswith("_runs")}
+        (staging / "summary.json").write_text(strict_json(summary), encoding="utf-8")
+        (staging / "report.md").write_text(_report(result, design, figures), encoding="utf-8")
     return ["timeseries.npz", "summary.json", "report.md", *figures]
 
 
@@ -429,5 +450,5 @@ def write_scenario_table(results: list[SimulationResult], design: Design, out: P
     lines += ["", f"Analysis: ‖z1‖ ≤ ‖δ‖/k1 = {s['z1_neighbourhood_predicted']:.4f} m once z2, z3 "
               "and the estimation errors vanish. Each scenario's figures are in its folder.", ""]
     path = out / "scenarios.md"
-    path.write_text("\n".join(lines))
+    path.write_text("\n".join(lines), encoding="utf-8")
     return path

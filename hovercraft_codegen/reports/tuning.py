@@ -5,18 +5,20 @@ from __future__ import annotations
 
 import contextlib
 import io
+from collections.abc import Sequence
 from pathlib import Path
 
 from ..analysis.conditions import certify
 from ..analysis.discretise import discretise
-from ..design import Design, DesignError, dump_design
+from ..design import Design, dump_design
 from ..emit.codegen import render
+from ..errors import VerdictError
+from ..outputs import output_files
 from ..simulation.sim import simulate
 from ..tuning.search import TuneResult, candidate_design, pareto_front
 from ..verification.report import verify
-from .simulation import beside
 
-__all__ = ["write_tuned", "side_by_side"]
+__all__ = ["write_tuned", "tuned_outputs", "tuned_contents", "side_by_side", "recheck"]
 
 REPORT_DURATION = 200.0  # s of simulated flight per design in the comparison
 
@@ -26,7 +28,7 @@ def recheck(design: Design) -> None:
     report = verify(design)
     if not report["passed"]:
         failed = ", ".join(c["name"] for c in report["checks"] if not c["passed"])
-        raise DesignError(f"the tuned design fails re-verification: {failed}")
+        raise VerdictError(f"the tuned design fails re-verification: {failed}")
     render(design)
 
 
@@ -61,15 +63,15 @@ def side_by_side(original: Design, tuned: Design) -> list[str]:
     return lines + [f"| {key} | {left[key]} | {right[key]} |" for key in left]
 
 
-def _pareto_plot(result: TuneResult, path: Path) -> str:
-    """The plot as PNG at path; a Figure of its own, so pyplot (and its GUI machinery) is
-    not imported."""
-    from matplotlib.figure import Figure
+def _pareto_plot(result: TuneResult) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
     eligible = [c for c in result.candidates if c.eligible]
     front = pareto_front(result.candidates)
-    fig = Figure(figsize=(6, 4.5), dpi=110)
-    ax = fig.subplots()
+    fig, ax = plt.subplots(figsize=(6, 4.5))
     ax.scatter([c.bound for c in eligible], [c.simulated["nominal"]["rmse_z1"] for c in eligible],
                s=12, alpha=0.5, label="certified, stable, flights pass")
     ax.plot([c.bound for c in front], [c.simulated["nominal"]["rmse_z1"] for c in front], "r.-",
@@ -81,39 +83,32 @@ def _pareto_plot(result: TuneResult, path: Path) -> str:
            ylabel="simulated RMSE ‖z1‖, nominal (m)", title="Certificate vs performance")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.set_layout_engine(None)  # the layout is final: no second, render-disabled draw
-    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
-    return path.name
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
+    plt.close(fig)
+    return png.getvalue()
 
 
-def write_tuned(design: Design, result: TuneResult, out: Path, seed: int, budget: int) -> list[Path]:
-    """Re-check the winner, then write tuned.toml, its report and the Pareto plot."""
+def tuned_outputs(out: Path) -> list[Path]:
+    """The files `tune --out out` writes: the design, its report, the Pareto plot."""
+    return [out, out.with_name(out.stem + "_report.md"), out.with_name(out.stem + "_pareto.png")]
+
+
+def tuned_contents(design: Design, result: TuneResult, out: Path, seed: int,
+                   budget: int) -> list[bytes]:
+    """Re-check the winner, then the bytes of each of `tuned_outputs(out)`."""
     if result.winner is None:
-        raise DesignError(f"no candidate of {len(result.candidates)} is certified, stable and "
-                          "within the limits; raise --budget or free more gains")
+        raise VerdictError(f"no candidate of {len(result.candidates)} is certified, stable and "
+                           "within the limits; raise the budget or free more gains")
     tuned = candidate_design(design, result.winner.gains)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    plot = out.with_name(out.stem + "_pareto.png")
-    drawing = plot.with_name(plot.name + ".tmp.png")
-    drawn = beside(lambda: _pareto_plot(result, drawing))  # drawn while the winner is re-checked
-    try:
-        with contextlib.redirect_stdout(io.StringIO()):
-            recheck(tuned)
-    except BaseException:
-        with contextlib.suppress(Exception):  # the re-check's error is the one to report
-            drawn()
-        drawing.unlink(missing_ok=True)
-        raise
-    drawn()
+    with contextlib.redirect_stdout(io.StringIO()):
+        recheck(tuned)
     header = (f"Tuned by hovercraft-codegen tune from {design.source} (seed {seed}, budget "
               f"{budget}, free: {', '.join(result.free)}).\nCertified ultimate bound on ‖z‖: "
               f"{result.winner.bound:.6g}.")
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(dump_design(tuned, header), encoding="utf-8")
-    tmp.replace(out)
-    drawing.replace(plot)
     counts = (sum(c.feasible for c in result.candidates), sum(c.stable for c in result.candidates),
               sum(c.eligible for c in result.candidates))
+    plot = tuned_outputs(out)[2]
     lines = [f"# Tuning of `{design.source}`", "",
              f"{len(result.candidates)} candidates evaluated ({result.executor}): {counts[0]} "
              f"certified, {counts[1]} with a stable sampled observer, {counts[2]} whose flights "
@@ -121,6 +116,16 @@ def write_tuned(design: Design, result: TuneResult, out: Path, seed: int, budget
              f"accepted by `generate`.", "",
              *side_by_side(design, tuned), "",
              f"![Pareto front]({plot.name})", ""]
-    report = out.with_name(out.stem + "_report.md")
-    report.write_text("\n".join(lines))
-    return [out, report, plot]
+    return [dump_design(tuned, header).encode(), "\n".join(lines).encode(), _pareto_plot(result)]
+
+
+def write_tuned(design: Design, result: TuneResult, out: Path, seed: int, budget: int,
+                *, into: Sequence[Path] | None = None) -> list[Path]:
+    """Re-check the winner, then write tuned.toml, its report and the Pareto plot, all or
+    none (atomically), or into the given temporary files `into` (one per output)."""
+    targets = tuned_outputs(out)
+    with output_files([] if into is not None else targets) as temporaries:
+        for path, content in zip(into or temporaries, tuned_contents(design, result, out, seed,
+                                                                      budget)):
+            path.write_bytes(content)
+    return targets

@@ -41,9 +41,17 @@ def c_sources(generated: Path, variant: Variant) -> list[Path]:
 
 
 def _run(command: Sequence[str]) -> None:
-    result = subprocess.run(list(command), capture_output=True, text=True, check=False)
+    """Run a compiler; BuildError whose first line is the first diagnostic, then the
+    command and everything it said."""
+    try:
+        result = subprocess.run(list(command), capture_output=True, text=True, check=False)
+    except OSError as error:  # no such compiler
+        raise BuildError(f"cannot run {command[0]}: {error.strerror or error}") from None
     if result.returncode != 0:
-        raise BuildError(f"{' '.join(command)}\n{result.stderr.strip()}")
+        said = result.stderr.strip()
+        first = next((line for line in said.splitlines() if "error" in line), said[:200])
+        raise BuildError(f"{command[0]} failed (exit {result.returncode}): {first}\n"
+                         f"{' '.join(command)}\n{said}")
 
 
 def compile_shared(sources: Sequence[Path], output: Path, *, flags: Sequence[str] = (),

@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import BuildError
-from ..layout import COMMAND, MEASUREMENT, OBSERVER, REFERENCE, REFERENCE_EXTRA, VARIANTS
+from ..layout import COMMAND, LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE, REFERENCE_EXTRA, VARIANTS, Struct
 from ..paths import default_generated
 from .build import build_extension, load_extension
 
@@ -32,15 +32,53 @@ class Reference(NamedTuple):
     pd4: np.ndarray
 
 
-def _pack(n: int, dtype: np.dtype, *parts: tuple[object, int]) -> np.ndarray:
-    """Rows of N: each part a scalar/vector (broadcast) or N of them, `width` columns."""
-    out = np.empty((n, sum(width for _, width in parts)), dtype)
-    column = 0
-    for value, width in parts:
-        block = np.asarray(value, dtype=dtype)
-        out[:, column:column + width] = block if block.ndim == 0 else block.reshape(-1, width)
-        column += width
+def _shape_text(shape: tuple) -> str:
+    return "(" + ", ".join(map(str, shape)) + ("," if len(shape) == 1 else "") + ")"
+
+
+def _real(name: str, value: object, dtype: np.dtype) -> np.ndarray:
+    """`value` as an array of `dtype`; TypeError naming the argument for anything that is
+    not real numbers (complex, text, None)."""
+    if np.iscomplexobj(value):
+        raise TypeError(f"{name}: expected real numbers, found complex values")
+    try:
+        return np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected real numbers, found {type(value).__name__} "
+                        f"{str(value)[:40]!r}") from None
+
+
+def argument(name: str, value: object, width: int, n: int | None, dtype: np.dtype) -> np.ndarray:
+    """One argument, of shape (width,) for a single vehicle (() when width is 1) or
+    (n, width) for n of them; anything else, a (2, N) array where (N, 2) is expected among
+    them, is a ValueError naming the argument and both shapes."""
+    array = _real(name, value, dtype)
+    one = () if width == 1 else (width,)
+    allowed = [one] if n is None else [one, (n, *one)]
+    if array.shape not in allowed:
+        expected = " or ".join(_shape_text(s) for s in allowed)
+        raise ValueError(f"{name}: expected shape {expected}, found {_shape_text(array.shape)}")
+    return array
+
+
+def _pack(n: int | None, dtype: np.dtype, struct: Struct, values: tuple) -> np.ndarray:
+    """The rows of `struct` for N vehicles (one for a single vehicle, n None), from one
+    value per field: a single row broadcast to all, or N of them."""
+    out = np.empty((n or 1, struct.size), dtype)
+    for name, width, value in zip(struct.names, struct.widths, values):
+        block = argument(name, value, width, n, dtype)
+        out[:, struct.slice(name)] = block.reshape(-1, width)
     return out
+
+
+def _batch_size(name: str, value: object) -> int | None:
+    """None for a single value, else N of a batch given as (N,)."""
+    if _is_scalar(value):
+        return None
+    shape = np.shape(value)
+    if len(shape) != 1:
+        raise ValueError(f"{name}: expected a number or shape (N,), found {_shape_text(shape)}")
+    return shape[0]
 
 
 def _is_scalar(value: object) -> bool:
@@ -73,18 +111,29 @@ class GeneratedController:
 
     def control_law(self, p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3):
         """The continuous-time law (11), (14), unsaturated: (T, τ)."""
-        if _is_scalar(psi):
-            return self._c.control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
-        n = len(psi)
+        values = (p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
+        n = _batch_size("psi", psi)
+        if n is None:
+            try:
+                return self._c.control_law(*values)
+            except (TypeError, ValueError):  # say which argument, then as the binding did
+                self._law_arguments(values, None)
+                raise
+        columns = self._law_arguments(values, n)
         out = np.empty((n, COMMAND.size), self.dtype)
-        columns = (p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
-        self._c.control_law_columns(out, *(np.ascontiguousarray(c, self.dtype) for c in columns))
+        self._c.control_law_columns(out, *(np.ascontiguousarray(c) for c in columns))
         return out[:, 0], out[:, 1]
+
+    def _law_arguments(self, values: tuple, n: int | None) -> list[np.ndarray]:
+        return [argument(f.name, value, f.width, n, self.dtype)
+                for (_, f), value in zip(LAW_INPUTS, values)]
 
     def reference(self, t) -> Reference:
         """The design's reference at t (s), given in double and passed to C as (ticks,
         offset), so that the float32 variant keeps its precision on long flights."""
-        times = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        times = np.atleast_1d(_real("t", t, np.float64))
+        if times.ndim != 1:
+            raise ValueError(f"t: expected a number or shape (N,), found {_shape_text(np.shape(t))}")
         if not np.all(np.isfinite(times)):
             raise ValueError("reference: t must be finite")
         width = REFERENCE.size + REFERENCE_EXTRA
@@ -95,14 +144,13 @@ class GeneratedController:
 
     def init(self, p, psi, omega) -> np.ndarray:
         """Observer state (9,) or (N, 9) from a first measurement; NaN input → ValueError."""
-        n = 1 if _is_scalar(psi) else len(psi)
-        state = np.empty((n, STATE_SIZE), self.dtype)
-        status = np.empty(n, self.dtype)
-        self._c.init_batch(state, _pack(n, self.dtype, *zip((p, psi, omega), MEASUREMENT.widths)),
-                           status)
+        n = _batch_size("psi", psi)
+        state = np.empty((n or 1, STATE_SIZE), self.dtype)
+        status = np.empty(n or 1, self.dtype)
+        self._c.init_batch(state, _pack(n, self.dtype, MEASUREMENT, (p, psi, omega)), status)
         if np.any(status.astype(int) & self.INVALID_INPUT):
             raise ValueError("init: the first measurement is not finite")
-        return state[0] if _is_scalar(psi) else state
+        return state[0] if n is None else state
 
     def step(self, state: np.ndarray, p, psi, omega, pd, pd1, pd2, pd3):
         """One tick: (T, τ, status) applied; `state` (9,) or (N, 9) is updated in place."""
@@ -112,10 +160,10 @@ class GeneratedController:
         if state.ndim not in (1, 2) or state.shape[-1] != STATE_SIZE:
             raise ValueError(f"state must have shape ({STATE_SIZE},) or (N, {STATE_SIZE}), "
                              f"found {state.shape}")
-        n = 1 if state.ndim == 1 else state.shape[0]
-        y = _pack(n, self.dtype, *zip((p, psi, omega), MEASUREMENT.widths))
-        r = _pack(n, self.dtype, *zip((pd, pd1, pd2, pd3), REFERENCE.widths))
-        if state.ndim == 1:
+        n = None if state.ndim == 1 else state.shape[0]
+        y = _pack(n, self.dtype, MEASUREMENT, (p, psi, omega))
+        r = _pack(n, self.dtype, REFERENCE, (pd, pd1, pd2, pd3))
+        if n is None:
             return self._c.step(state, y, r)
         out = np.empty((n, COMMAND.size), self.dtype)
         status = np.empty(n, self.dtype)

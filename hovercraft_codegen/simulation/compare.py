@@ -10,15 +10,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis.discretise import discretise
-from ..design import Design
+from ..design import Design, DesignError, number, shown
 from .continuous import continuous_errors
-from .sim import simulate
+from .sim import estimate, simulate
 from .tracking import steady_window
 
 __all__ = ["SamplingRow", "sampling_table", "best_scheme", "render_markdown", "CONTINUOUS_RATES",
            "row_count"]
 
 CONTINUOUS_RATES = (1000.0, 2000.0)  # Hz: sampled loops that should approach continuous time
+# s: the 15 flights cost about 0.16 s of CPU per second flown (user time of `compare
+# --duration 80` minus that of `--duration 20`, over 60 s), so an hour takes about 10 minutes.
+COMPARE_DURATION = number(0.0, 3600.0, "s", open_low=True)
 
 
 @dataclass(frozen=True)
@@ -60,10 +63,16 @@ def row_count(scenarios: tuple[str, ...] = NOISE_FREE) -> int:
 def sampling_table(design: Design, scenarios: tuple[str, ...] = NOISE_FREE,
                    duration: float = 200.0,
                    progress: Callable[[str], None] = lambda label: None) -> list[SamplingRow]:
-    """One row per (configuration, scenario); the first rows are the continuous-time limit.
-    progress(label) is called as each row is done."""
+    """One row per (configuration, scenario) of the design; the first rows are the
+    continuous-time limit. progress(label) is called as each row is done."""
+    if COMPARE_DURATION(duration):
+        raise DesignError(f"duration = {shown(duration)}: must be {COMPARE_DURATION(duration)}",
+                          parameter="duration")
+    for rate in (design.loop.rate_hz, *CONTINUOUS_RATES):  # every flight fits, before any runs
+        estimate(design.replace(loop={"rate_hz": rate}), duration=duration)
+    defined = {s.name for s in design.scenarios}
     rows = []
-    for scenario in scenarios:
+    for scenario in (name for name in scenarios if name in defined):
         rows.append(_continuous_row(design, scenario, duration))
         progress(f"{scenario}, {rows[-1].label}")
         for rate in CONTINUOUS_RATES:

@@ -19,8 +19,10 @@ CACHE = cache_root() / "designs"
 
 
 def _generated_digest(folder: Path) -> str | None:
-    manifest = folder / "manifest.json"
-    return json.loads(manifest.read_text())["design_digest"] if manifest.exists() else None
+    try:
+        return json.loads((folder / "manifest.json").read_text())["design_digest"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # none, or not one that generate wrote: generate anew
 
 
 def generated_for(design: Design, generated: Path | None = None) -> Path:
@@ -33,7 +35,7 @@ def generated_for(design: Design, generated: Path | None = None) -> Path:
     if _generated_digest(target) != design.digest:
         from ..emit.codegen import generate  # the generator only when nothing matches
 
-        generate(design, target)
+        generate(design, target, force=True)  # the cache folder is the package's own
     return target
 
 

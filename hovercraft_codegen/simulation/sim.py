@@ -7,7 +7,6 @@ amplitudes and noise, all vehicles advanced together through the batch calls.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,19 +15,40 @@ from typing import Protocol
 
 import numpy as np
 
-from ..design import Design, DesignError, Scenario, load_design
+from ..design import DURATION, MIN_TICKS, SEED, Design, DesignError, Scenario, load_design, shown
+from ..errors import gathered_warnings
 from ..layout import COMMAND, INVALID_INPUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE, SATURATED
+from ..outputs import strict_values
 from .controller import controller_for, generated_for
 from .flight import LoopController, disturbance_arguments, generated_loop, load_flight
 from .scenario import DisturbanceDraw, disturbance, draw_disturbance, initial_state
 from .tracking import ERRORS, error_gains, error_norms, predicted_neighbourhood, steady_window
 from .verdict import flight_verdicts
 
-__all__ = ["SimulationResult", "simulate", "run", "BatchController"]
+__all__ = ["SimulationResult", "simulate", "run", "BatchController", "Cost", "estimate", "MAX_RUNS"]
 
 MEASURED = PLANT.indices(MEASUREMENT.names)  # where p, ψ, ω sit in the plant state
 ROW_BUDGET = 4_000_000  # values of disturbance held in memory at once
-MEMORY_LIMIT = 8 * 2**30  # bytes of recorded time series
+MAX_RUNS = 100_000
+
+
+def _memory_limit() -> int:
+    """Bytes a simulation may hold: 8 GiB, or half the machine's memory if that is less."""
+    try:
+        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        physical = 16 * 2**30
+    return min(8 * 2**30, physical // 2)
+
+
+MEMORY_LIMIT = _memory_limit()
+# Memory of a flight, measured with tracemalloc (peak, 45 Hz, experiment scenario) and
+# rounded up: the disturbance chunks (ROW_BUDGET values and their temporaries), per tick
+# the reference and the recorded series of one run, per vehicle and tick the state 6,
+# estimate 9, command 2, status 1, the four error norms and their temporaries.
+FIXED_BYTES, BYTES_PER_TICK, BYTES_PER_VEHICLE_TICK = 128 * 2**20, 512, 320
+# Roughly, on a 2-core VM: the loop's overhead per tick, and per vehicle and RK4 substep.
+SECONDS_PER_TICK, SECONDS_PER_SUBSTEP = 20e-6, 0.5e-6
 
 
 @dataclass(frozen=True)
@@ -260,8 +280,8 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
                 f"p{q}": float(np.percentile(rmse, q)) for q in (5, 25, 50, 75, 95)}
     flags = statuses.astype(int)
     saturated = (flags & 3 != 0)[window[:-1]].mean(axis=0)          # (N,) steady-state ticks
-    finite = np.all(np.isfinite(states), axis=(0, 2)) & np.all(
-        [np.all(np.isfinite(v), axis=0) for v in errors.values()], axis=0)
+    finite = (np.all(np.isfinite(states), axis=(0, 2)) & np.all(np.isfinite(commands), axis=(0, 2))
+              & np.all([np.all(np.isfinite(v), axis=0) for v in errors.values()], axis=0))
     max_z1 = errors["z1"][window].max(axis=0)
     verdicts = flight_verdicts(design, finite, max_z1, saturated)
     failed = [v for v in verdicts if not v.passed]
@@ -282,6 +302,7 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
         "steady_saturated_fraction_runs": saturated.tolist(),
         "max_z1_steady_runs": max_z1.tolist(),
     }
+    summary["finite"] = summary["finite"] and not strict_values(summary)[1]
     return summary
 
 
@@ -299,19 +320,49 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
         design = load_design(design)
     if discretisation is not None:
         design = design.replace(loop={"discretisation": discretisation})
-    duration = design.simulation.duration if duration is None else duration
-    if not (isinstance(runs, int) and runs >= 1):
-        raise DesignError(f"runs = {runs!r}: must be a whole number ≥ 1")
-    if not (math.isfinite(duration) and duration > 0):
-        raise DesignError(f"duration = {duration!r}: must be a finite number > 0")
-    needed = (duration * design.loop.rate_hz + 1) * runs * 8 * (PLANT.size + OBSERVER.size + COMMAND.size + 1
-                                                     + len(ERRORS))
-    if needed > MEMORY_LIMIT:
-        raise DesignError(f"{runs} run(s) of {duration:g} s would hold {needed / 2**30:.1f} GiB of "
-                          f"time series (limit {MEMORY_LIMIT / 2**30:.0f} GiB); shorten the "
-                          "duration or use fewer runs")
+    estimate(design, duration=duration, runs=runs)
+    duration = design.simulation.duration if duration is None else float(duration)
     chosen = design.scenario(scenario)
     seed = design.simulation.seed if seed is None else seed
+    if SEED(seed):
+        raise DesignError(f"seed = {shown(seed)}: must be {SEED(seed)}", parameter="seed")
     folder = generated_for(design, generated)
-    return run(design, chosen, controller_for(design, folder), duration, runs, seed,
-               progress=progress, wrap_heading=wrap_heading, loop=generated_loop(folder))
+    with gathered_warnings() as found:
+        result = run(design, chosen, controller_for(design, folder), duration, runs, seed,
+                     progress=progress, wrap_heading=wrap_heading, loop=generated_loop(folder))
+    result.summary["warnings"] = found
+    return result
+
+
+@dataclass(frozen=True)
+class Cost:
+    """What a simulation will take, estimated before anything is allocated."""
+
+    ticks: int
+    bytes: int
+    seconds: float
+
+
+def estimate(design: Design, *, duration: float | None = None, runs: int = 1) -> Cost:
+    """The ticks, memory and time of `runs` flights of `duration` s (default: the design's);
+    DesignError when an argument is out of range or the memory exceeds MEMORY_LIMIT."""
+    duration = design.simulation.duration if duration is None else duration
+    if DURATION(duration):
+        raise DesignError(f"duration = {shown(duration)}: must be {DURATION(duration)}",
+                          parameter="duration")
+    if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= MAX_RUNS:
+        raise DesignError(f"runs = {shown(runs)}: must be a whole number in [1, {MAX_RUNS}]",
+                          parameter="runs")
+    ticks = int(round(duration * design.loop.rate_hz))
+    if ticks < MIN_TICKS:
+        raise DesignError(f"duration = {duration:g}: is {ticks} control period(s) at "
+                          f"{design.loop.rate_hz:g} Hz; must be at least {MIN_TICKS} "
+                          f"({MIN_TICKS / design.loop.rate_hz:g} s)", parameter="duration")
+    needed = FIXED_BYTES + (ticks + 1) * (BYTES_PER_TICK + runs * BYTES_PER_VEHICLE_TICK)
+    if needed > MEMORY_LIMIT:
+        raise DesignError(f"{runs} run(s) of {duration:g} s at {design.loop.rate_hz:g} Hz would "
+                          f"hold {needed / 2**30:.1f} GiB of time series (limit "
+                          f"{MEMORY_LIMIT / 2**30:.1f} GiB); shorten the flight or use fewer runs",
+                          parameter="duration")
+    seconds = ticks * (SECONDS_PER_TICK + runs * design.simulation.substeps * SECONDS_PER_SUBSTEP)
+    return Cost(ticks, needed, seconds)

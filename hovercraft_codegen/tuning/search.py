@@ -14,6 +14,7 @@ import os
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -28,7 +29,7 @@ from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.lyapunov import lambda_max_closed_form
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import certificate_values
-from ..design import Design, DesignError
+from ..design import SEED, Design, DesignError, integer, shown
 from ..emit.casadi_output import emit_casadi
 from ..emit.kernels import init_function, tuning_parameters, tuning_step
 from ..layout import COMMAND, LAYOUT, Variant
@@ -39,7 +40,7 @@ from ..simulation.tracking import error_gains
 from . import MIN_BUDGET
 
 __all__ = ["LocalStart", "SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
-           "candidate_design", "pareto_front", "TuneResult", "cluster"]
+           "candidate_design", "pareto_front", "TuneResult", "cluster", "check_search"]
 
 SEARCHED = ("k1", "k2", "k3", "sigma_v", "sigma_omega", "zeta_v", "zeta_omega")
 BOUNDS = {"k1": (0.2, 10.0), "k2": (0.2, 20.0), "k3": (0.5, 200.0), "sigma_v": (5.0, 150.0),
@@ -47,6 +48,8 @@ BOUNDS = {"k1": (0.2, 10.0), "k2": (0.2, 20.0), "k3": (0.5, 200.0), "sigma_v": (
 SECTION = {"k1": "controller", "k2": "controller", "k3": "controller", "sigma_v": "observer",
            "sigma_omega": "observer", "zeta_v": "observer", "zeta_omega": "observer"}
 SIM_DURATION = 40.0  # s per scenario in the loop
+BUDGET = integer(MIN_BUDGET, 10_000)  # candidates: about 0.06 s each on 2 cores
+WORKERS = integer(0, 256)  # local Dask worker processes
 SCENARIOS = ("nominal", "experiment")
 
 
@@ -416,16 +419,23 @@ class LocalStart:
             self._cluster.close()
 
 
+def check_search(*, budget: int, fix: tuple[str, ...], seed: int) -> None:
+    """DesignError naming the first argument of `search` that is out of range."""
+    unknown = [f for f in fix if f not in SEARCHED]
+    if unknown:
+        raise DesignError(f"fix = {shown(','.join(unknown))}: not a searched gain; "
+                          f"choose from {', '.join(SEARCHED)}", parameter="fix")
+    if BUDGET(budget):
+        raise DesignError(f"budget = {shown(budget)}: must be {BUDGET(budget)}", parameter="budget")
+    if SEED(seed):
+        raise DesignError(f"seed = {shown(seed)}: must be {SEED(seed)}", parameter="seed")
+
+
 def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed: int = 0,
            client=None, progress=lambda n: None) -> TuneResult:
     """Deterministic for a seed: a Latin hypercube, then two rounds of refinement around the
     best eligible candidates; the winner has the smallest certified bound."""
-    unknown = [f for f in fix if f not in SEARCHED]
-    if unknown:
-        raise DesignError(f"--fix {','.join(unknown)}: not a searched gain; "
-                          f"choose from {', '.join(SEARCHED)}")
-    if budget < MIN_BUDGET:
-        raise DesignError(f"--budget = {budget}: must be at least {MIN_BUDGET}")
+    check_search(budget=budget, fix=fix, seed=seed)
     free = [g for g in SEARCHED if g not in fix]
     if isinstance(client, LocalStart):
         client.budget = budget
@@ -459,15 +469,17 @@ def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
     """A Dask client to `scheduler` if given, else a local cluster of `workers` processes
     starting beside the search (`LocalStart`); None (serial) for workers = 0 or without the
     `distributed` extra."""
+    if WORKERS(workers):
+        raise DesignError(f"workers = {shown(workers)}: must be {WORKERS(workers)}",
+                          parameter="workers")
     if scheduler is None and workers == 0:  # serial: distributed is not even imported
         yield None
         return
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        print("tune: the optional 'distributed' extra is not installed "
-              "(pip install 'hovercraft_codegen[distributed]'); evaluating serially",
-              file=sys.stderr)
+        warnings.warn("the optional 'distributed' extra is not installed (pip install "
+                      "'hovercraft_codegen[distributed]'); evaluating serially", stacklevel=3)
         yield None
         return
     if scheduler is not None:

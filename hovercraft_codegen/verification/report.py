@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from functools import cache
 
 from ..analysis.conditions import Certificate, Conditions, certify
 from ..analysis.demand import Demand, reference_demand
 from ..analysis.lyapunov import LyapunovMatrix
 from ..analysis.ultimate import radius_interval
 from ..design import Design, parse_design
+from ..errors import gathered_warnings
 from ..symbolic import paper
 from ..symbolic.backstepping import lyapunov_analysis
 from ..symbolic.certificate import NORMS
@@ -97,25 +99,34 @@ def _conditions_entry(c: Conditions) -> dict:
     return entry
 
 
-def verify(design: Design, eps: float | None = None) -> dict:
-    """The complete verification report (JSON-ready)."""
-    demand = reference_demand(design)  # first: a reference that cannot be built is bad input
-    prepare_sampled(design)  # the compiler runs while the derivation's checks do
-    cert = certify(design, eps)
-    lyap = lyapunov_analysis()
+@cache
+def _paper_findings() -> tuple[dict, ...]:
+    """The paper's claims checked: the same for every design, so computed once."""
     experiment = parse_design(paper.EXPERIMENT, "paper section 6")
-    experiment_cert = certify(experiment)
     zetas = {"v": experiment.observer.zeta_v, "omega": experiment.observer.zeta_omega}
-    findings = paper_findings(zetas, experiment_cert.conditions)
+    return tuple(f.as_dict() for f in paper_findings(zetas, certify(experiment).conditions))
+
+
+def verify(design: Design, eps: float | None = None) -> dict:
+    """The complete verification report (JSON-ready); numerical warnings raised while
+    computing it are listed under "warnings" and fail the "numerics" check."""
+    with gathered_warnings() as found:
+        demand = reference_demand(design)  # first: a reference that cannot be built is bad input
+        prepare_sampled(design)  # the compiler runs while the derivation's checks do
+        cert = certify(design, eps)
+        lyap = lyapunov_analysis()
+        findings = [dict(f) for f in _paper_findings()]
+        flying = certify_sampled(design)
+        sampled, limits = sampled_entry(flying), limits_entry(design, flying)
     checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
-    flying = certify_sampled(design)
-    sampled, limits = sampled_entry(flying), limits_entry(design, flying)
     checks += [Check("sampled.stable", f"largest exponent {sampled['exponent_per_s']} /s",
                      sampled["stable"], "the sampled, saturated loop is locally stable along "
                      "its steady nominal flight"),
                Check("limits.within", f"peak |T| {limits['peak_thrust']}, |τ| "
                      f"{limits['peak_torque']}", limits["within"],
-                     "the steady nominal flight's commands are within [limits]")]
+                     "the steady nominal flight's commands are within [limits]"),
+               Check("numerics", "no warnings" if not found else f"{len(found)} warning(s)",
+                     not found, "every number above computed without overflow or NaN")]
     return {
         "design": {"source": design.source, "digest": design.digest},
         "observer": {"v": _observer_entry("v", cert.q_v, design.observer.zeta_v),
@@ -130,7 +141,8 @@ def verify(design: Design, eps: float | None = None) -> dict:
         "limits": limits,
         "reference": {"kind": design.reference.kind, **asdict(demand)},
         "checks": [asdict(c) for c in checks],
-        "findings": [f.as_dict() for f in findings],
+        "findings": findings,
+        "warnings": found,
         "passed": all(c.passed for c in checks),
     }
 
@@ -161,5 +173,6 @@ def render_table(report: dict) -> str:
     for f in report["findings"]:
         lines += [f"  [{'holds' if f['holds'] else 'DOES NOT HOLD'}] {f['claim']}",
                   f"      {f['detail']}"]
+    lines += [f"  numerical warning: {w}" for w in report["warnings"]]
     verdict = "every condition of the design holds" if report["passed"] else "a condition FAILS"
     return "\n".join(lines + ["", verdict])
