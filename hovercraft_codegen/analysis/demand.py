@@ -28,6 +28,7 @@ from .values import symbol_values
 
 __all__ = ["Demand", "reference_demand"]
 
+MAX_STEPS = 200_000  # steps of the demand's flight at most: a longer span is cut (reported)
 STEPS_PER_RATE = 5  # RK4 steps per unit of the loop's fastest rate (1/s), and at least 20/s
 DIVERGED = 1e6  # a state this large (m, m/s, rad, rad/s) means the nominal loop is lost
 LEAD_IN = 30.0  # s, several times the slowest tracking time constant of the paper's gains
@@ -145,6 +146,8 @@ def _nominal_flight(design: Design, start: float) -> tuple[np.ndarray, np.ndarra
     c = design.controller
     h = 1.0 / (STEPS_PER_RATE * max(4.0, c.k1, c.k2, c.k3))
     steps = int(np.ceil((design.simulation.duration - start) / h))
+    if steps > MAX_STEPS:  # too long a span at this step: no lead-in, and the span cut
+        start, steps = 0.0, MAX_STEPS
     half_steps = start + np.arange(2 * steps + 1) * (h / 2)
     refs = trajectory.evaluate(half_steps)
 
@@ -172,6 +175,6 @@ def reference_demand(design: Design) -> Demand:
     u = np.array([commands(*z, *r) for z, r in zip(states[flown], refs[flown, :8])])
     at, limits = times[flown], design.limits
     excess = np.maximum(u[:, 0] - limits.thrust_max, limits.thrust_min - u[:, 0])
-    return Demand((0.0, design.simulation.duration), speed, acceleration,
+    return Demand((0.0, float(times[-1])), speed, acceleration,
                   (float(u[:, 0].min()), float(u[:, 0].max())), float(np.abs(u[:, 1]).max()),
                   float(at[np.argmax(excess)]), float(at[np.argmax(np.abs(u[:, 1]))]), lost_at)
