@@ -97,7 +97,8 @@ typedef struct {
 } hovercraft_f32_time;
 
 /** The design's reference (ellipse) p_d .. p_d''' at time t; pd4, if not NULL,
- *  receives p_d''''. A non-finite offset gives NaN.
+ *  receives p_d''''. NaN when the offset is not finite or not below 2^30 ticks in size
+ *  (23860929 s).
  *  Periodic phases and loops are reduced exactly (64-bit fractions of a turn counted per
  *  tick), pieces of waypoints evaluated in their own local time: the float32 reference
  *  stays within 1e-5 m of the double one on flights of a day (measured at 1, 10, 24 h). */

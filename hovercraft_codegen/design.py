@@ -426,6 +426,7 @@ SCENARIO_KEYS: dict[str, Check] = {
 SCHEMA["scenario"] = (Scenario, SCENARIO_KEYS, frozenset(SCENARIO_KEYS))
 OPTIONAL_SECTIONS = frozenset({"limits", "simulation", "scenario"})
 MIN_TICKS = 2  # a flight of fewer control periods has no statistics
+MAX_TICKS = 10**7  # control periods of one flight: 2.6 days at 45 Hz, 83 min at 2 kHz
 
 
 KIND = one_of(*REFERENCE_KINDS)
@@ -566,10 +567,10 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
                           f"thrust_max = {limits.thrust_max:g}")
     design = Design(**sections, source=source)
     ticks = design.simulation.duration * design.loop.rate_hz
-    if ticks < MIN_TICKS:
+    if not MIN_TICKS <= ticks <= MAX_TICKS:
         raise DesignError(f"{source}: [simulation] duration = {design.simulation.duration:g} s is "
-                          f"{ticks:.3g} control periods at {design.loop.rate_hz:g} Hz; must be at "
-                          f"least {MIN_TICKS}")
+                          f"{ticks:.3g} control periods at {design.loop.rate_hz:g} Hz; must be "
+                          f"{MIN_TICKS} to {MAX_TICKS:.0e}")
     return design
 
 

@@ -98,9 +98,9 @@ def mutations(draw, inside: bool = False) -> tuple[dict, list[str]]:
         kind = draw(st.sampled_from(kinds))
         parent = data
         for key in path[:-1]:
-            inside = isinstance(parent, dict) and key in parent or \
+            present = isinstance(parent, dict) and key in parent or \
                 isinstance(parent, list) and isinstance(key, int) and key < len(parent)
-            parent = parent[key] if inside else None
+            parent = parent[key] if present else None
         if not isinstance(parent, (dict, list)) or isinstance(parent, list) and path[-1] >= len(parent):
             continue  # an earlier mutation replaced what held this value
         if isinstance(parent, list) and kind in ("delete", "unknown"):
@@ -294,4 +294,7 @@ def test_the_api_answers_or_raises_value_or_type_error(controller, call):
     elif function == "init":
         assert np.all(np.isfinite(result))
     elif function == "reference":
-        assert all(np.all(np.isfinite(part)) for part in result)
+        t = np.asarray(kwargs["t"], dtype=float)  # NaN beyond the C time's 2^30 ticks
+        inside = np.isfinite(t) & (np.abs(t) < 2**30 / controller.rate_hz)
+        for part in result:
+            assert np.array_equal(np.ravel(np.all(np.isfinite(part), axis=-1)), np.ravel(inside))

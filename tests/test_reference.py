@@ -56,9 +56,9 @@ def test_every_kind_loads(reference):
 
 BAD = [
     ({"kind": "waypoints", "points": [[0, 0]], "times": [0]},
-     r"points = \[\[0, 0\]\]: must be a list of at least 2"),
+     r"points = \[\[0, 0\]\]: must be a list of 2 to 1000 \[x, y\] pairs"),
     ({"kind": "waypoints", "points": [[0, 0], [1, 1], [2, 0]], "times": [0, 2, 2]},
-     r"times = \[0, 2, 2\]: must be a list of finite numbers, strictly increasing"),
+     r"times = \[0, 2, 2\]: must be a list of numbers in \[0, 1e\+06\] s, strictly increasing"),
     ({"kind": "waypoints", "points": [[0, 0], [1, 1]], "times": [0, 3, 4]}, r"must have 2 entries"),
     ({"kind": "waypoints", "points": [[0, 0], [1, 1]], "times": [0, 3], "closed": True},
      r"must have 3 entries for 2 points \(closed"),

@@ -475,6 +475,10 @@ def test_a_wheel_install_works_from_any_folder(root, design_path, tmp_path):
     assert build.returncode == 0, build.stderr
     installed = sorted(p.name for p in site.iterdir())
     assert "hovercraft_codegen" in installed
+    package = source / "hovercraft_codegen"
+    data = {p.relative_to(package) for p in package.rglob("*") if p.is_file() and p.suffix != ".py"}
+    assert {p.relative_to(site / "hovercraft_codegen") for p in
+            (site / "hovercraft_codegen").rglob("*") if p.is_file()} >= data  # templates, firmware
     elsewhere, cache = tmp_path / "elsewhere", tmp_path / "cache"
     elsewhere.mkdir()
     (elsewhere / "my.toml").write_text(design_path.read_text())
@@ -497,7 +501,7 @@ def test_a_wheel_install_works_from_any_folder(root, design_path, tmp_path):
     assert "simulate: 0" in check.stdout and (elsewhere / "sim" / "summary.json").exists()
     assert sorted(p.name for p in site.iterdir()) == installed  # nothing written beside the package
     assert not list((site / "hovercraft_codegen").rglob("*.so"))
-    assert {p.name for p in cache.iterdir()} >= {"extensions", "plant", "designs"}
+    assert {p.name for p in cache.iterdir()} >= {"extensions", "flights", "designs"}
 
 
 def test_a_compiler_failure_names_the_first_error_on_its_first_line(tmp_path):

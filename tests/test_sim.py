@@ -133,4 +133,6 @@ def test_cli_writes_outputs(tmp_path, capsys):
 
 def test_an_oversized_run_is_refused_before_allocating(design):
     with pytest.raises(DesignError, match="GiB"):
+        simulate(design, duration=1e5, runs=1000)
+    with pytest.raises(DesignError, match=r"must be 2 to 1e\+07 \(0.0444444 s to 222222 s\)"):
         simulate(design, duration=1e6)

@@ -78,11 +78,11 @@ def _render(figures: list[Callable[[], str]]) -> list[str]:
     if len(figures) < 2:
         return [figure() for figure in figures]
     _pyplot()  # imported once, before the fork, not in both processes
-    theirs = beside(lambda: "\n".join(figure() for figure in figures[::2]))
+    theirs = beside(lambda: "\n".join(figure() for figure in figures[::2]).encode())
     try:
         own = [figure() for figure in figures[1::2]]
     finally:
-        names = theirs().split("\n")
+        names = theirs().decode().split("\n")
     return [name for pair in zip_longest(names, own) for name in pair if name is not None]
 
 
@@ -91,21 +91,21 @@ def _two_cores() -> bool:
     return hasattr(os, "fork") and cores >= 2
 
 
-def beside(work: Callable[[], str]) -> Callable[[], str]:
-    """Start work() (figures: it returns text) in a forked child when this process may use
-    two cores, else run it now; the returned function waits for it and gives its text.
+def beside(work: Callable[[], bytes]) -> Callable[[], bytes]:
+    """Start work() (drawing: it returns bytes) in a forked child when this process may use
+    two cores, else run it now; the returned function waits for it and gives its bytes.
     The child only draws (no OpenMP, no threads of its own) and exits without cleanup."""
     if not _two_cores():
-        text = work()
-        return lambda: text
+        data = work()
+        return lambda: data
     read, write = os.pipe()
     pid = os.fork()
-    if pid == 0:  # the child: the text back through the pipe, no cleanup
+    if pid == 0:  # the child: the bytes back through the pipe, no cleanup
         code = 1
         try:
             os.close(read)
             with os.fdopen(write, "wb") as pipe:
-                pipe.write(work().encode())
+                pipe.write(work())
             code = 0
         except BaseException:
             traceback.print_exc()
@@ -113,13 +113,13 @@ def beside(work: Callable[[], str]) -> Callable[[], str]:
             os._exit(code)
     os.close(write)
 
-    def result() -> str:
+    def result() -> bytes:
         with os.fdopen(read, "rb") as pipe:
-            text = pipe.read().decode()
+            data = pipe.read()
         _, status = os.waitpid(pid, 0)
         if os.waitstatus_to_exitcode(status) != 0:
-            raise RuntimeError("drawing the figures failed in the child process (see above)")
-        return text
+            raise RuntimeError("drawing failed in the child process (see above)")
+        return data
 
     return result
 

@@ -17,6 +17,7 @@ from ..outputs import output_files
 from ..simulation.sim import simulate
 from ..tuning.search import TuneResult, candidate_design, pareto_front
 from ..verification.report import verify
+from .simulation import beside
 
 __all__ = ["write_tuned", "tuned_outputs", "tuned_contents", "side_by_side", "recheck"]
 
@@ -64,14 +65,14 @@ def side_by_side(original: Design, tuned: Design) -> list[str]:
 
 
 def _pareto_plot(result: TuneResult) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """The plot as PNG; a Figure of its own, so pyplot (and its GUI machinery) is not imported."""
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
 
     eligible = [c for c in result.candidates if c.eligible]
     front = pareto_front(result.candidates)
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig = Figure(figsize=(6, 4.5), dpi=110)
+    ax = fig.subplots()
     ax.scatter([c.bound for c in eligible], [c.simulated["nominal"]["rmse_z1"] for c in eligible],
                s=12, alpha=0.5, label="certified, stable, flights pass")
     ax.plot([c.bound for c in front], [c.simulated["nominal"]["rmse_z1"] for c in front], "r.-",
@@ -82,10 +83,13 @@ def _pareto_plot(result: TuneResult) -> bytes:
     ax.set(xscale="log", xlabel="certified ultimate bound on ‖z‖",
            ylabel="simulated RMSE ‖z1‖, nominal (m)", title="Certificate vs performance")
     ax.legend(fontsize=8)
+    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))  # 1, 2, 5 per decade, as
+    ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))          # plain numbers
+    ax.xaxis.set_minor_formatter(NullFormatter())
     fig.tight_layout()
+    fig.set_layout_engine(None)  # the layout is final: no second, render-disabled draw
     png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=110)
-    plt.close(fig)
+    fig.savefig(png, format="png", dpi=110, pil_kwargs={"compress_level": 1})
     return png.getvalue()
 
 
@@ -101,8 +105,14 @@ def tuned_contents(design: Design, result: TuneResult, out: Path, seed: int,
         raise VerdictError(f"no candidate of {len(result.candidates)} is certified, stable and "
                            "within the limits; raise the budget or free more gains")
     tuned = candidate_design(design, result.winner.gains)
-    with contextlib.redirect_stdout(io.StringIO()):
-        recheck(tuned)
+    drawn = beside(lambda: _pareto_plot(result))  # drawn while the winner is re-checked
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            recheck(tuned)
+    except BaseException:
+        with contextlib.suppress(Exception):  # the re-check's error is the one to report
+            drawn()
+        raise
     header = (f"Tuned by hovercraft-codegen tune from {design.source} (seed {seed}, budget "
               f"{budget}, free: {', '.join(result.free)}).\nCertified ultimate bound on ‖z‖: "
               f"{result.winner.bound:.6g}.")
@@ -116,7 +126,7 @@ def tuned_contents(design: Design, result: TuneResult, out: Path, seed: int,
              f"accepted by `generate`.", "",
              *side_by_side(design, tuned), "",
              f"![Pareto front]({plot.name})", ""]
-    return [dump_design(tuned, header).encode(), "\n".join(lines).encode(), _pareto_plot(result)]
+    return [dump_design(tuned, header).encode(), "\n".join(lines).encode(), drawn()]
 
 
 def write_tuned(design: Design, result: TuneResult, out: Path, seed: int, budget: int,

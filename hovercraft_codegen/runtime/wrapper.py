@@ -113,12 +113,8 @@ class GeneratedController:
         """The continuous-time law (11), (14), unsaturated: (T, τ)."""
         values = (p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3)
         n = _batch_size("psi", psi)
-        if n is None:
-            try:
-                return self._c.control_law(*values)
-            except (TypeError, ValueError):  # say which argument, then as the binding did
-                self._law_arguments(values, None)
-                raise
+        if n is None:  # the binding took what it reads directly; the rest is checked first
+            return self._c.control_law(*self._law_arguments(values, None))
         columns = self._law_arguments(values, n)
         out = np.empty((n, COMMAND.size), self.dtype)
         self._c.control_law_columns(out, *(np.ascontiguousarray(c) for c in columns))

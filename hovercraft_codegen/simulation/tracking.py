@@ -76,7 +76,9 @@ def error_norms(gains: np.ndarray, state: np.ndarray, estimate: np.ndarray,
     psi, omega = state[..., PLANT.offset("psi")], state[..., PLANT.offset("omega")]
     v_hat, fv_hat = estimate[..., OBSERVER.slice("v_hat")], estimate[..., OBSERVER.slice("fv_hat")]
     pd = ref[..., :REFERENCE.offset("pd3")]  # p_d, ṗ_d, p̈_d
-    z = _error_function()(p[..., 0], p[..., 1], np.cos(psi), np.sin(psi), omega,
+    with np.errstate(invalid="ignore"):  # a lost flight's ±∞ heading: NaN errors, not a warning
+        cos_psi, sin_psi = np.cos(psi), np.sin(psi)
+    z = _error_function()(p[..., 0], p[..., 1], cos_psi, sin_psi, omega,
                           v_hat[..., 0], v_hat[..., 1], fv_hat[..., 0], fv_hat[..., 1],
                           *np.moveaxis(pd, -1, 0), *np.moveaxis(gains, -1, 0))
     z = [np.broadcast_to(v, psi.shape) for v in z]

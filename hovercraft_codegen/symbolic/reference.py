@@ -246,18 +246,26 @@ def _singularity(trajectory: ExpressionTrajectory, grid: np.ndarray) -> tuple[fl
     return None
 
 
+CHECK_CHUNK = 200_000  # grid points evaluated at once: memory stays bounded on long spans
+
+
 def check_finite(trajectory: ExpressionTrajectory, span: tuple[float, float], step: float,
                  source: str = "<memory>") -> None:
     """DesignError unless p_d .. p_d⁽⁴⁾ are finite on `span`: every value on a grid of
-    `step`, and no denominator that changes sign, no log or root argument ≤ 0, between."""
-    grid = np.linspace(span[0], span[1], int(np.ceil((span[1] - span[0]) / step)) + 1)
-    bad = ~np.all(np.isfinite(trajectory.evaluate(grid)), axis=1)
-    problem = (grid[bad.argmax()], "is not finite") if bad.any() else _singularity(trajectory, grid)
-    if problem is not None:
-        at, what = problem
-        raise DesignError(f"{source}: [reference] p_d or a derivative up to the fourth {what} "
-                          f"near t = {at:.6g} s, inside the flight's time span [{span[0]:g}, "
-                          f"{span[1]:g}] s")
+    `step`, and no denominator that changes sign, no log or root argument ≤ 0, between.
+    The grid is walked in chunks that share their end points."""
+    count = int(np.ceil((span[1] - span[0]) / step)) + 1
+    for first in range(0, max(count - 1, 1), CHECK_CHUNK):
+        last = min(first + CHECK_CHUNK, count - 1)
+        grid = span[0] + (span[1] - span[0]) * np.arange(first, last + 1) / max(count - 1, 1)
+        bad = ~np.all(np.isfinite(trajectory.evaluate(grid)), axis=1)
+        problem = (grid[bad.argmax()], "is not finite") if bad.any() else \
+            _singularity(trajectory, grid)
+        if problem is not None:
+            at, what = problem
+            raise DesignError(f"{source}: [reference] p_d or a derivative up to the fourth {what} "
+                              f"near t = {at:.6g} s, inside the flight's time span [{span[0]:g}, "
+                              f"{span[1]:g}] s")
 
 
 def common_period(trajectory: Trajectory, denominator: int = 16) -> float | None:

@@ -70,7 +70,8 @@ typedef struct {
 } {{ prefix }}_time;
 
 /** The design's reference ({{ reference_kind }}) p_d .. p_d''' at time t; pd4, if not NULL,
- *  receives p_d''''. A non-finite offset gives NaN.
+ *  receives p_d''''. NaN when the offset is not finite or not below 2^30 ticks in size
+ *  ({{ "%.0f"|format(2 ** 30 / rate_hz) }} s).
 {% if reference.form == "time" %}
  *  t enters this expression otherwise than through sin, cos, tan of w t + b, so it is
  *  evaluated at t in {{ real }}: on long flights its precision falls with that of t. */
