@@ -6,8 +6,8 @@ from dataclasses import asdict, dataclass
 from functools import cache
 
 from ..analysis.conditions import Certificate, Conditions, certify
-from ..analysis.demand import Demand, reference_demand
 from ..analysis.lyapunov import LyapunovMatrix
+from ..analysis.trajectory import reference_trajectory
 from ..analysis.ultimate import radius_interval
 from ..design import Design, parse_design
 from ..errors import gathered_warnings
@@ -15,6 +15,7 @@ from ..symbolic import paper
 from ..symbolic.backstepping import lyapunov_analysis
 from ..symbolic.certificate import NORMS
 from .claims import paper_findings
+from .demand import Demand, reference_demand
 from .sampled import certify_sampled, limits_entry, prepare_sampled, render_sampled, sampled_entry
 
 __all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
@@ -111,11 +112,12 @@ def verify(design: Design, eps: float | None = None) -> dict:
     """The complete verification report (JSON-ready); numerical warnings raised while
     computing it are listed under "warnings" and fail the "numerics" check."""
     with gathered_warnings() as found:
-        demand = reference_demand(design)  # first: a reference that cannot be built is bad input
+        reference_trajectory(design)  # first: a reference that cannot be built is bad input
         prepare_sampled(design)  # the compiler runs while the derivation's checks do
         cert = certify(design, eps)
         lyap = lyapunov_analysis()
         findings = [dict(f) for f in _paper_findings()]
+        demand = reference_demand(design)
         flying = certify_sampled(design)
         sampled, limits = sampled_entry(flying), limits_entry(design, flying)
     checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
