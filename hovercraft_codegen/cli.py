@@ -31,15 +31,16 @@ class UsageError(HovercraftError):
     """Bad command-line input (exit 2)."""
 
 
-def _design(args: argparse.Namespace) -> Design:
-    """The design file given, else design/hovercraft.toml here or in the checkout."""
+def _design(args: argparse.Namespace, reference: bool = True) -> Design:
+    """The design file given, else design/hovercraft.toml here or in the checkout; its
+    reference built at once unless `reference` is false."""
     if args.design is not None:
-        return _load(args.design)
+        return _load(args.design, reference)
     found = default_design()
     if found is None:
         raise UsageError("no design file given, and no design/hovercraft.toml in this folder "
                          "(nor a checkout to take it from): pass the path of a design file")
-    return _load(found)
+    return _load(found, reference)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -47,13 +48,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _load(path: str):
-    """The design file, its reference built at once: a formula or a path that cannot be
-    flown is unusable input before any work starts."""
-    from .analysis.trajectory import reference_trajectory
-
+def _load(path: str, reference: bool = True):
+    """The design file, its reference built at once (unless `reference` is false): a
+    formula or a path that cannot be flown is unusable input before any work starts."""
     design = load_design(path)
-    reference_trajectory(design)
+    if reference:
+        from .analysis.trajectory import reference_trajectory
+
+        reference_trajectory(design)
     return design
 
 
@@ -81,13 +83,17 @@ def _simulate(args: argparse.Namespace) -> int:
     from .outputs import output_folder
     from .reports.progress import Progress
     from .reports.simulation import write_outputs, write_scenario_table
+    from .simulation.controller import generated_for
     from .simulation.sim import estimate, simulate
 
-    design = _design(args)
+    design = _design(args, reference=False)
     names = [s.name for s in design.scenarios] if args.scenario == "all" else [args.scenario]
     for name in names:
         design.scenario(name)  # an unknown name fails before anything runs
     cost = estimate(design, duration=args.duration, runs=args.runs)
+    # the controller first: generating it builds the reference (a cached one was generated,
+    # so its reference built, from exactly this design), before any flight starts
+    generated_for(design)
     duration = args.duration or design.simulation.duration
     long_flight = args.progress or args.runs * duration > LONG_FLIGHT_S
     results = []
