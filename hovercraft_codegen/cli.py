@@ -165,6 +165,8 @@ def _tune(args: argparse.Namespace) -> int:
                                 progress=bar.update)
         except OSError as error:  # an unreachable --scheduler
             raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
+        if result.note is not None:
+            print(f"tune: {result.note}", file=sys.stderr)
         write_tuned(design, result, Path(args.out), args.seed, args.budget, into=temporaries)
     w = result.winner
     print(f"{len(result.candidates)} candidates ({result.executor}); winner: certified bound "

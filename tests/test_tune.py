@@ -101,14 +101,14 @@ def test_dask_local_cluster_gives_the_serial_result(design, serial, monkeypatch)
 
 
 def test_a_local_cluster_that_would_not_pay_is_not_started_and_says_so(design, serial,
-                                                                       monkeypatch, capsys):
+                                                                       monkeypatch):
     monkeypatch.setattr(LocalStart, "STARTUP_CPU", float("inf"))
     with cluster(workers=2) as client:
         result = search(design, budget=BUDGET, seed=1, client=client)
         assert client.ready() is None and client.on_cluster == 0
     assert [c.gains for c in result.candidates] == [c.gains for c in serial.candidates]
     assert result.executor.startswith("serial: the local cluster was not started")
-    assert "the local cluster was not used (not started: measured" in capsys.readouterr().err
+    assert result.note.startswith("the local cluster was not used (not started: measured")
 
 
 def test_without_the_extra_it_runs_serially(monkeypatch, capsys):
@@ -140,3 +140,14 @@ def test_cli_writes_a_design_that_verify_passes(tmp_path, capsys):
     assert (tmp_path / "tuned_pareto.png").stat().st_size > 0
     assert tuned.controller.delta == load_design("design/hovercraft.toml").controller.delta
     assert main(["tune", "--fix", "nope", "--out", str(tmp_path / "x.toml")]) == 2
+
+
+def test_tune_says_on_stderr_why_a_local_cluster_was_not_used(design_path, tmp_path,
+                                                              monkeypatch, capsys):
+    monkeypatch.setattr(LocalStart, "STARTUP_CPU", float("inf"))
+    code = main(["tune", str(design_path), "--budget", str(BUDGET), "--seed", "1",
+                 "--out", str(tmp_path / "tuned.toml")])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "tune: the local cluster was not used (not started: measured" in err
+    assert "candidates (serial: the local cluster was not started, see above)" in out

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import threading
 import time
 import warnings
@@ -268,6 +267,7 @@ class TuneResult:
     winner: Candidate | None
     free: list[str]
     executor: str
+    note: str | None = None  # why a local cluster was not used, for the user
 
 
 def _chunks(items: list, size: int) -> list[list]:
@@ -455,13 +455,14 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
     eligible = sorted((c for c in candidates if c.eligible), key=_rank)
     executor = ("serial" if client is None else client.executor
                 if isinstance(client, LocalStart) else f"dask {client.scheduler.address}")
+    note = None
     if isinstance(client, LocalStart) and client.on_cluster == 0:
         why = (f"not started: {client.decision}" if client.ready() is None and not client.error
                else f"it failed: {client.error}" if client.error else
                "it was not up before the work was done here")
-        print(f"tune: the local cluster was not used ({why}); the candidates were evaluated "
-              "serially in this process", file=sys.stderr)
-    return TuneResult(candidates, eligible[0] if eligible else None, free, executor)
+        note = (f"the local cluster was not used ({why}); the candidates were evaluated "
+                "serially in this process")
+    return TuneResult(candidates, eligible[0] if eligible else None, free, executor, note)
 
 
 @contextmanager
