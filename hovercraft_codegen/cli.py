@@ -176,16 +176,11 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _pil(args: argparse.Namespace) -> int:
-    from .errors import BuildError
-    from .pil import PilError, fly
+    from .pil import fly
     from .reports.pil import render_table, write_pil
 
     design = _design(args)
-    try:
-        result = fly(design, scenario=args.scenario, duration=args.duration, seed=args.seed)
-    except (PilError, BuildError) as error:
-        print(f"hovercraft-codegen pil: {error}", file=sys.stderr)
-        return 3
+    result = fly(design, scenario=args.scenario, duration=args.duration, seed=args.seed)
     written = write_pil(result, Path(args.out))
     s = result.summary
     print(f"scenario {s['scenario']}: {s['ticks']} ticks ({s['duration_s']:g} s) flown by the "

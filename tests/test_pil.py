@@ -135,3 +135,35 @@ def test_pil_command_refuses_an_unknown_scenario(tmp_path, capsys):
     assert main(["pil", "--scenario", "nope", "--out", str(tmp_path)]) == 2
     assert "nope" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.toolchain
+@pytest.mark.skipif(ARM_CC is None, reason="arm-none-eabi-gcc not installed (`make toolchain`)")
+def test_a_missing_emulator_is_unusable_input_not_a_crash(tmp_path, capsys, monkeypatch):
+    """Exit 2 with one line naming QEMU and how to install it; nothing written."""
+    import hovercraft_codegen.pil.link as link
+
+    real_which = link.shutil.which
+    monkeypatch.setattr(link.shutil, "which", lambda name: None if name == link.QEMU else
+                        real_which(name))
+    assert main(["pil", "--duration", "1", "--out", str(tmp_path / "pil")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "qemu-system-arm not found; run `make toolchain`" in err
+    assert not (tmp_path / "pil").exists()
+
+
+@pytest.mark.parametrize("error, code", [
+    ("the target faulted: exception 3 at pc 0x00000400", 1),  # the firmware failed: a finding
+    ("mismatch", 3)])                                           # host and firmware disagree: a bug
+def test_a_failing_target_is_a_verdict_and_a_link_mismatch_a_bug(tmp_path, capsys, monkeypatch,
+                                                                 error, code):
+    import hovercraft_codegen.pil as pil
+    from hovercraft_codegen.pil.link import LinkMismatch, PilError
+
+    def failing(*args, **kwargs):
+        raise PilError(error) if code == 1 else LinkMismatch(error)
+
+    monkeypatch.setattr(pil, "fly", failing)
+    assert main(["pil", "--duration", "1", "--out", str(tmp_path / "pil")]) == code
+    err = capsys.readouterr().err
+    assert error in err and err.count("\n") == 1 and not (tmp_path / "pil").exists()

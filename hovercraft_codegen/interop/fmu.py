@@ -8,7 +8,6 @@ wrapper `templates/fmu.c` and the standard's FMI 2.0 headers, which FMPy ships u
 
 from __future__ import annotations
 
-import os
 import platform
 import sys
 import tempfile
@@ -23,6 +22,7 @@ from ..design import Design
 from ..emit.rendering import environment
 from ..errors import BuildError
 from ..layout import COMMAND, LAYOUT, MEASUREMENT, OBSERVER, REFERENCE, Struct
+from ..outputs import output_files
 from ..runtime.build import BuildConfig, compile_shared
 from ..simulation.controller import generated_for
 
@@ -203,16 +203,10 @@ def write_fmu(design: Design, out: str | Path, generated: Path | None = None) ->
 
 def _zip(files: dict[str, bytes], out: Path) -> None:
     """A deterministic zip (fixed timestamps, sorted), renamed into place when complete."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(dir=out.parent, suffix=".fmu.tmp", delete=False) as tmp:
-        partial = Path(tmp.name)
-    try:
+    with output_files([out]) as (partial,):
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
             for name in sorted(files):
                 info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
                 info.compress_type = zipfile.ZIP_DEFLATED
                 info.external_attr = 0o644 << 16
                 archive.writestr(info, files[name])
-        os.replace(partial, out)
-    finally:
-        partial.unlink(missing_ok=True)

@@ -23,7 +23,7 @@ from ..simulation.sim import SimulationResult, run
 from .cost import TraceCost, parse_trace
 from .firmware import build_firmware
 from .image import ENTRY_POINTS, Image
-from .link import PilError, TargetSession
+from .link import LinkMismatch, TargetSession
 from .target import TargetController
 
 __all__ = ["PilResult", "fly", "POSITION_TOLERANCE_M", "COMMAND_TOLERANCE", "CLOCK_HZ",
@@ -89,10 +89,10 @@ def _agreement(trace: TraceCost, reference: np.ndarray, step: np.ndarray) -> int
     traced_ref, traced_step = trace.arrays("hovercraft_f32_reference_at")[0], \
         trace.arrays("hovercraft_f32_step")[0]
     if len(traced_ref) != len(reference) or len(traced_step) != len(step):
-        raise PilError(f"the trace holds {len(traced_step)} steps, the flight {len(step)}")
+        raise LinkMismatch(f"the trace holds {len(traced_step)} steps, the flight {len(step)}")
     gap = int(max(np.abs(traced_ref - reference).max(), np.abs(traced_step - step).max()))
     if gap > TRACE_AGREEMENT:
-        raise PilError(f"the execution trace and SysTick disagree by {gap} instructions")
+        raise LinkMismatch(f"the execution trace and SysTick disagree by {gap} instructions")
     return gap
 
 
@@ -130,7 +130,8 @@ def _fly_target(design: Design, scenario, duration: float, seed: int, image: Ima
         with log.open() as lines:
             trace = parse_trace(lines, entries)
     if ticks != len(target.step_counts):
-        raise PilError(f"the target ran {ticks} ticks, the host sent {len(target.step_counts)}")
+        raise LinkMismatch(f"the target ran {ticks} ticks, the host sent "
+                           f"{len(target.step_counts)}")
     return result, target, (stack, reserved, ticks), trace
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import HovercraftError
+from ..errors import BuildError, VerdictError
 from ..layout import COMMAND, MEASUREMENT, OBSERVER
 from .firmware import FIRMWARE_SOURCES
 
@@ -46,8 +46,13 @@ FORMATS = {"HELLO": "<5I", "INIT": f"<{MEASUREMENT.size}f", "STEP": f"<I{MEASURE
 CHECKS = {"DATA": ".data copied from flash", "BSS": ".bss zeroed", "FPU": "FPU enabled"}
 
 
-class PilError(HovercraftError, RuntimeError):
-    """The target, the emulator or the link failed (the command line exits 3)."""
+class PilError(VerdictError):
+    """The firmware did not fly its flight on the target: it faulted, failed a start-up
+    check, stopped answering or exited early (the command line exits 1)."""
+
+
+class LinkMismatch(RuntimeError):
+    """The host and the firmware disagree on the link or the measurement: a bug (exit 3)."""
 
 
 @cache
@@ -59,7 +64,7 @@ def protocol() -> dict[str, int]:
               for name, value in re.findall(r"#define PIL_(\w+) (0x[0-9A-F]+u?|\d+u?)\b", text)}
     for frame, fmt in FORMATS.items():
         if struct.calcsize(fmt) != values[f"{frame}_BYTES"]:
-            raise PilError(f"frame {frame}: {struct.calcsize(fmt)} bytes on the host, "
+            raise LinkMismatch(f"frame {frame}: {struct.calcsize(fmt)} bytes on the host, "
                            f"{values[f'{frame}_BYTES']} on the target")
     return values
 
@@ -113,7 +118,7 @@ class TargetSession:
     def __init__(self, elf: Path, trace: Path | None = None,
                  ranges: Sequence[tuple[int, int]] = ()):
         if shutil.which(QEMU) is None:
-            raise PilError(f"{QEMU} not found; run `make toolchain` (installs qemu-system-arm)")
+            raise BuildError(f"{QEMU} not found; run `make toolchain` (installs qemu-system-arm)")
         self._log = tempfile.TemporaryFile()
         self._process = subprocess.Popen(qemu_command(elf, trace, ranges), stdin=subprocess.PIPE,
                                          stdout=subprocess.PIPE, stderr=self._log, bufsize=0)
@@ -137,15 +142,15 @@ class TargetSession:
 
     def _check_hello(self) -> None:
         if self.hello.version != protocol()["VERSION"]:
-            raise PilError(f"firmware speaks link version {self.hello.version}, "
+            raise LinkMismatch(f"firmware speaks link version {self.hello.version}, "
                            f"the host {protocol()['VERSION']}")
         if failed := self.hello.failed_checks():
             raise PilError("startup on the target: not " + ", ".join(failed))
         ratio = self.hello.counts_per_instruction / COUNTS_PER_INSTRUCTION
         if abs(ratio - 1) > CALIBRATION_TOLERANCE:
-            raise PilError(f"SysTick counts {self.hello.counts_per_instruction:.3f} per "
-                           f"instruction, expected {COUNTS_PER_INSTRUCTION:.3f} under -icount "
-                           f"shift={ICOUNT_SHIFT}")
+            raise BuildError(f"this {QEMU} counts {self.hello.counts_per_instruction:.3f} SysTick "
+                             f"per instruction, expected {COUNTS_PER_INSTRUCTION:.3f} under "
+                             f"-icount shift={ICOUNT_SHIFT}: its timing is not usable")
 
     def instructions(self, counts: int) -> int:
         """SysTick counts between two reads → instructions executed between them."""
