@@ -5,11 +5,13 @@ that are lost."""
 from __future__ import annotations
 
 import math
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hovercraft_codegen.design import Scenario, load_design
+from hovercraft_codegen.design import Scenario, load_design, parse_design
 from hovercraft_codegen.emit.kernels import tuning_parameters
 from hovercraft_codegen.simulation.sim import run
 from hovercraft_codegen.tuning.search import CandidateBatch
@@ -173,8 +175,27 @@ def test_a_hover_is_judged_by_its_orbital_stability(hover, paper_cert):
 
 
 def test_an_unstable_hover_is_still_reported_unstable(hover):
-    cert = certify_sampled(hover.replace(loop={"rate_hz": 1.0}))  # below its min rate (1.67 Hz)
+    cert = certify_sampled(hover.replace(loop={"rate_hz": 1.0}))  # below its min rate (1.58 Hz)
     assert not cert.stable
+
+
+def test_a_hover_creeping_to_rest_is_not_taken_for_an_orbit(hover):
+    """With the true mass off the design's, the flight comes to rest more slowly: still
+    creeping, it would be taken for an orbit (one neutral direction, its decay), leaving the
+    spin's zero exponent to decide, and every ratio but 1 unstable. The margin must hold the
+    ratios whose displaced flights pass in `simulate` (0.6 and 8 pass; 12 is lost)."""
+    from hovercraft_codegen.simulation.sim import simulate
+
+    low, high = certify_sampled(hover).mass_margin
+    assert low <= 0.6 and 8.0 <= high < 12.0
+    text = Path(hover.source).read_text() + "".join(
+        f"\n[scenario.ratio{r}]\np_offset = [0.3, -0.2]\npsi0 = 1.0\nmass = {r * 0.5}\n"
+        for r in (8, 12))
+    assert "mass = 0.5 " in text  # the design's mass, which the ratios multiply
+    displaced = parse_design(tomllib.loads(text), "point_ratios.toml")
+    verdicts = {r: simulate(displaced, scenario=f"ratio{r}", duration=1500.0).summary["verdict"]
+                for r in (8, 12)}
+    assert verdicts == {8: "pass", 12: "fail"}
 
 
 def test_verify_passes_the_hover_with_the_orbital_measure(capsys):

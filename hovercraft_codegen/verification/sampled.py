@@ -47,6 +47,7 @@ MIN_MEASURED = 4          # windows; converged when the last two don't move the 
 TRANSIENT_FACTOR = 100.0  # a transient beyond 100 × the steady-state bound is lost already
 SEED = 12
 NEUTRAL = 1e-9            # relative size below which a motion or a multiplier's distance to 1 is nil
+SETTLE_MOTION_WINDOWS = 100  # at most, for a constant reference to come to rest or to an orbit
 DIRECTIONS = 4            # columns of the tangent frame: the leading Lyapunov exponents
 
 
@@ -106,6 +107,13 @@ class _Flight:
         return self.r(times) if self.loop == "sampled" else np.hstack(
             [self.r(times), self.r(times + self.h / 2), self.r(times + self.h)])
 
+    def motion(self) -> np.ndarray:
+        """The flight's own direction: d/dtick of the state, by two ticks flown on copies."""
+        r = self._references(2)
+        s1 = fly(self.substeps, self.loop, self.s, r[:1], self.params)[0]
+        s2 = fly(self.substeps, self.loop, s1, r[1:], self.params)[0]
+        return (-3 * self.s + 4 * s1 - s2) / 2
+
     def neutral(self) -> np.ndarray | None:
         """An orthonormal basis (n × m) of the directions along the family of steady flights
         through the state, for a time-invariant loop, or None when there are none: the
@@ -114,10 +122,8 @@ class _Flight:
         about the point (a hover at rest can be turned about the point, and spun at any
         slow rate: the rotation and the spin are a Jordan pair at 1). Flown on copies."""
         r = self._references(2)
-        s1 = fly(self.substeps, self.loop, self.s, r[:1], self.params)[0]
-        s2 = fly(self.substeps, self.loop, s1, r[1:], self.params)[0]
         scale = max(1.0, float(np.linalg.norm(self.s)))
-        direction = (-3 * self.s + 4 * s1 - s2) / 2
+        direction = self.motion()
         if np.linalg.norm(direction) > NEUTRAL * scale:
             return (direction / np.linalg.norm(direction))[:, None]
         n = self.size
@@ -206,6 +212,25 @@ def _settle(flight: _Flight, lengths: np.ndarray, settle: tuple[int, int],
             f"{rms[-2]:.4g} → {rms[-1]:.4g} m after {flight.t:.4g} s"), settle[1]
 
 
+def _come_to_rest_or_orbit(flight: _Flight, ticks: int, bound: float) -> str | None:
+    """A time-invariant loop, settled in ‖z1‖, flown on window by window until it is at rest
+    (its motion nil) or on a steady orbit (the size of its motion steady): a flight still
+    creeping to rest would be taken for an orbit, its decay for the orbit's phase. None, or
+    why not within SETTLE_MOTION_WINDOWS."""
+    before = None
+    for _ in range(SETTLE_MOTION_WINDOWS):
+        motion = float(np.linalg.norm(flight.motion()))
+        if motion <= NEUTRAL * max(1.0, float(np.linalg.norm(flight.s))) or \
+                before is not None and abs(motion - before) <= SETTLE_CHANGE * motion:
+            return None
+        before = motion
+        problem = _check(flight.window(ticks)[0], flight.t, bound)
+        if problem:
+            return f"the flight is lost: {problem}"
+    return (f"the flight of a constant reference comes neither to rest nor to a steady orbit "
+            f"by t = {flight.t:.4g} s")
+
+
 def _window_product(flight: _Flight, ticks: int, bound: float) -> tuple[str | None, np.ndarray,
                                                                          np.ndarray]:
     """The product of the tick Jacobians over one window: its eigenvalues (by modulus,
@@ -257,6 +282,8 @@ def _fly(flight: _Flight, window: float, bound: float, *, settle: tuple[int, int
     h = flight.h
     lengths = _boundaries(h, window, settle[1] + MEASURE_WINDOWS + 1)
     problem, used = _settle(flight, lengths, settle, bound)
+    if not problem and orbital:
+        problem = _come_to_rest_or_orbit(flight, int(lengths[used]), bound)
     if problem:
         return Outcome(False, problem, (), False, 0.0)
     problem, multipliers, frame = _window_product(flight, int(lengths[used]), bound)
