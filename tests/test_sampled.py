@@ -207,3 +207,15 @@ def test_verify_passes_the_hover_with_the_orbital_measure(capsys):
     report = json.loads(capsys.readouterr().out)
     assert report["sampled"]["stable"] and report["sampled"]["measure"] == "orbital"
     assert report["sampled"]["exponent_per_s"] < 0 and report["limits"]["within"]
+
+
+def test_an_open_path_ending_at_rest_is_judged_as_the_hover_it_ends_in():
+    """Held at its last point from 22 s on, the loop is time-invariant there: the family
+    directions of that hover are left out (the plain Lyapunov exponent read +0.0097 /s and
+    no rate up to 1 kHz was called stable)."""
+    design = load_design("design/examples/waypoints.toml")
+    times = [0.0, 6.0, 11.0, 17.0, 22.0]
+    open_path = design.replace(reference={"closed": False, "times": times})
+    cert = certify_sampled(open_path)
+    assert cert.nominal.measure == "orbital" and cert.nominal.neutral_directions >= 1
+    assert cert.stable and cert.nominal.exponent < 0 and cert.min_rate_hz < open_path.loop.rate_hz

@@ -25,7 +25,7 @@ from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
 from ..simulation.verdict import divergence_bound
-from ..symbolic.reference import common_period
+from ..symbolic.reference import PiecewiseTrajectory, common_period
 from .flights import CORE, MEASURED, fly, parameters, prepare
 
 __all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled",
@@ -57,13 +57,26 @@ def reference_period(design: Design) -> float | None:
 
 
 @cache
+def constant_from(design: Design) -> float | None:
+    """The time from which the reference is constant (a hover) to the end of the flight's
+    time span: 0 for a point, the last waypoint's time for an open path that ends before
+    the span does; None when it is not. From then on the closed loop is time-invariant, and
+    its steady flights come in families (turned about the point, spun, shifted in time)
+    along which the exponents are zero whatever the stability."""
+    trajectory, duration = reference_trajectory(design), design.simulation.duration
+    start = 0.0
+    if isinstance(trajectory, PiecewiseTrajectory) and not trajectory.closed:
+        start = float(trajectory.knots[-1])  # held at the last point from here on
+    if start >= duration:
+        return None
+    refs = trajectory.evaluate(np.linspace(start, duration, 257)[1:])  # after the last knot
+    constant = np.all(refs[:, 2:] == 0) and np.all(refs[:, :2] == refs[0, :2])
+    return start if constant else None
+
+
 def autonomous(design: Design) -> bool:
-    """Whether the reference is constant (a hover) over the flight's time span: the closed
-    loop is then time-invariant, and its steady flights come in families (turned about the
-    point, spun, shifted in time) along which the exponents are zero whatever the stability."""
-    grid = np.linspace(0.0, design.simulation.duration, 257)
-    refs = reference_trajectory(design).evaluate(grid)
-    return bool(np.all(refs[:, 2:] == 0) and np.all(refs[:, :2] == refs[0, :2]))
+    """Whether the reference is constant over the whole flight's time span (a hover)."""
+    return constant_from(design) == 0.0
 
 
 @dataclass
@@ -433,7 +446,7 @@ class _Searches:
                             inertia)
         flight = _nominal_flight(self.design, "sampled", 1 / rate, params, delay)
         return _fly(flight, self.window, self.bound, settle=_settle_windows(self.design, self.window),
-                    sign_only=True, orbital=autonomous(self.design)).stable
+                    sign_only=True, orbital=constant_from(self.design) is not None).stable
 
     def min_rate(self, top: float) -> float:
         good, bad = top, 0.0
@@ -471,20 +484,23 @@ def _window(design: Design) -> tuple[float, bool]:
 
 
 def _settle_windows(design: Design, window: float) -> tuple[int, int]:
-    """At least 3 windows, at most the simulation's steady_from (or 3 windows) plus 3."""
-    return 3, max(3, math.ceil(design.simulation.steady_from / window)) + 3
+    """At least 3 windows (and past the time the reference becomes constant), at most the
+    simulation's steady_from (or that many windows) plus 3."""
+    least = max(3, math.ceil((constant_from(design) or 0.0) / window) + 1)
+    return least, max(least, math.ceil(design.simulation.steady_from / window)) + 3
 
 
 def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
     params = parameters(design, 1 / rate_hz, sampled_observer(design, rate_hz))
     return _fly(_nominal_flight(design, "sampled", 1 / rate_hz, params), window, bound,
-                settle=_settle_windows(design, window), orbital=autonomous(design))
+                settle=_settle_windows(design, window), orbital=constant_from(design) is not None)
 
 
 def _continuous(design: Design, window: float, bound: float) -> Outcome:
     step = continuous_step(design)
     return _fly(_nominal_flight(design, "continuous", step, parameters(design, step)), window,
-                bound, settle=_settle_windows(design, window), orbital=autonomous(design))
+                bound, settle=_settle_windows(design, window),
+                orbital=constant_from(design) is not None)
 
 
 def prepare_sampled(design: Design) -> None:
