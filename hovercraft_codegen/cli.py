@@ -90,7 +90,7 @@ def _simulate(args: argparse.Namespace) -> int:
     names = [s.name for s in design.scenarios] if args.scenario == "all" else [args.scenario]
     for name in names:
         design.scenario(name)  # an unknown name fails before anything runs
-    cost = estimate(design, duration=args.duration, runs=args.runs)
+    cost = estimate(design, duration=args.duration, runs=args.runs, seed=args.seed)
     # the controller first: generating it builds the reference (a cached one was generated,
     # so its reference built, from exactly this design), before any flight starts
     generated_for(design)
@@ -133,15 +133,17 @@ def _verdict_text(summary: dict) -> str:
 def _compare(args: argparse.Namespace) -> int:
     from .outputs import output_files
     from .reports.progress import Progress
-    from .simulation.compare import best_scheme, render_markdown, row_count, sampling_table
+    from .simulation import compare
 
     design = _design(args)
+    compare.check_comparison(design, args.duration)  # before the progress line
     with output_files([args.out] if args.out else []) as temporaries:
-        with Progress("compare", row_count(), "flights", steps=row_count()) as progress:
-            rows = sampling_table(design, duration=args.duration,
-                                  progress=lambda label: progress.update(1, label))
-        text = render_markdown(rows) + (f"\n\nlowest ‖ṽ‖ at {design.loop.rate_hz:g} Hz: "
-                                        f"{best_scheme(rows, design.loop.rate_hz)}\n")
+        with Progress("compare", compare.row_count(), "flights",
+                      steps=compare.row_count()) as progress:
+            rows = compare.sampling_table(design, duration=args.duration,
+                                          progress=lambda label: progress.update(1, label))
+        text = compare.render_markdown(rows) + (f"\n\nlowest ‖ṽ‖ at {design.loop.rate_hz:g} Hz: "
+                                                f"{compare.best_scheme(rows, design.loop.rate_hz)}\n")
         for temporary in temporaries:
             temporary.write_text(text, encoding="utf-8")
     print(text, end="")

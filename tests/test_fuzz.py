@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import tempfile
 import tomllib
 from pathlib import Path
@@ -35,7 +34,6 @@ DEEP = os.environ.get("HOVERCRAFT_FUZZ") == "deep"
 
 DESIGN_PATH = checkout_root() / DESIGN_FILE  # module level: the strategies are built at import
 BASE = tomllib.loads(DESIGN_PATH.read_text())
-PROGRESS = re.compile(r"(simulate \S+|compare|tune): \d+/\d+ \w+.*")  # lines of long commands
 
 
 # --- design files -------------------------------------------------------------------------
@@ -171,8 +169,7 @@ def assert_contract(argv: list[str], capsys) -> int:
     assert code in (0, 1, 2), (code, err)
     assert "Traceback" not in err and "internal error" not in err, err
     if code == 2:
-        messages = [line for line in err.strip().splitlines() if not PROGRESS.fullmatch(line)]
-        assert len(messages) == 1, err
+        assert len(err.strip().splitlines()) == 1, err  # refused before any work (or progress)
     event(f"{argv[0]} exit {code}")
     return code
 

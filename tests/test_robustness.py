@@ -41,10 +41,12 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
     return code, captured.out, captured.err
 
 
-def one_line(err: str) -> str:
-    """The one message on stderr (progress lines of a long command aside)."""
+def one_line(err: str, progress: bool = False) -> str:
+    """The one message on stderr (with `progress`, the progress lines of work that had
+    started aside; unusable input is refused before any)."""
     assert "Traceback" not in err, err
-    lines = [line for line in err.strip().splitlines() if not PROGRESS.fullmatch(line)]
+    lines = [line for line in err.strip().splitlines()
+             if not (progress and PROGRESS.fullmatch(line))]
     assert len(lines) == 1, err
     assert lines[0].startswith("hovercraft-codegen"), err
     return lines[0]
@@ -261,7 +263,7 @@ def test_a_failed_simulate_leaves_the_previous_output_byte_identical(tmp_path, c
 
     monkeypatch.setattr("hovercraft_codegen.reports.simulation._figures", broken)
     code, _, err = run(capsys, "simulate", "--duration", "3", "--out", out)
-    assert code == 3 and "internal error" in one_line(err)
+    assert code == 3 and "internal error" in one_line(err, progress=True)
     assert snapshot(out) == before and leftovers(tmp_path) == []
 
 

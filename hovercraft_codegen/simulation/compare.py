@@ -15,8 +15,8 @@ from .continuous import continuous_errors
 from .sim import estimate, simulate
 from .tracking import steady_window
 
-__all__ = ["SamplingRow", "sampling_table", "best_scheme", "render_markdown", "CONTINUOUS_RATES",
-           "row_count"]
+__all__ = ["SamplingRow", "sampling_table", "check_comparison", "best_scheme", "render_markdown",
+           "CONTINUOUS_RATES", "row_count"]
 
 CONTINUOUS_RATES = (1000.0, 2000.0)  # Hz: sampled loops that should approach continuous time
 # s: the 15 flights cost about 0.16 s of CPU per second flown (user time of `compare
@@ -60,16 +60,21 @@ def row_count(scenarios: tuple[str, ...] = NOISE_FREE) -> int:
     return len(scenarios) * (1 + len(CONTINUOUS_RATES) + 2)
 
 
-def sampling_table(design: Design, scenarios: tuple[str, ...] = NOISE_FREE,
-                   duration: float = 200.0,
-                   progress: Callable[[str], None] = lambda label: None) -> list[SamplingRow]:
-    """One row per (configuration, scenario) of the design; the first rows are the
-    continuous-time limit. progress(label) is called as each row is done."""
+def check_comparison(design: Design, duration: float) -> None:
+    """DesignError when `duration` is out of range or a flight of the table would not fit."""
     if COMPARE_DURATION(duration):
         raise DesignError(f"duration = {shown(duration)}: must be {COMPARE_DURATION(duration)}",
                           parameter="duration")
     for rate in (design.loop.rate_hz, *CONTINUOUS_RATES):  # every flight fits, before any runs
         estimate(design.replace(loop={"rate_hz": rate}), duration=duration)
+
+
+def sampling_table(design: Design, scenarios: tuple[str, ...] = NOISE_FREE,
+                   duration: float = 200.0,
+                   progress: Callable[[str], None] = lambda label: None) -> list[SamplingRow]:
+    """One row per (configuration, scenario) of the design; the first rows are the
+    continuous-time limit. progress(label) is called as each row is done."""
+    check_comparison(design, duration)
     defined = {s.name for s in design.scenarios}
     rows = []
     for scenario in (name for name in scenarios if name in defined):

@@ -344,10 +344,14 @@ class Cost:
     seconds: float
 
 
-def estimate(design: Design, *, duration: float | None = None, runs: int = 1) -> Cost:
+def estimate(design: Design, *, duration: float | None = None, runs: int = 1,
+             seed: int | None = None) -> Cost:
     """The ticks, memory and time of `runs` flights of `duration` s (default: the design's);
-    DesignError when an argument is out of range or the memory exceeds MEMORY_LIMIT."""
+    DesignError when an argument (the seed too) is out of range or the memory exceeds
+    MEMORY_LIMIT."""
     duration = design.simulation.duration if duration is None else duration
+    if seed is not None and SEED(seed):
+        raise DesignError(f"seed = {shown(seed)}: must be {SEED(seed)}", parameter="seed")
     if DURATION(duration):
         raise DesignError(f"duration = {shown(duration)}: must be {DURATION(duration)}",
                           parameter="duration")
