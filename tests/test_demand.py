@@ -73,6 +73,8 @@ def test_a_reference_too_fast_for_the_loop_is_lost_and_fails_its_checks(root):
     checks = {c["name"]: c for c in verify(design)["checks"]}
     assert not checks["reference.thrust"]["passed"] and "the loop is lost at" in \
         checks["reference.thrust"]["value"]
+    assert checks["sampled.stable"]["value"].startswith("the flight is lost: ‖z1‖ reaches")
+    assert checks["limits.within"]["value"] == "no steady flight"
 
 
 def test_a_late_singularity_of_a_long_aperiodic_reference_is_found(root):

@@ -121,11 +121,14 @@ def verify(design: Design, eps: float | None = None) -> dict:
         flying = certify_sampled(design)
         sampled, limits = sampled_entry(flying), limits_entry(design, flying)
     checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
-    checks += [Check("sampled.stable", f"largest exponent {sampled['exponent_per_s']} /s",
+    lost = sampled["exponent_per_s"] is None  # no steady flight to measure: the reason says why
+    checks += [Check("sampled.stable", sampled["reason"] if lost else
+                     f"largest exponent {sampled['exponent_per_s']} /s",
                      sampled["stable"], "the sampled, saturated loop is locally stable along "
                      "its steady nominal flight"),
-               Check("limits.within", f"peak |T| {limits['peak_thrust']}, |τ| "
-                     f"{limits['peak_torque']}", limits["within"],
+               Check("limits.within", "no steady flight" if lost else
+                     f"peak |T| {limits['peak_thrust']}, |τ| {limits['peak_torque']}",
+                     limits["within"],
                      "the steady nominal flight's commands are within [limits]"),
                Check("numerics", "no warnings" if not found else f"{len(found)} warning(s)",
                      not found, "every number above computed without overflow or NaN")]
