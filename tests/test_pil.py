@@ -128,7 +128,9 @@ def test_pil_command_writes_its_outputs(tmp_path, capsys):
         assert summary[key] > 0
     assert summary["verdict"] == "pass"
     assert (out / "pil.png").stat().st_size > 10_000
-    assert "instructions per `hovercraft_f32_step`" in capsys.readouterr().out
+    out, err = capsys.readouterr()
+    assert "instructions per `hovercraft_f32_step`" in out
+    assert "warning" not in err  # the emulator's pipes closed (a ResourceWarning leaked once)
 
 
 def test_pil_command_refuses_an_unknown_scenario(tmp_path, capsys):

@@ -124,8 +124,12 @@ class TargetSession:
                                          stdout=subprocess.PIPE, stderr=self._log, bufsize=0)
         self._selector = selectors.DefaultSelector()
         self._selector.register(self._process.stdout, selectors.EVENT_READ)
-        self.hello = Hello(*self._expect("HELLO"))
-        self._check_hello()
+        try:
+            self.hello = Hello(*self._expect("HELLO"))
+            self._check_hello()
+        except BaseException:  # not yet a context manager: end the emulator here
+            self.close()
+            raise
 
     def __enter__(self) -> "TargetSession":
         return self
@@ -138,12 +142,14 @@ class TargetSession:
             self._process.kill()
         self._process.wait()
         self._selector.close()
+        for pipe in (self._process.stdin, self._process.stdout):
+            pipe.close()
         self._log.close()
 
     def _check_hello(self) -> None:
         if self.hello.version != protocol()["VERSION"]:
             raise LinkMismatch(f"firmware speaks link version {self.hello.version}, "
-                           f"the host {protocol()['VERSION']}")
+                               f"the host {protocol()['VERSION']}")
         if failed := self.hello.failed_checks():
             raise PilError("startup on the target: not " + ", ".join(failed))
         ratio = self.hello.counts_per_instruction / COUNTS_PER_INSTRUCTION
