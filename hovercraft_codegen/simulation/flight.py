@@ -15,8 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from string import Template
 from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +27,9 @@ from ..runtime.build import BUILD, compile_shared, load_extension
 from .controller import generator_fingerprint
 from .scenario import DisturbanceDraw
 
+if TYPE_CHECKING:
+    import jinja2
+
 __all__ = ["LoopController", "generated_loop", "load_flight", "disturbance_arguments",
            "FLIGHT_ROOT", "template"]
 
@@ -36,8 +39,12 @@ KINDS = {"none": 0, "constant": 1}  # every other kind is a sum of sinusoids (2)
 _LOADED: dict[str, ModuleType] = {}
 
 
-def template(name: str) -> Template:
-    return Template(resources.files(__package__).joinpath("templates", name).read_text())
+def template(name: str) -> jinja2.Template:
+    """The loop's C template `name`, in the emitted C's engine (strict about names);
+    imported only when a loop is built, not by a warm flight."""
+    from ..emit.rendering import environment
+
+    return environment(__package__).get_template(name)
 
 
 @dataclass(frozen=True)
@@ -63,7 +70,7 @@ def generated_loop(folder: Path, prefix: str = "hovercraft") -> LoopController:
 
     def sources() -> dict[str, str]:
         return {path.name: path.read_text() for path in files} | {
-            "flight_controller.h": template("controller_generated.h").substitute(prefix=prefix)}
+            "flight_controller.h": template("controller_generated.h").render(prefix=prefix)}
 
     return LoopController(digest.hexdigest()[:16], sources)
 
@@ -72,13 +79,9 @@ def _config(substeps: int, params: int) -> str:
     """flight_config.h: the sizes and indices of the loop, from the layout table."""
     sizes = {"plant": PLANT, "observer": OBSERVER, "measurement": MEASUREMENT,
              "reference": REFERENCE, "command": COMMAND}
-    return "\n".join([
-        "/* Sizes of the C flight loop, from the layout of the generated C. */",
-        f"#define FLIGHT_SUBSTEPS {substeps}",
-        f"#define FLIGHT_PARAMS {params}",
-        *(f"#define FLIGHT_{name.upper()} {struct.size}" for name, struct in sizes.items()),
-        "#define FLIGHT_MEASURED {" + ", ".join(map(str, LAYOUT.measured)) + "}",
-        f"#define FLIGHT_HEADING {MEASUREMENT.offset('psi')}", ""])
+    return template("flight_config.h").render(
+        substeps=substeps, params=params, sizes=[(n, s.size) for n, s in sizes.items()],
+        measured=LAYOUT.measured, heading=MEASUREMENT.offset("psi"))
 
 
 def _sources(controller: LoopController, substeps: int, period: float) -> dict[str, str]:

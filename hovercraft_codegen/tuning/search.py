@@ -147,10 +147,9 @@ def tuning_sources(design: Design) -> dict[str, str]:
     """The C of the tuning step for the flight loop: CasADi's code of `tuning_step` and
     the controller adapter that calls it."""
     source, header = emit_casadi([_tuning_step(design)], "tuning_kernels", _TUNING_VARIANT)
-    status = " |\n           ".join(
-        f"(raw[{i}] != command[{i}] ? {flag.bit} : 0)"
-        for flag in LAYOUT.saturation_flags for i in [COMMAND.offset(flag.saturates)])
-    adapter = flight_template("controller_tuning.h").substitute(status=status)
+    saturation = [{"index": COMMAND.offset(flag.saturates), "bit": flag.bit}
+                  for flag in LAYOUT.saturation_flags]
+    adapter = flight_template("controller_tuning.h").render(saturation=saturation)
     return {"tuning_kernels.c": source, "tuning_kernels.h": header,
             "flight_controller.h": adapter}
 

@@ -19,5 +19,5 @@ static int flight_controller_step(const double *params, double *estimate, const 
     res[2] = next;
     tuning_step(arg, res, NULL, NULL, 0);
     memcpy(estimate, next, sizeof next);
-    return ${status};
+    return {% for flag in saturation %}(raw[{{ flag.index }}] != command[{{ flag.index }}] ? {{ flag.bit }} : 0){{ " |\n           " if not loop.last else "" }}{% endfor %};
 }
