@@ -379,7 +379,7 @@ SIGMA = number(1e-2, 1e4, "1/s")
 ZETA = number(1e-4, 9.0, open_high=True)  # Theorem 2: C(ζ) is Hurwitz iff 0 < ζ < 9
 DERIVATIVE_BOUND = number(0.0, 1e6)     # bounds on |ḟ_v| (m/s³), |ḟ_ω| (rad/s³)
 RATE = number(0.1, 2000.0, "Hz")   # compare flies 2 kHz; verify's sampled-loop analysis
-                                    # costs minutes there (4.5 min on 2 cores)
+                                    # grows with the rate (8 s at 2 kHz on 2 cores)
 FORCE = number(-1e6, 1e6, "N")
 TORQUE = number(1e-6, 1e6, "N m")
 LENGTH = number(-1e4, 1e4, "m")
