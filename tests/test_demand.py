@@ -13,13 +13,13 @@ from scipy.integrate import solve_ivp
 from hovercraft_codegen.analysis.trajectory import reference_trajectory
 from hovercraft_codegen.design import Design, DesignError, load_design, parse_design
 from hovercraft_codegen.verification import demand as demand_module
-from hovercraft_codegen.verification.demand import LEAD_IN, reference_demand
+from hovercraft_codegen.verification.demand import LEAD_IN, demand_step, reference_demand
 from hovercraft_codegen.verification.report import verify
 from tests.oracles import direct_control_law
 
 
-def _oracle_commands(design: Design, times: np.ndarray) -> np.ndarray:
-    """(T, τ) of the nominal loop at `times` (from -LEAD_IN), by solve_ivp at 1e-11."""
+def _oracle_commands(design: Design, times: np.ndarray, start: float) -> np.ndarray:
+    """(T, τ) of the nominal loop at `times` (from `start`), by solve_ivp at 1e-11."""
     law, trajectory = direct_control_law(design), reference_trajectory(design)
     m, J, delta = design.vehicle.mass, design.vehicle.inertia, design.controller.delta
 
@@ -32,10 +32,10 @@ def _oracle_commands(design: Design, times: np.ndarray) -> np.ndarray:
         T, tau = command(t, x)
         return [x[2], x[3], T * math.cos(x[4]) / m, T * math.sin(x[4]) / m, x[5], tau / J]
 
-    r0 = trajectory.evaluate([-LEAD_IN])[0]
+    r0 = trajectory.evaluate([start])[0]
     x0 = np.array([*r0[:2], *(r0[2:4] + delta), 0.0, 0.0])
     x0[5] = _yaw_rate_for_zero_z3(design, x0, r0[:8])
-    flight = solve_ivp(rates, (-LEAD_IN, times[-1]), x0, t_eval=times, rtol=1e-11, atol=1e-12,
+    flight = solve_ivp(rates, (start, times[-1]), x0, t_eval=times, rtol=1e-11, atol=1e-12,
                        method="DOP853")
     return np.array([command(t, x) for t, x in zip(flight.t, flight.y.T)])
 
@@ -54,10 +54,9 @@ def _yaw_rate_for_zero_z3(design: Design, x: np.ndarray, r: np.ndarray) -> float
 def test_the_demand_matches_an_independent_nominal_loop(root, name):
     design = load_design(root / "design" / "examples" / f"{name}.toml")
     found = reference_demand(design)
-    c = design.controller
-    step = 1.0 / (demand_module.STEPS_PER_RATE * max(4.0, c.k1, c.k2, c.k3))
+    step = demand_step(design)
     times = np.arange(0.0, design.simulation.duration + step / 2, step)
-    u = _oracle_commands(design, times)
+    u = _oracle_commands(design, times, -math.ceil(LEAD_IN / step) * step)  # whole steps
     assert found.lost_at is None and found.span == (0.0, pytest.approx(times[-1]))
     # the package's fixed RK4 step against an adaptive 1e-11: its O(h⁴) error, ~1e-4 at most
     assert found.thrust_range == pytest.approx((u[:, 0].min(), u[:, 0].max()), rel=2e-4, abs=1e-6)
@@ -86,3 +85,19 @@ def test_a_late_singularity_of_a_long_aperiodic_reference_is_found(root):
     assert "150000.3" in text and "200000.0" in text and "rate_hz = 1.0" in text
     with pytest.raises(DesignError, match=r"singularity .* near t = 150000 s"):
         reference_trajectory(parse_design(tomllib.loads(text), "long.toml"))
+
+
+def test_fast_observers_do_not_turn_rounding_into_a_loss(design, monkeypatch):
+    """The nominal loop flies the observers too, their errors zero; with σ = 1000 a step of
+    the gains' rule alone (0.05 s) puts their poles outside RK4's stability region, where an
+    estimate off by 1e-13 was lost within 0.15 s. The step follows the observers' poles."""
+    fast = design.replace(observer={"sigma_v": 1000.0, "sigma_omega": 1000.0})
+    flown = demand_module._fly_checked
+
+    def off_by_rounding(substeps, state, reference, params):
+        state = state.copy()
+        state[8] += 1e-13  # v̂_x
+        return flown(substeps, state, reference, params)
+
+    monkeypatch.setattr(demand_module, "_fly_checked", off_by_rounding)
+    assert reference_demand(fast).lost_at is None

@@ -28,8 +28,9 @@ from ..symbolic.backstepping import control_law
 from ..symbolic.derived import derived
 from ..symbolic.model import symbols
 from .flights import fly, parameters
+from .sampled import continuous_step
 
-__all__ = ["Demand", "reference_demand"]
+__all__ = ["Demand", "reference_demand", "demand_step"]
 
 MAX_STEPS = 200_000  # steps of the demand's flight at most: a longer span is cut (reported)
 STEPS_PER_RATE = 5  # RK4 steps per unit of the loop's fastest rate (1/s), and at least 20/s
@@ -96,6 +97,15 @@ def _heading_rate(design: Design):
     return lambda *a: namespace["omega"](k, *a)
 
 
+def demand_step(design: Design) -> float:
+    """The nominal loop's RK4 step: STEPS_PER_RATE per unit of the fastest gain (at least
+    20/s), and no longer than the continuous-time loop's step (`continuous_step`): its
+    observers are flown too, and an observer pole outside RK4's stability region would
+    turn the rounding of their zero errors into a loss."""
+    c = design.controller
+    return min(1.0 / (STEPS_PER_RATE * max(4.0, c.k1, c.k2, c.k3)), continuous_step(design))
+
+
 def _flying(state: np.ndarray) -> bool:
     plant = state[:6]
     return bool(np.all(np.isfinite(plant)) and np.all(np.abs(plant) < DIVERGED))
@@ -121,16 +131,18 @@ def _fly_checked(substeps: int, state: np.ndarray, reference: np.ndarray,
     return commands
 
 
-def _nominal_flight(design: Design, start: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(times, commands T and τ, references) of the nominal loop from `start`, on
-    [0, duration]; a loop that diverges leaves NaN commands from there on."""
+def _nominal_flight(design: Design, lead_in: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times, commands T and τ, references) of the nominal loop, from LEAD_IN before t = 0
+    (whole steps, so that t = 0 is on the grid) when `lead_in`, on [0, duration]; a loop
+    that diverges leaves NaN commands from there on."""
     trajectory = reference_trajectory(design)
     c = design.controller
-    h = 1.0 / (STEPS_PER_RATE * max(4.0, c.k1, c.k2, c.k3))
-    steps = int(np.ceil((design.simulation.duration - start) / h))
+    h = demand_step(design)
+    lead = math.ceil(LEAD_IN / h) if lead_in else 0
+    steps = lead + math.ceil(design.simulation.duration / h)
     if steps > MAX_STEPS:  # too long a span at this step: no lead-in, and the span cut
-        start, steps = 0.0, MAX_STEPS
-    half_steps = start + np.arange(2 * steps + 3) * (h / 2)  # one step more: its command
+        lead, steps = 0, MAX_STEPS
+    half_steps = (np.arange(2 * steps + 3) - 2 * lead) * (h / 2)  # one step more: its command
     refs = trajectory.evaluate(half_steps)[:, :8]
     r0 = refs[0]  # on the reference, heading 0: z1 = 0, z2 = 0 (v = ṗ_d + δ), z3 = 0
     x = np.array([*r0[0:2], *(r0[2:4] + c.delta), 0.0, 0.0])
@@ -146,9 +158,9 @@ def _nominal_flight(design: Design, start: float) -> tuple[np.ndarray, np.ndarra
 def reference_demand(design: Design) -> Demand:
     """The nominal loop's T and τ along the design's reference over [0, duration]."""
     lead_in = getattr(reference_trajectory(design), "phased", True) is not None
-    times, u, refs = _nominal_flight(design, -LEAD_IN if lead_in else 0.0)
+    times, u, refs = _nominal_flight(design, lead_in)
     if lead_in and not np.isfinite(u[0]).all():  # lost before t = 0: from t = 0 instead
-        times, u, refs = _nominal_flight(design, 0.0)
+        times, u, refs = _nominal_flight(design, False)
     flown = np.isfinite(u).all(axis=1)
     lost_at = None if flown.all() else float(times[np.argmin(flown)])
     speed, acceleration = (float(np.hypot(*refs[:, k:k + 2].T).max()) for k in (2, 4))
