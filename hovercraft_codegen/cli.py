@@ -1,9 +1,8 @@
 """Command line: `hovercraft-codegen verify|generate|simulate|compare|tune|pil|fmu`.
 
 Exit codes: 0 every condition holds (the flight passes), 1 a condition or verdict fails,
-2 unusable input (a design value, an argument, an output path; one line naming it),
-3 an internal error (one line; the traceback with --debug), or for pil the target or its
-tools failed.
+2 unusable input (a design value, an argument, an output path, a missing tool; one line
+naming it), 3 an internal error (one line; the traceback with --debug).
 """
 
 from __future__ import annotations
@@ -191,21 +190,17 @@ def _pil(args: argparse.Namespace) -> int:
     for failure in s["failures"]:
         print(f"FAIL: {failure}")
     print(f"wrote {', '.join(written)} to {args.out}")
-    return 0 if s["verdict"] == "pass" else 1
+    return EXIT_PASS if s["verdict"] == "pass" else EXIT_FAIL
 
 
 def _fmu(args: argparse.Namespace) -> int:
-    from .errors import BuildError
     from .interop.fmu import write_fmu
 
-    try:
-        result = write_fmu(_design(args), args.out)
-    except BuildError as error:
-        raise UsageError(str(error)) from None
+    result = write_fmu(_design(args), args.out)  # a compiler that fails: BuildError, exit 2
     built = (f"binary for {result.binary}" if result.binary else
              "no binary (this machine is not one of FMI 2.0's platforms): sources only")
     print(f"wrote {result.path}: FMI 2.0 co-simulation, GUID {result.guid}, {built}")
-    return 0
+    return EXIT_PASS
 
 
 def _positive_float(text: str) -> float:
@@ -246,8 +241,7 @@ examples:
   hovercraft-codegen fmu --out hovercraft.fmu        an FMI 2.0 co-simulation FMU of the controller
 
 exit codes: 0 every condition holds, 1 a condition or verdict fails, 2 unusable input
-(one line naming it), 3 an internal error (--debug shows the traceback) or, for pil, the
-target or its tools failed.
+(one line naming it), 3 an internal error (--debug shows the traceback).
 """
 
 
