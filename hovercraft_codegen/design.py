@@ -230,7 +230,6 @@ class Design:
         return parse_design(design_data(dataclasses.replace(self, **changes)), self.source)
 
 
-
 # --- validation rules -------------------------------------------------------
 
 Check = Callable[[Any], str | None]  # returns None when fine, else what is allowed
@@ -289,10 +288,14 @@ def integer(low: int, high: int) -> Check:
     return check
 
 
+def _each(element: Check) -> str:
+    """What `element` (a `number`) allows of one number of a list: "in [a, b] unit"."""
+    return element.allowed.removeprefix("a finite number ")  # type: ignore[attr-defined]
+
+
 def pair(element: Check) -> Check:
     """A list of two numbers, each passing `element`."""
-    each = element.allowed.removeprefix("a finite number ")  # type: ignore[attr-defined]
-    allowed = f"a list of 2 numbers, each {each}"
+    allowed = f"a list of 2 numbers, each {_each(element)}"
 
     def check(value: Any) -> str | None:
         if not isinstance(value, (list, tuple)) or len(value) != 2:
@@ -336,8 +339,7 @@ def boolean() -> Check:
 
 def points(minimum: int, maximum: int, element: Check) -> Check:
     """A list of `minimum` to `maximum` [x, y] pairs, each number passing `element`."""
-    each = element.allowed.removeprefix("a finite number ")  # type: ignore[attr-defined]
-    allowed = f"a list of {minimum} to {maximum} [x, y] pairs, each number {each}"
+    allowed = f"a list of {minimum} to {maximum} [x, y] pairs, each number {_each(element)}"
 
     def check(value: Any) -> str | None:
         if not isinstance(value, list) or not minimum <= len(value) <= maximum:
@@ -350,8 +352,7 @@ def points(minimum: int, maximum: int, element: Check) -> Check:
 
 def increasing(element: Check) -> Check:
     """A list of numbers passing `element`, each greater than the one before."""
-    each = element.allowed.removeprefix("a finite number ")  # type: ignore[attr-defined]
-    allowed = f"a list of numbers {each}, strictly increasing"
+    allowed = f"a list of numbers {_each(element)}, strictly increasing"
 
     def check(value: Any) -> str | None:
         if not isinstance(value, list) or not value or any(map(element, value)):
@@ -362,13 +363,17 @@ def increasing(element: Check) -> Check:
     return check
 
 
-def _check_delta(value: Any) -> str | None:
-    if pair(OFFSET)(value):
-        return _check_delta.allowed  # type: ignore[attr-defined]
-    return _check_delta.allowed if abs(value[0]) < 1e-3 else None  # type: ignore[attr-defined]
+def delta_pair(component: Check, clearance: float) -> Check:
+    """δ: a pair of `component`s whose first is not within `clearance` of 0 (the law
+    divides by δ1)."""
+    components = pair(component)
+    allowed = f"{components.allowed}, delta[0] not within {clearance:g} of 0"  # type: ignore
 
+    def check(value: Any) -> str | None:
+        return allowed if components(value) or abs(value[0]) < clearance else None
 
-_check_delta.allowed = "a list of 2 numbers, each in [-10, 10] m, delta[0] not within 0.001 of 0"  # type: ignore
+    check.allowed = allowed  # type: ignore[attr-defined]
+    return check
 
 # The ranges.
 MASS = number(1e-3, 1e4, "kg")
@@ -399,7 +404,7 @@ SCENARIO_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")  # a scenario name is a folde
 SCHEMA: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
     # section: (dataclass, key -> check, optional keys)
     "vehicle": (Vehicle, {"mass": MASS, "inertia": INERTIA}, frozenset()),
-    "controller": (Controller, {"k1": GAIN, "k2": GAIN, "k3": GAIN, "delta": _check_delta},
+    "controller": (Controller, {"k1": GAIN, "k2": GAIN, "k3": GAIN, "delta": delta_pair(OFFSET, 1e-3)},
                    frozenset()),
     "observer": (Observer, {"sigma_v": SIGMA, "sigma_omega": SIGMA, "zeta_v": ZETA,
                             "zeta_omega": ZETA}, frozenset()),
@@ -427,6 +432,15 @@ SCHEMA["scenario"] = (Scenario, SCENARIO_KEYS, frozenset(SCENARIO_KEYS))
 OPTIONAL_SECTIONS = frozenset({"limits", "simulation", "scenario"})
 MIN_TICKS = 2  # a flight of fewer control periods has no statistics
 MAX_TICKS = 10**7  # control periods of one flight: 2.6 days at 45 Hz, 83 min at 2 kHz
+
+
+def ticks_problem(ticks: float, rate_hz: float) -> str | None:
+    """None when a flight of `ticks` control periods at `rate_hz` is MIN_TICKS to MAX_TICKS
+    of them, else what it is and what is allowed."""
+    if MIN_TICKS <= ticks <= MAX_TICKS:
+        return None
+    return (f"is {ticks:.6g} control period(s) at {rate_hz:g} Hz; must be {MIN_TICKS} to "
+            f"{MAX_TICKS:.0e} ({MIN_TICKS / rate_hz:g} s to {MAX_TICKS / rate_hz:g} s)")
 
 
 KIND = one_of(*REFERENCE_KINDS)
@@ -566,11 +580,10 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
         raise DesignError(f"{source}: [limits] thrust_min = {limits.thrust_min:g} must be below "
                           f"thrust_max = {limits.thrust_max:g}")
     design = Design(**sections, source=source)
-    ticks = design.simulation.duration * design.loop.rate_hz
-    if not MIN_TICKS <= ticks <= MAX_TICKS:
-        raise DesignError(f"{source}: [simulation] duration = {design.simulation.duration:g} s is "
-                          f"{ticks:.3g} control periods at {design.loop.rate_hz:g} Hz; must be "
-                          f"{MIN_TICKS} to {MAX_TICKS:.0e}")
+    problem = ticks_problem(design.simulation.duration * design.loop.rate_hz, design.loop.rate_hz)
+    if problem:
+        raise DesignError(f"{source}: [simulation] duration = {design.simulation.duration:g} s: "
+                          f"{problem}")
     return design
 
 

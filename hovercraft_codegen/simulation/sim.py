@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ..design import DURATION, MAX_TICKS, MIN_TICKS, SEED, Design, DesignError, Scenario, load_design, shown
+from ..design import DURATION, SEED, Design, DesignError, Scenario, load_design, shown, ticks_problem
 from ..errors import gathered_warnings
 from ..layout import COMMAND, INVALID_INPUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE, SATURATED
 from ..outputs import strict_values
@@ -359,11 +359,9 @@ def estimate(design: Design, *, duration: float | None = None, runs: int = 1,
         raise DesignError(f"runs = {shown(runs)}: must be a whole number in [1, {MAX_RUNS}]",
                           parameter="runs")
     ticks = int(round(duration * design.loop.rate_hz))
-    if not MIN_TICKS <= ticks <= MAX_TICKS:
-        rate = design.loop.rate_hz
-        raise DesignError(f"duration = {duration:g}: is {ticks} control period(s) at {rate:g} Hz; "
-                          f"must be {MIN_TICKS} to {MAX_TICKS:.0e} ({MIN_TICKS / rate:g} s to "
-                          f"{MAX_TICKS / rate:g} s)", parameter="duration")
+    problem = ticks_problem(ticks, design.loop.rate_hz)
+    if problem:
+        raise DesignError(f"duration = {duration:g}: {problem}", parameter="duration")
     needed = FIXED_BYTES + (ticks + 1) * (BYTES_PER_TICK + runs * BYTES_PER_VEHICLE_TICK)
     if needed > MEMORY_LIMIT:
         raise DesignError(f"{runs} run(s) of {duration:g} s at {design.loop.rate_hz:g} Hz would "
