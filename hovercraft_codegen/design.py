@@ -242,6 +242,14 @@ def shown(value: Any) -> str:
     return text if len(text) <= SHOWN else text[:SHOWN - 1] + "…"
 
 
+def check_argument(name: str, value: Any, rule: Check) -> None:
+    """DesignError naming the argument `name` when `value` breaks `rule` (the command line
+    puts its flag in the argument's place)."""
+    problem = rule(value)
+    if problem:
+        raise DesignError(f"{name} = {shown(value)}: must be {problem}", parameter=name)
+
+
 def _name(key: str) -> str:
     """A key or section name as written, or quoted when it is not a plain name."""
     return key if re.fullmatch(r"[\w.-]{1,60}", key) else shown(key)

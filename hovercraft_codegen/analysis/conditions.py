@@ -9,8 +9,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ..design import Design, number, shown
-from ..errors import DesignError
+from ..design import Design, check_argument, number
 from ..symbolic.certificate import EPS, PARAMETERS, derived_thetas, parameter_symbols
 from ..symbolic.derived import derived
 from .lyapunov import LyapunovMatrix, lyapunov_matrix
@@ -184,8 +183,8 @@ class Certificate:
 
 def certify(design: Design, eps: float | None = None) -> Certificate:
     """Lyapunov matrices and Theorem 3's conditions for a design (at ε, or the best ε)."""
-    if eps is not None and EPS_RANGE(eps):
-        raise DesignError(f"eps = {shown(eps)}: must be {EPS_RANGE(eps)}", parameter="eps")
+    if eps is not None:
+        check_argument("eps", eps, EPS_RANGE)
     q_v = lyapunov_matrix("v", design.observer.zeta_v)
     q_w = lyapunov_matrix("omega", design.observer.zeta_omega)
     eigen = [0.5, q_v.lambda_min, q_v.lambda_max, q_w.lambda_min, q_w.lambda_max]

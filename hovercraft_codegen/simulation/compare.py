@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis.discretise import discretise
-from ..design import Design, DesignError, number, shown
+from ..design import Design, check_argument, number
 from .continuous import continuous_errors
 from .sim import estimate, simulate
 from .tracking import steady_window
@@ -62,9 +62,7 @@ def row_count(scenarios: tuple[str, ...] = NOISE_FREE) -> int:
 
 def check_comparison(design: Design, duration: float) -> None:
     """DesignError when `duration` is out of range or a flight of the table would not fit."""
-    if COMPARE_DURATION(duration):
-        raise DesignError(f"duration = {shown(duration)}: must be {COMPARE_DURATION(duration)}",
-                          parameter="duration")
+    check_argument("duration", duration, COMPARE_DURATION)
     for rate in (design.loop.rate_hz, *CONTINUOUS_RATES):  # every flight fits, before any runs
         estimate(design.replace(loop={"rate_hz": rate}), duration=duration)
 

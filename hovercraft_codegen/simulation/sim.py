@@ -15,7 +15,17 @@ from typing import Protocol
 
 import numpy as np
 
-from ..design import DURATION, SEED, Design, DesignError, Scenario, load_design, shown, ticks_problem
+from ..design import (
+    DURATION,
+    SEED,
+    Design,
+    DesignError,
+    Scenario,
+    check_argument,
+    integer,
+    load_design,
+    ticks_problem,
+)
 from ..errors import gathered_warnings
 from ..layout import COMMAND, INVALID_INPUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE, SATURATED
 from ..outputs import strict_values
@@ -30,6 +40,7 @@ __all__ = ["SimulationResult", "simulate", "run", "BatchController", "Cost", "es
 MEASURED = PLANT.indices(MEASUREMENT.names)  # where p, ψ, ω sit in the plant state
 ROW_BUDGET = 4_000_000  # values of disturbance held in memory at once
 MAX_RUNS = 100_000
+RUNS = integer(1, MAX_RUNS)
 
 
 def _memory_limit() -> int:
@@ -321,12 +332,10 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
         design = load_design(design)
     if discretisation is not None:
         design = design.replace(loop={"discretisation": discretisation})
-    estimate(design, duration=duration, runs=runs)
+    estimate(design, duration=duration, runs=runs, seed=seed)
     duration = design.simulation.duration if duration is None else float(duration)
     chosen = design.scenario(scenario)
     seed = design.simulation.seed if seed is None else seed
-    if SEED(seed):
-        raise DesignError(f"seed = {shown(seed)}: must be {SEED(seed)}", parameter="seed")
     folder = generated_for(design, generated)
     with gathered_warnings() as found:
         result = run(design, chosen, controller_for(design, folder), duration, runs, seed,
@@ -350,14 +359,10 @@ def estimate(design: Design, *, duration: float | None = None, runs: int = 1,
     DesignError when an argument (the seed too) is out of range or the memory exceeds
     MEMORY_LIMIT."""
     duration = design.simulation.duration if duration is None else duration
-    if seed is not None and SEED(seed):
-        raise DesignError(f"seed = {shown(seed)}: must be {SEED(seed)}", parameter="seed")
-    if DURATION(duration):
-        raise DesignError(f"duration = {shown(duration)}: must be {DURATION(duration)}",
-                          parameter="duration")
-    if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= MAX_RUNS:
-        raise DesignError(f"runs = {shown(runs)}: must be a whole number in [1, {MAX_RUNS}]",
-                          parameter="runs")
+    if seed is not None:
+        check_argument("seed", seed, SEED)
+    check_argument("duration", duration, DURATION)
+    check_argument("runs", runs, RUNS)
     ticks = int(round(duration * design.loop.rate_hz))
     problem = ticks_problem(ticks, design.loop.rate_hz)
     if problem:

@@ -28,7 +28,7 @@ from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.lyapunov import lambda_max_closed_form
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import certificate_values
-from ..design import SEED, Design, DesignError, integer, shown
+from ..design import SEED, Design, DesignError, check_argument, integer, shown
 from ..emit.casadi_output import emit_casadi
 from ..emit.kernels import init_function, tuning_parameters, tuning_step
 from ..layout import COMMAND, LAYOUT, Variant
@@ -424,10 +424,8 @@ def check_search(*, budget: int, fix: tuple[str, ...], seed: int) -> None:
     if unknown:
         raise DesignError(f"fix = {shown(','.join(unknown))}: not a searched gain; "
                           f"choose from {', '.join(SEARCHED)}", parameter="fix")
-    if BUDGET(budget):
-        raise DesignError(f"budget = {shown(budget)}: must be {BUDGET(budget)}", parameter="budget")
-    if SEED(seed):
-        raise DesignError(f"seed = {shown(seed)}: must be {SEED(seed)}", parameter="seed")
+    check_argument("budget", budget, BUDGET)
+    check_argument("seed", seed, SEED)
 
 
 def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed: int = 0,
@@ -469,9 +467,7 @@ def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
     """A Dask client to `scheduler` if given, else a local cluster of `workers` processes
     starting beside the search (`LocalStart`); None (serial) for workers = 0 or without the
     `distributed` extra."""
-    if WORKERS(workers):
-        raise DesignError(f"workers = {shown(workers)}: must be {WORKERS(workers)}",
-                          parameter="workers")
+    check_argument("workers", workers, WORKERS)
     if scheduler is None and workers == 0:  # serial: distributed is not even imported
         yield None
         return
