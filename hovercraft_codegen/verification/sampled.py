@@ -79,6 +79,11 @@ def autonomous(design: Design) -> bool:
     return constant_from(design) == 0.0
 
 
+def _orbital(design: Design) -> bool:
+    """Whether the steady flight is measured orbitally: the reference ends constant."""
+    return constant_from(design) is not None
+
+
 @dataclass
 class _Start:
     s: np.ndarray
@@ -446,7 +451,7 @@ class _Searches:
                             inertia)
         flight = _nominal_flight(self.design, "sampled", 1 / rate, params, delay)
         return _fly(flight, self.window, self.bound, settle=_settle_windows(self.design, self.window),
-                    sign_only=True, orbital=constant_from(self.design) is not None).stable
+                    sign_only=True, orbital=_orbital(self.design)).stable
 
     def min_rate(self, top: float) -> float:
         good, bad = top, 0.0
@@ -493,14 +498,13 @@ def _settle_windows(design: Design, window: float) -> tuple[int, int]:
 def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
     params = parameters(design, 1 / rate_hz, sampled_observer(design, rate_hz))
     return _fly(_nominal_flight(design, "sampled", 1 / rate_hz, params), window, bound,
-                settle=_settle_windows(design, window), orbital=constant_from(design) is not None)
+                settle=_settle_windows(design, window), orbital=_orbital(design))
 
 
 def _continuous(design: Design, window: float, bound: float) -> Outcome:
     step = continuous_step(design)
     return _fly(_nominal_flight(design, "continuous", step, parameters(design, step)), window,
-                bound, settle=_settle_windows(design, window),
-                orbital=constant_from(design) is not None)
+                bound, settle=_settle_windows(design, window), orbital=_orbital(design))
 
 
 def prepare_sampled(design: Design) -> None:
