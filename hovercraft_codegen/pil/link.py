@@ -65,7 +65,7 @@ def protocol() -> dict[str, int]:
     for frame, fmt in FORMATS.items():
         if struct.calcsize(fmt) != values[f"{frame}_BYTES"]:
             raise LinkMismatch(f"frame {frame}: {struct.calcsize(fmt)} bytes on the host, "
-                           f"{values[f'{frame}_BYTES']} on the target")
+                               f"{values[f'{frame}_BYTES']} on the target")
     return values
 
 
