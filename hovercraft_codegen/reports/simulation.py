@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import zip_longest
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -47,13 +48,18 @@ DPI = 110  # the figures are made at the PNG's resolution: tight_layout's text m
 # are then the ones savefig draws with (one renderer, its text-metric cache shared)
 
 
-def _save(fig, path: Path) -> str:
+def write_png(fig, target: Path | BinaryIO) -> None:
+    """`fig`, laid out, as PNG into `target` (a path or a binary file)."""
     fig.tight_layout()
     # tight_layout leaves a placeholder engine, for which savefig draws the whole figure once
     # more (render-disabled) before drawing it: the layout is final, so no engine at all
     fig.set_layout_engine(None)
     # zlib level 1: the same pixels, encoded in a quarter of the time of the default 6
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
+    fig.savefig(target, format="png", dpi=DPI, pil_kwargs={"compress_level": 1})
+
+
+def _save(fig, path: Path) -> str:
+    write_png(fig, path)
     _pyplot().close(fig)
     return path.name
 

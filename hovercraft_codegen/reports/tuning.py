@@ -17,7 +17,7 @@ from ..outputs import output_files
 from ..simulation.sim import simulate
 from ..tuning.search import TuneResult, candidate_design, pareto_front
 from ..verification.report import verify
-from .simulation import beside
+from .simulation import DPI, beside, write_png
 
 __all__ = ["write_tuned", "tuned_outputs", "tuned_contents", "side_by_side", "recheck"]
 
@@ -71,7 +71,7 @@ def _pareto_plot(result: TuneResult) -> bytes:
 
     eligible = [c for c in result.candidates if c.eligible]
     front = pareto_front(result.candidates)
-    fig = Figure(figsize=(6, 4.5), dpi=110)
+    fig = Figure(figsize=(6, 4.5), dpi=DPI)
     ax = fig.subplots()
     ax.scatter([c.bound for c in eligible], [c.simulated["nominal"]["rmse_z1"] for c in eligible],
                s=12, alpha=0.5, label="certified, stable, flights pass")
@@ -86,10 +86,8 @@ def _pareto_plot(result: TuneResult) -> bytes:
     ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))  # 1, 2, 5 per decade, as
     ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))          # plain numbers
     ax.xaxis.set_minor_formatter(NullFormatter())
-    fig.tight_layout()
-    fig.set_layout_engine(None)  # the layout is final: no second, render-disabled draw
     png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=110, pil_kwargs={"compress_level": 1})
+    write_png(fig, png)
     return png.getvalue()
 
 
