@@ -18,6 +18,7 @@ from .design import Design, load_design
 from .errors import HovercraftError, OutputError, VerdictError, gathered_warnings
 from .paths import DESIGN_FILE, default_design
 from .tuning import MIN_BUDGET
+from .verification.scenario_flights import FLIGHTS
 
 __all__ = ["main", "EXIT_PASS", "EXIT_FAIL", "EXIT_USAGE", "EXIT_INTERNAL"]
 
@@ -62,7 +63,7 @@ def _verify(args: argparse.Namespace) -> int:
     from .outputs import strict_json
     from .verification.report import render_table, verify
 
-    report = verify(_design(args), eps=args.eps)
+    report = verify(_design(args), eps=args.eps, flights=args.flights)
     print(strict_json(report) if args.json else render_table(report), end="" if args.json else "\n")
     return EXIT_PASS if report["passed"] else EXIT_FAIL
 
@@ -298,6 +299,9 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     verify.add_argument("--eps", type=float,
                         help="Young's ε (default: the ε maximising min ϑ_i)")
     verify.add_argument("--json", action="store_true", help="a machine-readable report")
+    verify.add_argument("--flights", choices=FLIGHTS, default="all",
+                        help="scenarios flown for the design's duration, each with its "
+                             "verdict: none, nominal, or all of the design's")
     generate = _command(sub, "generate", "emit C and the Python binding for a design",
                         commands["generate"])
     generate.add_argument("--out", default="generated", metavar="DIR", help="output folder")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from functools import cache
+from pathlib import Path
 
 from ..analysis.conditions import Certificate, Conditions, certify
 from ..analysis.lyapunov import LyapunovMatrix
@@ -17,6 +18,7 @@ from ..symbolic.certificate import NORMS
 from .claims import paper_findings
 from .demand import Demand, reference_demand
 from .sampled import certify_sampled, limits_entry, prepare_sampled, render_sampled, sampled_entry
+from .scenario_flights import ScenarioFlight, fly_scenarios, scenario_names
 
 __all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
 
@@ -108,9 +110,23 @@ def _paper_findings() -> tuple[dict, ...]:
     return tuple(f.as_dict() for f in paper_findings(zetas, certify(experiment).conditions))
 
 
-def verify(design: Design, eps: float | None = None) -> dict:
+def _flight_checks(flown: list[ScenarioFlight]) -> list[Check]:
+    """One check per scenario flown: its `simulate` verdict."""
+    return [Check(f"flights.{f.scenario}", f"{f.verdict}: RMSE ‖z1‖ {f.rmse_z1:.4g} m, "
+                  f"saturated {100 * f.steady_saturated_fraction:.2f} %"
+                  + "".join(f"; {r}" for r in f.reasons), f.passed,
+                  f"the {f.scenario} scenario, flown for {f.duration_s:g} s as `simulate` "
+                  "flies it, passes its verdict") for f in flown]
+
+
+def verify(design: Design, eps: float | None = None, *, flights: str = "all",
+           generated: Path | None = None) -> dict:
     """The complete verification report (JSON-ready); numerical warnings raised while
-    computing it are listed under "warnings" and fail the "numerics" check."""
+    computing it are listed under "warnings" and fail the "numerics" check.
+
+    flights: which scenarios are flown for the design's duration (none, nominal, all);
+    generated: the design's generated folder, when it was just written."""
+    scenario_names(design, flights)  # an unknown choice is refused before any work
     with gathered_warnings() as found:
         reference_trajectory(design)  # first: a reference that cannot be built is bad input
         prepare_sampled(design)  # the compiler runs while the derivation's checks do
@@ -120,16 +136,18 @@ def verify(design: Design, eps: float | None = None) -> dict:
         demand = reference_demand(design)
         flying = certify_sampled(design)
         sampled, limits = sampled_entry(flying), limits_entry(design, flying)
+        flown = fly_scenarios(design, flights, generated)
     checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
     lost = sampled["exponent_per_s"] is None  # no steady flight to measure: the reason says why
     checks += [Check("sampled.stable", sampled["reason"] if lost else
-                     f"largest exponent {sampled['exponent_per_s']} /s",
+                     f"{sampled['kind']}, largest exponent {sampled['exponent_per_s']} /s",
                      sampled["stable"], "the sampled, saturated loop is locally stable along "
                      "its steady nominal flight"),
                Check("limits.within", "no steady flight" if lost else
                      f"peak |T| {limits['peak_thrust']}, |τ| {limits['peak_torque']}",
                      limits["within"],
                      "the steady nominal flight's commands are within [limits]"),
+               *_flight_checks(flown),
                Check("numerics", "no warnings" if not found else f"{len(found)} warning(s)",
                      not found, "every number above computed without overflow or NaN")]
     return {
@@ -144,6 +162,7 @@ def verify(design: Design, eps: float | None = None) -> dict:
         "conditions": _conditions_entry(cert.conditions) | {"assumes": THEOREM3_ASSUMES},
         "sampled": sampled,
         "limits": limits,
+        "flights": {f.scenario: f.as_dict() for f in flown},
         "reference": {"kind": design.reference.kind, **asdict(demand)},
         "checks": [asdict(c) for c in checks],
         "findings": findings,
@@ -154,6 +173,16 @@ def verify(design: Design, eps: float | None = None) -> dict:
 
 def _table(rows: list[tuple[str, str, str, str]], widths: tuple[int, ...]) -> list[str]:
     return ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows]
+
+
+def _render_flights(flights: dict) -> list[str]:
+    if not flights:
+        return []
+    return ["", "the scenarios flown for the design's duration (as `simulate` flies them):"] + [
+        f"  {name}: {f['verdict'].upper() if f['verdict'] != 'pass' else 'pass'}, RMSE ‖z1‖ "
+        f"{f['rmse_z1']:.4g} m over {f['duration_s']:g} s, saturated "
+        f"{100 * f['steady_saturated_fraction']:.2f} % of the steady ticks"
+        + "".join(f"; {r}" for r in f["reasons"]) for name, f in flights.items()]
 
 
 def render_table(report: dict) -> str:
@@ -173,7 +202,8 @@ def render_table(report: dict) -> str:
     else:
         lines += ["  no certificate: Theorem 3 gives no bound for these gains"]
     lines += [f"  Theorem 3's certificate assumes {THEOREM3_ASSUMES}; the loop that flies is "
-              "certified below", "", *render_sampled(report["sampled"], report["limits"])]
+              "certified below", "", *render_sampled(report["sampled"], report["limits"]),
+              *_render_flights(report["flights"])]
     lines += ["", "the paper's claims:"]
     for f in report["findings"]:
         lines += [f"  [{'holds' if f['holds'] else 'DOES NOT HOLD'}] {f['claim']}",

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 
 import numpy as np
@@ -24,9 +24,11 @@ import numpy as np
 from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
+from ..layout import OBSERVER, PLANT
 from ..simulation.verdict import divergence_bound
 from ..symbolic.reference import PiecewiseTrajectory, common_period
 from .flights import CORE, MEASURED, fly, parameters, prepare
+from .shooting import LapMap, Orbit, lap_difference, periodic_flight
 
 __all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled",
            "reference_period", "reference_start", "autonomous", "sampled_observer", "continuous_step",
@@ -102,6 +104,10 @@ class _Flight:
     r: Callable[[np.ndarray], np.ndarray]
     s: np.ndarray
     t: float
+    limits: tuple[float, float, float] = (-math.inf, math.inf, math.inf)
+    allowed_saturation: float = 1.0  # of the steady ticks, as `simulate`'s verdict allows
+    period_ticks: int | None = None  # the reference's period in whole ticks, if it has one
+    _kept: dict = field(default_factory=dict, repr=False)
 
     @property
     def size(self) -> int:
@@ -112,18 +118,41 @@ class _Flight:
                                                          np.ndarray | None]:
         """Fly `ticks` ticks: the outputs (3 × ticks), the frame after them and, for the
         tangent, the log stretches (k × ticks)."""
-        times = self.t + np.arange(ticks) * self.h
-        reference = self.r(times) if self.loop == "sampled" else np.hstack(
-            [self.r(times), self.r(times + self.h / 2), self.r(times + self.h)])
-        self.s, outputs, frame, logs = fly(self.substeps, self.loop, self.s, reference,
-                                           self.params, kind, frame)
+        self.s, outputs, frame, logs = fly(self.substeps, self.loop, self.s,
+                                           self._references(ticks), self.params, kind, frame)
         self.t += ticks * self.h
         return outputs.T, frame, None if logs is None else logs.T
 
+    def lap_map(self, ticks: int) -> LapMap:
+        """x ↦ (state after `ticks` ticks from x, outputs, their Jacobian) at the flight's
+        time, flown on copies; None when the lap is lost."""
+        reference, eye = self._references(ticks), np.eye(self.size)
+
+        def lap(x: np.ndarray):
+            end, out, jacobian, _ = fly(self.substeps, self.loop, x, reference, self.params,
+                                        "product", eye)
+            return None if _check(out.T, self.t, math.inf) else (end, out.T, jacobian)
+
+        return lap
+
+    def saturated(self, out: np.ndarray) -> float:
+        """The fraction of the ticks of `out` whose command [limits] clip."""
+        low, high, torque = self.limits
+        clipped = (out[1] < low) | (out[1] > high) | (np.abs(out[2]) > torque)
+        return float(clipped.mean()) if out.shape[1] else 0.0
+
     def _references(self, ticks: int) -> np.ndarray:
+        """The reference rows of the next `ticks` ticks; kept when the reference is periodic
+        in whole ticks (`period_ticks`): the same rows come back every period."""
+        key = None if not self.period_ticks else (round(self.t / self.h) % self.period_ticks, ticks)
+        if key in self._kept:
+            return self._kept[key]
         times = self.t + np.arange(ticks) * self.h
-        return self.r(times) if self.loop == "sampled" else np.hstack(
+        rows = self.r(times) if self.loop == "sampled" else np.hstack(
             [self.r(times), self.r(times + self.h / 2), self.r(times + self.h)])
+        if key is not None:
+            self._kept[key] = rows
+        return rows
 
     def motion(self) -> np.ndarray:
         """The flight's own direction: d/dtick of the state, by two ticks flown on copies."""
@@ -170,21 +199,41 @@ def _rotation(state: np.ndarray, centre: np.ndarray) -> np.ndarray:
     return g
 
 
+STABLE, BOUNDED, UNSTABLE, LOST = "stable", "bounded", "unstable", "lost"
+
+
 @dataclass(frozen=True)
 class Outcome:
-    """What one flight of a loop shows."""
+    """What one flight of a loop shows. kind: STABLE (a locally stable steady flight),
+    BOUNDED (a flight that stays bounded and does not settle), LOST (it diverges, or
+    saturates without end); UNSTABLE only from a margin search's quick test (not shown
+    locally stable, not flown on to tell bounded from lost)."""
 
-    stable: bool
+    kind: str
     reason: str
-    exponents: tuple[float, ...]   # leading Lyapunov exponents, 1/s (empty if not steady)
-    converged: bool
-    horizon_s: float               # of the exponent's measurement
+    exponents: tuple[float, ...] = ()   # leading Lyapunov exponents, 1/s (empty if lost)
+    converged: bool = False
+    horizon_s: float = 0.0              # of the exponent's measurement
     window_exponents: tuple[float, ...] = ()  # log|eig| / window of one window's product
     peak_thrust: float = math.nan
     peak_torque: float = math.nan
     thrust_range: tuple[float, float] = (math.nan, math.nan)
-    measure: str = "lyapunov"      # or "orbital": exponents transverse to the steady orbit
+    measure: str = "lyapunov"      # "orbital": transverse to the steady orbit; "floquet": multipliers
     neutral_directions: int = 0    # orbital: directions along the family of steady flights
+    steady: str = "none"           # periodic, quasi-periodic, at rest or orbit, not settled, none
+    laps: int = 0                  # periodic: reference periods per period of the steady flight
+    multipliers: tuple[float, ...] = ()  # floquet: the leading multipliers' moduli
+    peak_z1: float = math.nan      # m, over the measured steady flight
+    saturated_fraction: float = math.nan  # of the measured steady ticks
+
+    @property
+    def stable(self) -> bool:
+        """Kept: every flight but a lost one (a bounded flight that does not settle too)."""
+        return self.kind not in (LOST, UNSTABLE)
+
+    @property
+    def locally_stable(self) -> bool:
+        return self.kind == STABLE
 
     @property
     def exponent(self) -> float:
@@ -201,7 +250,7 @@ def _boundaries(h: float, window: float, count: int) -> np.ndarray:
 
 
 def _lost(why: str) -> Outcome:
-    return Outcome(False, f"the flight is lost: {why}", (), False, 0.0)
+    return Outcome(LOST, f"the flight is lost: {why}")
 
 
 def _check(out: np.ndarray, t: float, bound: float) -> str | None:
@@ -212,41 +261,60 @@ def _check(out: np.ndarray, t: float, bound: float) -> str | None:
     return None
 
 
+def _commands(flight: _Flight, out: np.ndarray) -> dict:
+    """The steady flight's commands and size (Outcome's fields) from its outputs."""
+    return dict(peak_thrust=float(np.abs(out[1]).max()), peak_torque=float(np.abs(out[2]).max()),
+                thrust_range=(float(out[1].min()), float(out[1].max())),
+                peak_z1=float(out[0].max()), saturated_fraction=flight.saturated(out))
+
+
+def _steady_problem(flight: _Flight, out: np.ndarray, bound: float) -> str | None:
+    """Why the measured steady flight is lost: beyond the bound, or saturated on more of
+    its ticks than `simulate`'s verdict allows."""
+    problem = _check(out, flight.t, bound)
+    if problem is None and flight.saturated(out) > flight.allowed_saturation:
+        problem = (f"it saturates without end: {flight.saturated(out):.1%} of the steady ticks "
+                   f"clipped (allowed {flight.allowed_saturation:.1%})")
+    return problem
+
+
 def _settle(flight: _Flight, lengths: np.ndarray, settle: tuple[int, int],
-            bound: float) -> tuple[str | None, int]:
+            bound: float) -> tuple[str | None, int, str | None]:
     """Fly until RMS ‖z1‖ of successive windows agree within SETTLE_CHANGE (at least
-    settle[0] windows, at most settle[1]); None or why not, and the windows flown. The
-    transient is held to TRANSIENT_FACTOR times the steady-state bound only."""
+    settle[0] windows, at most settle[1]): why the flight is lost (or None), the windows
+    flown, and how it still moves when it has not settled (or None). The transient is held
+    to TRANSIENT_FACTOR times the steady-state bound only."""
     rms: list[float] = []
     for j in range(settle[1]):
         out = flight.window(int(lengths[j]))[0]
         problem = _check(out, flight.t, TRANSIENT_FACTOR * bound)
         if problem:
-            return f"the flight is lost: {problem}", j + 1
+            return problem, j + 1, None
         rms.append(float(np.sqrt(np.mean(out[0] ** 2))))
         if j + 1 >= settle[0] and abs(rms[-1] - rms[-2]) <= SETTLE_CHANGE * rms[-1] + 1e-9:
-            return None, j + 1
-    return (f"the flight never reaches a steady state: RMS ‖z1‖ per window still moves "
-            f"{rms[-2]:.4g} → {rms[-1]:.4g} m after {flight.t:.4g} s"), settle[1]
+            return None, j + 1, None
+    return None, settle[1], (f"RMS ‖z1‖ per window still moves {rms[-2]:.4g} → {rms[-1]:.4g} m "
+                             f"after {flight.t:.4g} s")
 
 
-def _come_to_rest_or_orbit(flight: _Flight, ticks: int, bound: float) -> str | None:
+def _come_to_rest_or_orbit(flight: _Flight, ticks: int, bound: float) -> tuple[str | None,
+                                                                               str | None]:
     """A time-invariant loop, settled in ‖z1‖, flown on window by window until it is at rest
     (its motion nil) or on a steady orbit (the size of its motion steady): a flight still
-    creeping to rest would be taken for an orbit, its decay for the orbit's phase. None, or
-    why not within SETTLE_MOTION_WINDOWS."""
+    creeping to rest would be taken for an orbit, its decay for the orbit's phase. Why it
+    is lost (or None), and why it has not settled within SETTLE_MOTION_WINDOWS (or None)."""
     before = None
     for _ in range(SETTLE_MOTION_WINDOWS):
         motion = float(np.linalg.norm(flight.motion()))
         if motion <= NEUTRAL * max(1.0, float(np.linalg.norm(flight.s))) or \
                 before is not None and abs(motion - before) <= SETTLE_CHANGE * motion:
-            return None
+            return None, None
         before = motion
         problem = _check(flight.window(ticks)[0], flight.t, bound)
         if problem:
-            return f"the flight is lost: {problem}"
-    return (f"the flight of a constant reference comes neither to rest nor to a steady orbit "
-            f"by t = {flight.t:.4g} s")
+            return problem, None
+    return None, (f"the flight of a constant reference comes neither to rest nor to a steady "
+                  f"orbit by t = {flight.t:.4g} s")
 
 
 def _window_product(flight: _Flight, ticks: int, bound: float) -> tuple[str | None, np.ndarray,
@@ -257,7 +325,7 @@ def _window_product(flight: _Flight, ticks: int, bound: float) -> tuple[str | No
     out, M, _ = flight.window(ticks, "product", np.eye(n))
     problem = _check(out, flight.t, bound)
     if problem or not np.all(np.isfinite(M)):
-        return f"the flight is lost: {problem or 'non-finite Jacobians'}", np.empty(0), out
+        return problem or "non-finite Jacobians", np.empty(0), out
     values, vectors = np.linalg.eig(M)
     order = np.argsort(-np.abs(values))
     k = min(DIRECTIONS, n)
@@ -284,39 +352,156 @@ def _real_basis(values: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     return np.column_stack(columns)
 
 
+def headings(size: int) -> list[int]:
+    """The angles of a loop's state: the plant's ψ, the estimate's ψ̂ and each delayed ψ."""
+    heading = MEASURED.index(PLANT.offset("psi"))
+    estimate = [PLANT.size + i for i in OBSERVER.indices([f.name for f in OBSERVER.fields
+                                                         if f.angle])]
+    return [PLANT.offset("psi"), *estimate, *range(CORE + heading, size, len(MEASURED))]
+
+
+def _describe(orbit: Orbit) -> str:
+    """The leading multiplier, said as what it means: a flip (period doubling), a complex
+    pair (an invariant circle), or a real multiplier."""
+    mu = orbit.multipliers[0]
+    if abs(mu.imag) > NEUTRAL:
+        return f"a complex pair |μ| = {abs(mu):.4g} (arg {math.degrees(np.angle(mu)):.3g}°)"
+    return f"μ = {mu.real:.4g}" + (" (a flip)" if mu.real < 0 else "")
+
+
+def _orbit_outcome(flight: _Flight, orbit: Orbit, laps: int, lap_s: float, bound: float,
+                   around: Orbit | None = None) -> Outcome:
+    """A locally stable periodic flight of `laps` reference periods (around an unstable
+    one of one lap, when given), or lost when it is beyond the bound or saturates."""
+    problem = _steady_problem(flight, orbit.outputs, bound)
+    if problem:
+        return _lost(problem)
+    period = laps * lap_s
+    rates = tuple(float(v) for v in np.log(np.abs(orbit.multipliers[:DIRECTIONS])) / period)
+    what = ("one reference period" if laps == 1 else f"{laps} reference periods")
+    reason = (f"periodic steady flight of {what} ({period:.4g} s), found by shooting "
+              f"(residual {orbit.residual:.1e}); largest Floquet multiplier |μ| = "
+              f"{orbit.radius:.6g}, exponent {rates[0]:.4g} /s")
+    if around is not None:
+        reason += (f"; the periodic flight of one reference period is unstable "
+                   f"({_describe(around)}), the flight settles on this one beside it")
+    return Outcome(STABLE, reason, rates, True, period, rates, measure="floquet",
+                   steady="periodic", laps=laps,
+                   multipliers=tuple(float(abs(m)) for m in orbit.multipliers[:DIRECTIONS]),
+                   **_commands(flight, orbit.outputs))
+
+
+DEPART_SIZE = 1e-3   # relative size of the push off an unstable steady flight
+DEPART_LAPS = 200    # at most, for the pushed flight to leave it
+
+
+def _depart(flight: _Flight, start: np.ndarray, direction: np.ndarray, ticks: int,
+            bound: float) -> str | None:
+    """Push the flight off an unstable steady flight along `direction` and fly it on, lap
+    by lap, until its distance from the start stops growing (it has reached what it settles
+    on) or DEPART_LAPS: why it is lost on the way, or None."""
+    size = DEPART_SIZE * max(1.0, float(np.linalg.norm(start)))
+    flight.s = start + size * direction
+    head, before = headings(flight.size), size
+    for _ in range(DEPART_LAPS):
+        problem = _steady_problem(flight, flight.window(ticks)[0], bound)
+        if problem:
+            return problem
+        distance = float(np.linalg.norm(lap_difference(flight.s, start, head)))
+        if distance > 10 * size and abs(distance - before) <= 0.1 * distance:
+            return None
+        before = distance
+    return None
+
+
+def _periodic(flight: _Flight, ticks: int, bound: float) -> tuple[Outcome | None, str]:
+    """The periodic steady flight by shooting: of one reference period, else (it is
+    unstable) the flight pushed off it and flown on, then one of two periods. The outcome
+    when shooting decides it (None, and what was found, when the exponents must)."""
+    lap_s, head = ticks * flight.h, headings(flight.size)
+    one = periodic_flight(flight.lap_map(ticks), flight.s, head)
+    if one is None:
+        return None, "no periodic flight of one reference period found by shooting"
+    if one.stable:
+        return _orbit_outcome(flight, one, 1, lap_s, bound), ""
+    problem = _depart(flight, one.state, one.leading_direction(), ticks, bound)
+    unstable = f"the periodic flight of one reference period is unstable ({_describe(one)})"
+    if problem:
+        return _lost(f"{unstable}; pushed off it, {problem}"), ""
+    two = periodic_flight(flight.lap_map(2 * ticks), flight.s, head)
+    if two is not None and two.stable and np.linalg.norm(
+            lap_difference(two.state, one.state, head)) > 10 * SHOOT_NEAR * max(1.0, np.linalg.norm(one.state)):
+        return _orbit_outcome(flight, two, 2, lap_s, bound, around=one), ""
+    return None, unstable
+
+
+SHOOT_NEAR = 1e-6  # relative distance within which two periodic flights are the same
+
+
 def _fly(flight: _Flight, window: float, bound: float, *, settle: tuple[int, int],
-         sign_only: bool = False, orbital: bool = False) -> Outcome:
-    """Fly until steady, take the product of the tick Jacobians over one window (its
-    leading invariant subspace is the starting frame), then re-orthonormalise the frame
+         quick: bool = False, orbital: bool = False, lap: int | None = None,
+         laps: int = 1) -> Outcome:
+    """Fly until steady and classify the steady flight (see `Outcome`).
+
+    lap (ticks of a reference period that is a whole number of ticks): the periodic steady
+    flight is found by shooting (`_periodic`), and its multipliers decide. Otherwise, or
+    when shooting does not decide: the product of the tick Jacobians over one window (its
+    leading invariant subspace is the starting frame), then the frame re-orthonormalised
     window by window until the running mean of the exponents moves by less than TOLERANCE.
-    sign_only (margin searches) stops at the window product.
+    A flight whose largest exponent is not negative is pushed off along its leading
+    direction and flown on: lost, or bounded. quick (margin searches) stops at the window
+    product (STABLE or UNSTABLE); with a lap, at the product over `laps` laps (the period of
+    the design's own steady flight).
 
     orbital (a time-invariant loop, `autonomous`): the steady flight belongs to a family of
     steady flights (`_Flight.neutral`), along which the exponents are zero whatever the
     stability. The frame's first columns are then that family's directions, set anew at
     each window: Gram-Schmidt keeps them first, so the other columns measure the exponents
-    transverse to the family (orbital stability). There is no shortcut for sign_only then
+    transverse to the family (orbital stability). There is no shortcut for quick then
     (the window product's spectral radius is a neutral multiplier's, 1)."""
-    h = flight.h
-    lengths = _boundaries(h, window, settle[1] + MEASURE_WINDOWS + 1)
-    problem, used = _settle(flight, lengths, settle, bound)
+    lengths = _boundaries(flight.h, window, settle[1] + MEASURE_WINDOWS + 1)
+    problem, used, moving = _settle(flight, lengths, settle, bound)
     if not problem and orbital:
-        problem = _come_to_rest_or_orbit(flight, int(lengths[used]), bound)
+        problem, unsettled = _come_to_rest_or_orbit(flight, int(lengths[used]), bound)
+        moving = unsettled or moving
     if problem:
-        return Outcome(False, problem, (), False, 0.0)
-    problem, multipliers, frame = _window_product(flight, int(lengths[used]), bound)
+        return _lost(problem)
+    found = ""
+    if lap and quick and not orbital:
+        return Outcome(STABLE if _contracts(flight, laps * lap, bound) else UNSTABLE, "")
+    if lap and not orbital:
+        outcome, found = _periodic(flight, lap, bound)
+        if outcome is not None:
+            return outcome
+    return _exponents(flight, window, bound, lengths[used:], quick=quick, orbital=orbital,
+                      notes=[n for n in (found, moving and f"not settled: {moving}") if n])
+
+
+def _contracts(flight: _Flight, ticks: int, bound: float) -> bool:
+    """Whether one lap's product of the tick Jacobians, on copies from here, has its
+    spectral radius below one (a margin search's shortcut before shooting)."""
+    flown = flight.lap_map(ticks)(flight.s)
+    return flown is not None and _check(flown[1], flight.t, bound) is None and \
+        bool(np.all(np.isfinite(flown[2]))) and float(np.abs(np.linalg.eigvals(flown[2])).max()) < 1
+
+
+def _exponents(flight: _Flight, window: float, bound: float, lengths: np.ndarray, *,
+               quick: bool, orbital: bool, notes: list[str]) -> Outcome:
+    """The Lyapunov exponents along the flight from here (see `_fly`) and its class."""
+    h = flight.h
+    problem, multipliers, frame = _window_product(flight, int(lengths[0]), bound)
     if problem:
-        return Outcome(False, problem, (), False, 0.0)
+        return _lost(problem)
     floquet = tuple(float(v) for v in np.log(np.abs(multipliers[:DIRECTIONS])) / window)
     neutral = flight.neutral() if orbital else None
     orbital = neutral is not None
-    if sign_only and not orbital:
-        return Outcome(floquet[0] < 0, "", floquet, True, window, floquet)
+    if quick and not orbital:
+        return Outcome(STABLE if floquet[0] < 0 else UNSTABLE, "", floquet, True, window, floquet)
     first = neutral.shape[1] if orbital else 0
     if orbital:
         frame = np.linalg.qr(np.column_stack([neutral, frame]))[0]
     rates, outs, converged = [], [], False
-    for ticks in lengths[used + 1:used + 1 + MEASURE_WINDOWS]:
+    for ticks in lengths[1:1 + MEASURE_WINDOWS]:
         out, frame, logs = flight.window(int(ticks), "tangent", frame)
         problem = _check(out, flight.t, bound) or (None if np.all(np.isfinite(logs)) else
                                                    "non-finite Jacobians")
@@ -338,6 +523,9 @@ def _fly(flight: _Flight, window: float, bound: float, *, settle: tuple[int, int
             break
     exponents = tuple(float(v) for v in np.sort(mean[first:])[::-1])
     out = np.hstack(outs)
+    problem = _steady_problem(flight, out, bound)
+    if problem:
+        return _lost(problem)
     horizon = len(rates) * window
     state = (f"{'converged' if converged else 'not converged'} over {horizon:.4g} s")
     if orbital:
@@ -346,10 +534,30 @@ def _fly(flight: _Flight, window: float, bound: float, *, settle: tuple[int, int
                   f"direction{'s' if first > 1 else ''} along the family left out)")
     else:
         reason = f"steady flight, largest Lyapunov exponent {exponents[0]:.4g} /s ({state})"
-    return Outcome(exponents[0] < 0, reason, exponents, converged, horizon, floquet,
-                   float(np.abs(out[1]).max()), float(np.abs(out[2]).max()),
-                   (float(out[1].min()), float(out[1].max())),
-                   "orbital" if orbital else "lyapunov", first)
+    common = dict(exponents=exponents, converged=converged, horizon_s=horizon,
+                  window_exponents=floquet, measure="orbital" if orbital else "lyapunov",
+                  neutral_directions=first, **_commands(flight, out))
+    if exponents[0] < 0:
+        steady = "at rest or orbit" if orbital else "quasi-periodic" if not notes else "not settled"
+        return Outcome(STABLE, "; ".join([reason, *notes]), steady=steady, **common)
+    return _unsettled(flight, frame[:, first], window, bound, reason, notes, common)
+
+
+def _unsettled(flight: _Flight, direction: np.ndarray, window: float, bound: float,
+               reason: str, notes: list[str], common: dict) -> Outcome:
+    """A flight whose largest exponent is not negative, pushed off along its leading
+    direction and flown on: lost on the way, or a bounded flight that does not settle."""
+    ticks = int(round(window / flight.h))
+    problem = _depart(flight, flight.s.copy(), direction, ticks, bound)
+    if problem:
+        return _lost(f"{reason}; pushed off along its leading direction, {problem}")
+    out = np.hstack([flight.window(ticks)[0] for _ in range(MIN_MEASURED)])
+    common |= _commands(flight, out)
+    what = (f"a bounded flight that does not settle: ‖z1‖ stays below {common['peak_z1']:.4g} m "
+            f"over {flight.t:.4g} s, pushed off its steady flight too; the largest exponent "
+            f"{common['exponents'][0]:.4g} /s along it (zero: an invariant circle or torus, "
+            "no periodic flight that attracts)")
+    return Outcome(BOUNDED, "; ".join([what, reason, *notes]), steady="not settled", **common)
 
 
 def _frame(n: int) -> np.ndarray:
@@ -396,8 +604,11 @@ def _nominal_start(design: Design, delay: int) -> _Start:
 def _nominal_flight(design: Design, loop: str, h: float, params: np.ndarray,
                     delay: int = 0) -> _Flight:
     start = _nominal_start(design, delay)
+    limits, period = design.limits, reference_period(design)
     return _Flight(loop, design.simulation.substeps, params, h, _reference(design), start.s,
-                   start.t)
+                   start.t, (limits.thrust_min, limits.thrust_max, limits.torque_max),
+                   design.simulation.max_saturated_fraction,
+                   _lap(design, period, h) if period else None)
 
 
 @cache
@@ -438,11 +649,14 @@ class SampledCertificate:
 
 class _Searches:
     """Whether the nominal flight of the design with one thing changed (rate, delay, plant
-    mass or inertia) is kept and locally stable: flown from the nominal start, as
-    `simulate` flies it, its window product's spectral radius below one."""
+    mass or inertia) keeps what the design's own flight has, flown from the nominal start
+    as `simulate` flies it: local stability (`strict`: periodic flights by their
+    multipliers, the others by the window product's spectral radius), or, for a design
+    whose own flight is bounded without settling, that it stays bounded (not lost)."""
 
-    def __init__(self, design: Design, window: float, bound: float):
+    def __init__(self, design: Design, window: float, bound: float, nominal: Outcome):
         self.design, self.window, self.bound = design, window, bound
+        self.strict, self.laps = nominal.kind != BOUNDED, max(1, nominal.laps)
 
     def stable(self, *, rate_hz: float | None = None, delay: int = 0, mass: float = 1.0,
                inertia: float = 1.0) -> bool:
@@ -450,8 +664,11 @@ class _Searches:
         params = parameters(self.design, 1 / rate, sampled_observer(self.design, rate), mass,
                             inertia)
         flight = _nominal_flight(self.design, "sampled", 1 / rate, params, delay)
-        return _fly(flight, self.window, self.bound, settle=_settle_windows(self.design, self.window),
-                    sign_only=True, orbital=_orbital(self.design)).stable
+        outcome = _fly(flight, self.window, self.bound,
+                       settle=_settle_windows(self.design, self.window), quick=self.strict,
+                       orbital=_orbital(self.design), lap=_lap(self.design, self.window, 1 / rate),
+                       laps=self.laps)
+        return outcome.locally_stable if self.strict else outcome.stable
 
     def min_rate(self, top: float) -> float:
         good, bad = top, 0.0
@@ -483,6 +700,14 @@ class _Searches:
         return ends[0], ends[1]
 
 
+def _lap(design: Design, window: float, h: float) -> int | None:
+    """Ticks per reference period when the reference is periodic and its period a whole
+    number of ticks of h (within 1e-9), else None."""
+    ticks = window / h
+    whole = abs(ticks - round(ticks)) <= 1e-9 * ticks
+    return int(round(ticks)) if whole and reference_period(design) else None
+
+
 def _window(design: Design) -> tuple[float, bool]:
     period = reference_period(design)
     return (period, True) if period else (WINDOW_S, False)
@@ -498,7 +723,8 @@ def _settle_windows(design: Design, window: float) -> tuple[int, int]:
 def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
     params = parameters(design, 1 / rate_hz, sampled_observer(design, rate_hz))
     return _fly(_nominal_flight(design, "sampled", 1 / rate_hz, params), window, bound,
-                settle=_settle_windows(design, window), orbital=_orbital(design))
+                settle=_settle_windows(design, window), orbital=_orbital(design),
+                lap=_lap(design, window, 1 / rate_hz))
 
 
 def _continuous(design: Design, window: float, bound: float) -> Outcome:
@@ -519,7 +745,7 @@ def certify_sampled(design: Design) -> SampledCertificate:
     rate = design.loop.rate_hz
     nominal = _nominal(design, rate, window, bound)
     continuous = _continuous(design, window, bound)
-    searches = _Searches(design, window, bound)
+    searches = _Searches(design, window, bound, nominal)
     top = rate if nominal.stable else max(rate, MAX_RATE_HZ)
     reachable = nominal.stable or (rate < MAX_RATE_HZ and searches.stable(rate_hz=MAX_RATE_HZ))
     min_rate = searches.min_rate(top) if reachable else None
@@ -539,8 +765,10 @@ def sampled_entry(cert: SampledCertificate) -> dict:
     n, c = cert.nominal, cert.continuous
     pair = lambda m: None if m is None else [_rounded(v) for v in m]  # noqa: E731
     return {
-        "stable": n.stable, "reason": n.reason, "rate_hz": cert.rate_hz,
-        "measure": n.measure, "neutral_directions": n.neutral_directions,
+        "stable": n.stable, "kind": n.kind, "steady_flight": n.steady, "reason": n.reason,
+        "rate_hz": cert.rate_hz, "measure": n.measure, "neutral_directions": n.neutral_directions,
+        "period_laps": n.laps or None, "multipliers": [_rounded(v, 6) for v in n.multipliers],
+        "peak_z1": _rounded(n.peak_z1), "saturated_fraction": _rounded(n.saturated_fraction),
         "discretisation": cert.discretisation,
         "exponent_per_s": _rounded(n.exponent), "exponents_per_s": [_rounded(v) for v in n.exponents],
         "converged": n.converged, "tolerance_per_s": TOLERANCE, "horizon_s": _rounded(n.horizon_s),
@@ -584,6 +812,11 @@ def _span(margin: list[float]) -> str:
             f"{'≥ ' if high >= RATIO_SPAN else ''}{high:g}]")
 
 
+CLASS_TEXT = {STABLE: "steady flight: locally stable",
+              BOUNDED: "steady flight: NONE, bounded (kept, not settled)",
+              LOST: "steady flight: NONE"}
+
+
 def render_sampled(sampled: dict, limits: dict) -> list[str]:
     """The report's lines for the loop that flies."""
     s, lim = sampled, limits
@@ -591,10 +824,12 @@ def render_sampled(sampled: dict, limits: dict) -> list[str]:
             f"with the command held, saturation), along its steady nominal flight:")
     window = (f"over whole reference periods of {s['window_s']:g} s" if s["reference_periodic"]
               else f"the reference is not periodic: over windows of {s['window_s']:g} s")
-    lines = [head, f"  locally stable: {'yes' if s['stable'] else 'NO'}; {s['reason']}"]
+    lines = [head, f"  {CLASS_TEXT[s['kind']]}; {s['reason']}"]
     if s["exponent_per_s"] is not None:
         kind = ("leading exponents transverse to the orbit (orbital stability)"
-                if s["measure"] == "orbital" else "leading Lyapunov exponents")
+                if s["measure"] == "orbital" else "leading exponents from the Floquet "
+                f"multipliers {s['multipliers']}" if s["measure"] == "floquet"
+                else "leading Lyapunov exponents")
         lines += [f"  {kind} {s['exponents_per_s']} /s ({window}); "
                   f"continuous-time loop {s['continuous_exponent_per_s']} /s"]
     rate = ("none up to " + f"{s['max_rate_tried_hz']:g} Hz" if s["min_rate_hz"] is None else
@@ -605,10 +840,11 @@ def render_sampled(sampled: dict, limits: dict) -> list[str]:
         delays = "; ".join(f"scenario {k}: {v['samples']}, "
                            f"{'within' if v['within_margin'] else 'BEYOND'}"
                            for k, v in s["scenario_delays"].items())
-        lines += [f"  measurement delay margin: {s['delay_margin_samples']} samples "
+        kept = "stable" if s["kind"] == STABLE else "bounded"
+        lines += [f"  measurement delay margin (kept {kept}): {s['delay_margin_samples']} samples "
                   f"({s['delay_margin_samples'] / s['rate_hz'] * 1e3:.0f} ms)"
                   + (f"; {delays}" if delays else ""),
-                  f"  plant/design ratios kept stable, controller unchanged (searched in "
+                  f"  plant/design ratios kept {kept}, controller unchanged (searched in "
                   f"[{1 / RATIO_SPAN:g}, {RATIO_SPAN:g}]): mass {_span(s['mass_margin'])}, "
                   f"inertia {_span(s['inertia_margin'])}"]
     if lim["thrust_margin"] is not None:
@@ -617,5 +853,5 @@ def render_sampled(sampled: dict, limits: dict) -> list[str]:
                   f"against {lim['torque_limit']} (margin {lim['torque_margin']:g} N m): "
                   f"{'within' if lim['within'] else 'OUTSIDE'}"]
     else:
-        lines += ["limits: unknown, the nominal flight has no steady state"]
+        lines += ["limits: unknown, the nominal flight is lost"]
     return lines
