@@ -68,10 +68,26 @@ def _verify(args: argparse.Namespace) -> int:
     return EXIT_PASS if report["passed"] else EXIT_FAIL
 
 
+def _verified(design: Design, args: argparse.Namespace) -> dict:
+    """`verify` before writing code: one warning line naming the failed checks of whether
+    the design flies (exit 1 with --strict); the record for the manifest."""
+    from .verification.report import release_record, verify
+
+    record = release_record(verify(design, flights=args.flights))
+    failed = record["failed_flying_checks"]
+    if failed:
+        message = (f"the design fails {', '.join(failed)} (`{PROG} verify` says why)")
+        if args.strict:
+            raise VerdictError(message + "; nothing written (--strict)")
+        _say(f"warning: {message}")
+    return record
+
+
 def _generate(args: argparse.Namespace) -> int:
     from .emit.codegen import generate
 
-    result = generate(_design(args), args.out, force=args.force)
+    design = _design(args)
+    result = generate(design, args.out, force=args.force, verification=_verified(design, args))
     radius = result.manifest["spectral_radius"]
     print(f"wrote {len(result.files)} files to {result.directory} "
           f"({result.manifest['discretisation']} observer; discrete spectral radius "
@@ -197,7 +213,9 @@ def _pil(args: argparse.Namespace) -> int:
 def _fmu(args: argparse.Namespace) -> int:
     from .interop.fmu import write_fmu
 
-    result = write_fmu(_design(args), args.out)  # a compiler that fails: BuildError, exit 2
+    design = _design(args)
+    _verified(design, args)
+    result = write_fmu(design, args.out)  # a compiler that fails: BuildError, exit 2
     built = (f"binary for {result.binary}" if result.binary else
              "no binary (this machine is not one of FMI 2.0's platforms): sources only")
     print(f"wrote {result.path}: FMI 2.0 co-simulation, GUID {result.guid}, {built}")
@@ -280,6 +298,20 @@ def _command(sub, name: str, help: str, run: Callable[[argparse.Namespace], int]
     return parser
 
 
+def _flights_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--flights", choices=FLIGHTS, default="all",
+                        help="scenarios flown for the design's duration, each with its "
+                             "verdict: none, nominal, or all of the design's")
+
+
+def _verify_flags(parser: argparse.ArgumentParser) -> None:
+    """The flags of a command that verifies the design before it writes its code."""
+    _flights_flag(parser)
+    parser.add_argument("--strict", action="store_true",
+                        help="exit 1, writing nothing, when the design fails a stability, "
+                             "limits or flight check (default: a warning)")
+
+
 def _debug_flag(parser: argparse.ArgumentParser, default: object) -> None:
     parser.add_argument("--debug", action="store_true", default=default,
                         help="print the traceback of an error (default: one line)")
@@ -299,14 +331,13 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     verify.add_argument("--eps", type=float,
                         help="Young's ε (default: the ε maximising min ϑ_i)")
     verify.add_argument("--json", action="store_true", help="a machine-readable report")
-    verify.add_argument("--flights", choices=FLIGHTS, default="all",
-                        help="scenarios flown for the design's duration, each with its "
-                             "verdict: none, nominal, or all of the design's")
+    _flights_flag(verify)
     generate = _command(sub, "generate", "emit C and the Python binding for a design",
                         commands["generate"])
     generate.add_argument("--out", default="generated", metavar="DIR", help="output folder")
     generate.add_argument("--force", action="store_true",
                           help="replace the folder even if it holds files generate did not write")
+    _verify_flags(generate)
     simulate = _command(sub, "simulate", "fly the generated C against the true plant",
                         commands["simulate"])
     simulate.add_argument("--duration", type=_positive_float, metavar="S",
@@ -347,6 +378,7 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     fmu = _command(sub, "fmu", "an FMI 2.0 co-simulation FMU of the generated controller",
                    commands["fmu"])
     fmu.add_argument("--out", default="hovercraft.fmu", metavar="FILE.fmu", help="the FMU")
+    _verify_flags(fmu)
     pil = _command(sub, "pil", "processor in the loop: the Cortex-M4F build on QEMU",
                    commands["pil"])
     pil.add_argument("--scenario", default="nominal", metavar="NAME",

@@ -68,8 +68,16 @@ def previous_output(parent: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def rendered(design) -> dict[str, str]:
-    return render(design)
+def verification(design) -> dict:
+    """What `generate` records of the design in its manifest: what `verify` found."""
+    from hovercraft_codegen.verification.report import release_record, verify
+
+    return release_record(verify(design))
+
+
+@pytest.fixture(scope="module")
+def rendered(design, verification) -> dict[str, str]:
+    return render(design, verification=verification)
 
 
 @pytest.fixture(scope="module")
@@ -133,8 +141,8 @@ def test_golden_comparison_catches_edits(rendered, tmp_path, generated_dir, edit
     assert len(golden_differences(copy, rendered)) == 1
 
 
-def test_render_uses_the_design_file(rendered, design_path):
-    assert rendered == render(load_design(design_path))
+def test_render_uses_the_design_file(rendered, design_path, verification):
+    assert rendered == render(load_design(design_path), verification=verification)
 
 
 # --- (b) determinism across processes --------------------------------------------

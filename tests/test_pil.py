@@ -3,13 +3,14 @@ cycle model and the command."""
 
 import json
 import shutil
+from pathlib import Path
 import subprocess
 
 import numpy as np
 import pytest
 
 from hovercraft_codegen.cli import main
-from hovercraft_codegen.pil import COMMAND_TOLERANCE, POSITION_TOLERANCE_M, fly
+from hovercraft_codegen.pil import REPLAY_TOLERANCE, fly
 from hovercraft_codegen.pil.cost import BRANCH_REFILL, cycles
 from hovercraft_codegen.pil.flight import _verdict
 from hovercraft_codegen.pil.image import Image, is_soft_double
@@ -73,14 +74,23 @@ def test_cycle_model_follows_the_reference_manual():
     assert cycles("vmovmi.f32", "s0, s1", taken=True, after_memory=False) == 1
 
 
+def test_the_replay_tolerance_is_4096_float32_ulps_of_the_limit():
+    assert REPLAY_TOLERANCE == 4096 * 2.0**-23 == pytest.approx(4.883e-4, rel=1e-3)
+
+
 def test_verdict_fails_beyond_the_thresholds():
-    summary = {"max_position_difference_m": 2 * POSITION_TOLERANCE_M,
-               "max_command_difference": {"T": 0.0, "tau": 2 * COMMAND_TOLERANCE},
+    """The replay's absolute differences decide, just inside and just outside their
+    tolerance; the closed loops' drift, however large, does not."""
+    allowed = {"T": 1e-3, "tau": 1e-4}
+    summary = {"max_replay_difference": {"T": 1.001e-3, "tau": 0.999e-4}, "replay_tolerance": allowed,
+               "max_position_difference_m": 0.5, "max_command_difference": {"T": 0.3, "tau": 0.2},
                "cycles": {"period_share_max_flash_bound": 0.01}, "stack_bytes": 96,
                "stack_reserved_bytes": 8192, "target_finite": True, "host_finite": True}
     failures = _verdict(summary, ["__aeabi_dmul"])
-    assert len(failures) == 3 and "__aeabi_dmul" in failures[2]
-    summary |= {"max_position_difference_m": 0.0, "max_command_difference": {"T": 0, "tau": 0}}
+    assert len(failures) == 2 and failures[0].startswith("T differs") and "__aeabi_dmul" in failures[1]
+    summary |= {"max_replay_difference": {"T": 0.999e-3, "tau": 1.001e-4}}
+    assert [f.split()[0] for f in _verdict(summary, [])] == ["tau"]
+    summary |= {"max_replay_difference": {"T": 0.999e-3, "tau": 0.999e-4}}
     assert _verdict(summary, []) == []
 
 
@@ -93,10 +103,13 @@ def flight(design):
 def test_the_target_closes_the_loop(flight):
     s = flight.summary
     assert s["verdict"] == "pass", s["failures"]
-    assert s["ticks"] == 450 and len(flight.step_instructions) == 450
+    # the closed-loop flight, then the replay of the host's measurements: every call counted
+    assert s["ticks"] == 450 and s["calls"] == 900 and len(flight.step_instructions) == 900
     # float32 with newlib's libm on the target: close to the host, never bit-identical
-    assert 0 < s["max_command_difference"]["T"] < COMMAND_TOLERANCE
-    assert 0 < s["max_position_difference_m"] < POSITION_TOLERANCE_M
+    for name, limit in (("T", 2.0), ("tau", 0.2)):
+        assert s["replay_tolerance"][name] == pytest.approx(REPLAY_TOLERANCE * limit)
+        assert 0 < s["max_replay_difference"][name] < s["replay_tolerance"][name] / 4
+    assert 0 < s["max_position_difference_m"] < 1e-3
     # the plant flew the target's commands: its trajectory is the target's, not the host's
     assert not np.array_equal(flight.target.state, flight.host.state)
     assert np.all(np.isfinite(flight.target.state))
@@ -123,7 +136,8 @@ def test_pil_command_writes_its_outputs(tmp_path, capsys):
     summary = json.loads((out / "pil.json").read_text())
     for key in ("instructions_per_step", "instructions_per_reference"):
         assert set(summary[key]) == {"min", "mean", "max"}
-    assert set(summary["max_command_difference"]) == {"T", "tau"}
+    assert set(summary["max_command_difference"]) == set(summary["max_replay_difference"]) == \
+        {"T", "tau"}
     for key in ("max_position_difference_m", "stack_bytes", "text_bytes"):
         assert summary[key] > 0
     assert summary["verdict"] == "pass"
@@ -169,3 +183,29 @@ def test_a_failing_target_is_a_verdict_and_a_link_mismatch_a_bug(tmp_path, capsy
     assert main(["pil", "--duration", "1", "--out", str(tmp_path / "pil")]) == code
     err = capsys.readouterr().err
     assert error in err and err.count("\n") == 1 and not (tmp_path / "pil").exists()
+
+
+SIX_WAYPOINTS = """
+[reference]
+kind = "waypoints"
+points = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5], [-0.5, 0.5]]
+times = [0.0, 5.0, 11.0, 16.0, 21.0, 26.0, 32.0]
+closed = true
+"""
+
+
+@needs_qemu
+@pytest.mark.parametrize("path", ["ellipse", "six waypoints"])
+def test_the_pil_verdict_is_the_same_for_every_seed(design, path):
+    """Ten noise seeds on two paths: the two closed loops drift apart by different amounts
+    (on the waypoints, by 1e-2 of the command at some seeds), the replay's verdict holds."""
+    import tomllib
+
+    from hovercraft_codegen.design import parse_design
+
+    if path != "ellipse":
+        data = tomllib.loads(Path(design.source).read_text()) | tomllib.loads(SIX_WAYPOINTS)
+        design = parse_design(data, "six_waypoints.toml")
+    for seed in range(1, 11):
+        s = fly(design, scenario="experiment", duration=4.0, seed=seed).summary
+        assert s["verdict"] == "pass", (seed, s["failures"])

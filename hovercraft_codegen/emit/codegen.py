@@ -246,8 +246,9 @@ def _variant_files(design: Design, kernels: Kernels, variant: Variant, config: E
 
 
 def render(design: Design, config: EmitConfig | None = None,
-           build: BuildConfig | None = None) -> dict[str, str]:
-    """Every generated file's name and content, in memory."""
+           build: BuildConfig | None = None, verification: dict | None = None) -> dict[str, str]:
+    """Every generated file's name and content, in memory; `verification`, what `verify`
+    found of the design (recorded in the manifest), if it was verified."""
     config, build = config or EmitConfig(), build or BuildConfig()
     observer = check_stable(design)
     kernels = build_kernels(design)
@@ -264,6 +265,8 @@ def render(design: Design, config: EmitConfig | None = None,
     for variant in config.variants:
         files |= _variant_files(design, kernels, variant, config, values)
     manifest = _manifest(design, kernels, files, config, build)
+    if verification is not None:
+        manifest["verification"] = verification
     files["manifest.json"] = json.dumps(manifest, indent=2) + "\n"
     return files
 
@@ -294,12 +297,13 @@ def _generated_files(folder: Path) -> set[str]:
 
 
 def generate(design: Design, out_dir: str | Path, *, config: EmitConfig | None = None,
-             build: BuildConfig | None = None, force: bool = False) -> GeneratedFiles:
+             build: BuildConfig | None = None, force: bool = False,
+             verification: dict | None = None) -> GeneratedFiles:
     """Render everything, then replace `out_dir` in one step: on any failure the previous
     contents stay as they were. A folder holding files that `generate` did not write is
     refused (OutputError) unless `force`."""
     with output_folder(out_dir, force=force, ours=_generated_files) as staging:
-        files = render(design, config, build)
+        files = render(design, config, build, verification)
         for name, text in files.items():
             (staging / name).write_text(text, encoding="utf-8")
     return GeneratedFiles(Path(out_dir).resolve(), tuple(sorted(files)),

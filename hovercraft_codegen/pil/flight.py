@@ -1,11 +1,15 @@
 """Processor-in-the-loop: the same flight twice, once with the Cortex-M4F firmware on the
-emulated core closing the loop, once with the host's double build, then the differences, the
-cost on the target and a verdict.
+emulated core closing the loop, once with the host's double build, then the cost on the
+target and a verdict.
 
-Thresholds (the verdict fails beyond them): positions within POSITION_TOLERANCE_M of the
-host's flight, commands within COMMAND_TOLERANCE (|target − host| / max(|host|, 1), the
-accuracy measure of the wrapper tests), no soft-double routine reachable from the controller,
-the worst cycle estimate (flash bound) within the loop period, the stack within its reserve.
+The verdict judges the firmware on the host's exact inputs: the measurements of the host's
+closed-loop flight replayed through the target, open loop, its commands against the host's
+within REPLAY_TOLERANCE of the command limits (absolute: float32 rounding of the step and its
+accumulation through the observer, a few thousand units in the last place of the limit).
+The two closed loops drift apart (a chaotic or slowly contracting flight amplifies the first
+rounding difference); their differences are reported beside it, as information.
+It also fails for a soft-double routine reachable from the controller, the worst cycle
+estimate (flash bound) beyond the loop period, or the stack beyond its reserve.
 """
 
 from __future__ import annotations
@@ -26,11 +30,12 @@ from .image import ENTRY_POINTS, Image
 from .link import LinkMismatch, TargetSession
 from .target import TargetController
 
-__all__ = ["PilResult", "fly", "POSITION_TOLERANCE_M", "COMMAND_TOLERANCE", "CLOCK_HZ",
+__all__ = ["PilResult", "fly", "REPLAY_TOLERANCE", "replay_tolerance", "CLOCK_HZ",
            "TRACE_AGREEMENT"]
 
-POSITION_TOLERANCE_M = 1e-3
-COMMAND_TOLERANCE = 1e-3
+FLOAT32_EPS = float(np.finfo(np.float32).eps)
+REPLAY_ULPS = 4096  # units in the last place of the limit
+REPLAY_TOLERANCE = REPLAY_ULPS * FLOAT32_EPS  # of the command's limit, ≈ 4.9e-4
 CLOCK_HZ = 168e6
 TRACE_AGREEMENT = 8  # instructions of call overhead allowed between SysTick and the trace
 
@@ -41,6 +46,7 @@ class PilResult:
 
     target: SimulationResult
     host: SimulationResult
+    replayed: np.ndarray                # (K, 2) the target's commands on the host's measurements
     reference_instructions: np.ndarray  # (K,) per tick, counted by SysTick
     step_instructions: np.ndarray       # (K,)
     trace: TraceCost                    # per call, from the execution trace
@@ -55,14 +61,35 @@ def _stats(values: np.ndarray) -> dict[str, float]:
     return {"min": float(values.min()), "mean": float(values.mean()), "max": float(values.max())}
 
 
-def _differences(target: SimulationResult, host: SimulationResult) -> dict:
+NAMES = ("T", "tau")
+
+
+def replay_tolerance(design: Design, host: SimulationResult) -> tuple[float, float]:
+    """The absolute tolerance of T (N) and τ (N m): REPLAY_TOLERANCE of the limit, of the
+    host flight's peak command where the limit is infinite (at least 1)."""
+    lim = design.limits
+    limits = (max(abs(lim.thrust_min), abs(lim.thrust_max)), lim.torque_max)
+    peaks = np.abs(host.command).max(axis=0)
+    return tuple(REPLAY_TOLERANCE * (limit if math.isfinite(limit) else max(float(peak), 1.0))
+                 for limit, peak in zip(limits, peaks))
+
+
+def _replay(replayed: np.ndarray, host: SimulationResult,
+            tolerance: tuple[float, float]) -> dict:
+    """The target's commands on the host's measurements against the host's (absolute)."""
+    difference = np.abs(replayed - host.command).max(axis=0)
+    return {"max_replay_difference": dict(zip(NAMES, map(float, difference))),
+            "replay_tolerance": dict(zip(NAMES, tolerance))}
+
+
+def _drift(target: SimulationResult, host: SimulationResult) -> dict:
+    """How far the two closed loops drift apart (information, not the verdict)."""
     scale = np.maximum(np.abs(host.command), 1.0)
     command = np.abs(target.command - host.command) / scale
     position = np.hypot(*(target.state[:, :2] - host.state[:, :2]).T)
-    names = ("T", "tau")
     return {
-        "max_command_difference": dict(zip(names, map(float, command.max(axis=0)))),
-        "rms_command_difference": dict(zip(names, map(float, np.sqrt(np.mean(command**2, axis=0))))),
+        "max_command_difference": dict(zip(NAMES, map(float, command.max(axis=0)))),
+        "rms_command_difference": dict(zip(NAMES, map(float, np.sqrt(np.mean(command**2, axis=0))))),
         "max_position_difference_m": float(position.max()),
         "rms_position_difference_m": float(np.sqrt(np.mean(position**2))),
         "status_mismatches": int(np.sum(target.status != host.status)),
@@ -98,12 +125,11 @@ def _agreement(trace: TraceCost, reference: np.ndarray, step: np.ndarray) -> int
 
 def _verdict(summary: dict, soft_double: list[str]) -> list[str]:
     failures = []
-    if summary["max_position_difference_m"] > POSITION_TOLERANCE_M:
-        failures.append(f"positions differ by {summary['max_position_difference_m']:.3g} m "
-                        f"> {POSITION_TOLERANCE_M:g} m")
-    for name, value in summary["max_command_difference"].items():
-        if value > COMMAND_TOLERANCE:
-            failures.append(f"{name} differs by {value:.3g} (relative) > {COMMAND_TOLERANCE:g}")
+    for name, value in summary["max_replay_difference"].items():
+        allowed = summary["replay_tolerance"][name]
+        if not value <= allowed:
+            failures.append(f"{name} differs from the host's on the host's measurements by "
+                            f"{value:.3g} > {allowed:.3g} (absolute)")
     if soft_double:
         failures.append("soft-double routines reachable: " + ", ".join(soft_double))
     if summary["cycles"]["period_share_max_flash_bound"] > 1:
@@ -115,8 +141,31 @@ def _verdict(summary: dict, soft_double: list[str]) -> list[str]:
     return failures
 
 
+class _Recorder:
+    """A `simulation.sim.BatchController` passing everything to a controller, and keeping
+    the first measurement and every measurement after it."""
+
+    def __init__(self, controller):
+        self._controller, self.period = controller, controller.period
+        self.first: np.ndarray | None = None
+        self.measurements: list[np.ndarray] = []
+
+    def reference(self, t):
+        return self._controller.reference(t)
+
+    def init(self, p, psi, omega) -> np.ndarray:
+        self.first = np.concatenate([np.ravel(p), np.ravel(psi), np.ravel(omega)])
+        return self._controller.init(p, psi, omega)
+
+    def step_rows(self, state, y, r, out, status) -> None:
+        self.measurements.append(y[0].copy())
+        self._controller.step_rows(state, y, r, out, status)
+
+
 def _fly_target(design: Design, scenario, duration: float, seed: int, image: Image,
-                host) -> tuple[SimulationResult, TargetController, tuple[int, int, int], TraceCost]:
+                host, inputs: _Recorder) -> tuple[SimulationResult, np.ndarray, TargetController,
+                                                  tuple[int, int, int], TraceCost]:
+    """The target closing the loop, then replaying the host's measurements, open loop."""
     functions = image.reachable()
     ranges = [image.symbols[name] for name in sorted(functions)]
     entries = {image.symbols[name][0]: name for name in ENTRY_POINTS}
@@ -125,6 +174,7 @@ def _fly_target(design: Design, scenario, duration: float, seed: int, image: Ima
         with TargetSession(image.elf, log, ranges) as session:
             target = TargetController(session, host)
             result = run(design, scenario, target, duration, 1, seed)
+            replayed = target.replay(inputs.first, inputs.measurements)
             stack, ticks = session.end()
             reserved = session.hello.stack_size
         with log.open() as lines:
@@ -132,7 +182,7 @@ def _fly_target(design: Design, scenario, duration: float, seed: int, image: Ima
     if ticks != len(target.step_counts):
         raise LinkMismatch(f"the target ran {ticks} ticks, the host sent "
                            f"{len(target.step_counts)}")
-    return result, target, (stack, reserved, ticks), trace
+    return result, replayed, target, (stack, reserved, ticks), trace
 
 
 def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
@@ -145,15 +195,18 @@ def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
     folder = generated_for(design, generated)
     host = controller_for(design, folder)
     image = Image(build_firmware(folder).elf)
-    target, controller, (stack, reserved, _), trace = _fly_target(design, chosen, duration, seed,
-                                                                  image, host)
+    inputs = _Recorder(host)
+    host_result = run(design, chosen, inputs, duration, 1, seed)
+    target, replayed, controller, (stack, reserved, _), trace = _fly_target(
+        design, chosen, duration, seed, image, host, inputs)
     reference, step = controller.instructions()
     agreement = _agreement(trace, reference, step)
     soft_double = image.soft_double_calls()
-    host_result = run(design, chosen, host, duration, 1, seed)
     summary = {"scenario": chosen.name, "duration_s": float(target.time[-1]),
-               "ticks": int(len(step)), "rate_hz": 1 / host.period,
-               **_differences(target, host_result),
+               "ticks": int(len(target.command)), "calls": int(len(step)),
+               "rate_hz": 1 / host.period,
+               **_replay(replayed, host_result, replay_tolerance(design, host_result)),
+               **_drift(target, host_result),
                "instructions_per_step": _stats(step),
                "instructions_per_reference": _stats(reference),
                "trace_agreement_instructions": agreement,
@@ -165,9 +218,8 @@ def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
                "controller_functions": sorted(image.reachable()),
                "soft_double_calls": soft_double,
                "target_finite": bool(target.summary["finite"]),
-               "host_finite": bool(host_result.summary["finite"]),
-               "tolerances": {"position_m": POSITION_TOLERANCE_M, "command": COMMAND_TOLERANCE}}
+               "host_finite": bool(host_result.summary["finite"])}
     failures = _verdict(summary, soft_double)
     summary |= {"verdict": "fail" if failures else "pass", "failures": failures}
-    return PilResult(target, host_result, reference, step, trace, image, stack, reserved,
+    return PilResult(target, host_result, replayed, reference, step, trace, image, stack, reserved,
                      soft_double, summary)

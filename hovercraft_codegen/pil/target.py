@@ -45,6 +45,20 @@ class TargetController:
         self.reference_counts.append(tick.reference_counts)
         self.step_counts.append(tick.step_counts)
 
+    def replay(self, first: np.ndarray, measurements: list[np.ndarray]) -> np.ndarray:
+        """The target started anew from `first` and stepped through `measurements`, open
+        loop (its commands go nowhere): the commands (K × 2). Its calls are counted too."""
+        status, _ = self._session.init(first)
+        if status & self._host.INVALID_INPUT:
+            raise ValueError("init: the first measurement is not finite")
+        commands = np.empty((len(measurements), 2))
+        for k, y in enumerate(measurements):
+            tick = self._session.step(k, y)
+            commands[k] = tick.command
+            self.reference_counts.append(tick.reference_counts)
+            self.step_counts.append(tick.step_counts)
+        return commands
+
     def instructions(self) -> tuple[np.ndarray, np.ndarray]:
         """Instructions per reference_at and per step, tick by tick."""
         to = self._session.instructions

@@ -24,6 +24,7 @@ def render_table(summary: dict) -> str:
     c = summary["cycles"]
     tick, flash = c["cycles_per_tick"], c["cycles_per_tick_flash_bound"]
     command = summary["max_command_difference"]
+    replay, allowed = summary["max_replay_difference"], summary["replay_tolerance"]
     rows = [
         ("instructions per `hovercraft_f32_step` (min / mean / max)",
          f"{i_step['min']:.0f} / {i_step['mean']:.0f} / {i_step['max']:.0f}"),
@@ -41,9 +42,13 @@ def render_table(summary: dict) -> str:
         ("controller code reachable from the API, libm included",
          f"{summary['controller_code_bytes']} B"),
         ("soft-double calls reachable", ", ".join(summary["soft_double_calls"]) or "none"),
-        ("largest command difference, T / τ (relative)",
+        ("largest command difference on the host's measurements, T / τ (absolute)",
+         f"{replay['T']:.2e} N / {replay['tau']:.2e} N m"),
+        ("tolerance, T / τ (absolute)", f"{allowed['T']:.2e} N / {allowed['tau']:.2e} N m"),
+        ("closed loops' drift: largest command difference, T / τ (relative; information)",
          f"{command['T']:.2e} / {command['tau']:.2e}"),
-        ("largest position difference", f"{summary['max_position_difference_m']:.2e} m"),
+        ("closed loops' drift: largest position difference (information)",
+         f"{summary['max_position_difference_m']:.2e} m"),
         ("verdict", summary["verdict"]),
     ]
     lines = ["| measurement | value |", "|---|---|", *(f"| {a} | {b} |" for a, b in rows)]
@@ -62,16 +67,17 @@ def _figure(result: PilResult, out: Path) -> str:
     ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title="The two flights")
     ax.legend(fontsize=8)
     ax = axes[0, 1]
-    scale = np.maximum(np.abs(host.command), 1.0)
-    for i, name in ((THRUST, "T"), (TORQUE, "τ")):
-        ax.semilogy(t[1:], np.maximum(np.abs(target.command[:, i] - host.command[:, i]) / scale[:, i],
-                                      1e-12), lw=0.5, alpha=0.7, label=f"{name}, relative")
+    tolerance = result.summary["replay_tolerance"]
+    for (i, name), colour in zip(((THRUST, "T"), (TORQUE, "tau")), ("C0", "C1")):
+        label = "T (N)" if name == "T" else "τ (N m)"
+        ax.semilogy(t[1:], np.maximum(np.abs(result.replayed[:, i] - host.command[:, i]), 1e-12),
+                    lw=0.6, color=colour, label=f"{label}, on the host's measurements")
+        ax.axhline(tolerance[name], color=colour, ls=":", lw=1.5, label=f"{label} tolerance")
     position = np.hypot(*(target.state[:, P] - host.state[:, P]).T)
-    ax.semilogy(t, np.maximum(position, 1e-12), "k", lw=1.5, label="‖p_target − p_host‖ (m)")
-    ax.axhline(result.summary["tolerances"]["position_m"], color="r", ls=":", lw=1.5,
-               label="tolerance (both)")
-    ax.set(xlabel="time (s)", title="Target minus host", ylim=(1e-10, 1e-2))
-    ax.legend(fontsize=8, loc="lower right")
+    ax.semilogy(t, np.maximum(position, 1e-12), "k", lw=1, alpha=0.6,
+                label="closed loops' drift ‖p_target − p_host‖ (m)")
+    ax.set(xlabel="time (s)", title="Target minus host", ylim=(1e-10, 1e-1))
+    ax.legend(fontsize=7, loc="upper left")
     ax = axes[1, 0]
     ax.plot(t[1:], host.command[:, THRUST], lw=2.5, alpha=0.5, label="T host")
     ax.plot(t[1:], target.command[:, THRUST], "--", lw=1, label="T target")
@@ -80,8 +86,10 @@ def _figure(result: PilResult, out: Path) -> str:
     ax.set(xlabel="time (s)", ylabel="N, N m", title="Commands")
     ax.legend(fontsize=8, ncol=2)
     ax = axes[1, 1]
-    ax.plot(t[1:], result.step_instructions, ".", ms=2, label="hovercraft_f32_step")
-    ax.plot(t[1:], result.reference_instructions, ".", ms=2, label="hovercraft_f32_reference_at")
+    ticks = len(t) - 1  # the closed-loop flight's calls (the replay's follow)
+    ax.plot(t[1:], result.step_instructions[:ticks], ".", ms=2, label="hovercraft_f32_step")
+    ax.plot(t[1:], result.reference_instructions[:ticks], ".", ms=2,
+            label="hovercraft_f32_reference_at")
     ax.set(xlabel="time (s)", ylabel="instructions", ylim=(0, None),
            title="Instructions per call on the target (SysTick, -icount)")
     ax.legend(fontsize=8)

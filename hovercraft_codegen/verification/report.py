@@ -20,7 +20,8 @@ from .demand import Demand, reference_demand
 from .sampled import certify_sampled, limits_entry, prepare_sampled, render_sampled, sampled_entry
 from .scenario_flights import ScenarioFlight, fly_scenarios, scenario_names
 
-__all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
+__all__ = ["Check", "Certificate", "certify", "verify", "render_table", "release_record",
+           "FLYING_CHECKS"]
 
 AGREEMENT = 1e-9  # closed-form Q vs the numeric solution, relative
 THEOREM3_ASSUMES = "the continuous-time loop: no sampling, no saturation"
@@ -169,6 +170,20 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
         "warnings": found,
         "passed": all(c.passed for c in checks),
     }
+
+
+# the checks of whether the design flies: stability, limits and flights (a prefix ends in ".")
+FLYING_CHECKS = ("observer.v.hurwitz", "observer.omega.hurwitz", "reference.thrust",
+                 "reference.torque", "sampled.stable", "limits.within", "flights.")
+
+
+def release_record(report: dict) -> dict:
+    """What `generate` records of a verified design: whether every check holds, the failed
+    checks, and those among them that say whether it flies (`FLYING_CHECKS`)."""
+    failed = [c["name"] for c in report["checks"] if not c["passed"]]
+    flying = [name for name in failed
+              if any(name == f or f.endswith(".") and name.startswith(f) for f in FLYING_CHECKS)]
+    return {"verified": report["passed"], "failed_checks": failed, "failed_flying_checks": flying}
 
 
 def _table(rows: list[tuple[str, str, str, str]], widths: tuple[int, ...]) -> list[str]:
