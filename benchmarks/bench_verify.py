@@ -1,4 +1,4 @@
-"""`hovercraft-codegen verify` end to end, with an empty derivation cache (cold) and with
+"""`hovercraft-codegen verify` end to end (the design's scenarios flown too), with an empty derivation cache (cold) and with
 the cache written by that run (warm), beside the imports it cannot avoid; and what a fresh
 Dask worker of `tune` spends obtaining the derivations, with the cache and without."""
 
@@ -18,8 +18,8 @@ DESIGN = ROOT / "design" / "hovercraft.toml"
 CLI = Path(sys.executable).with_name("hovercraft-codegen")
 COLD_REPEATS = 3
 WARM_REPEATS = 7
-COLD_TARGET, WARM_TARGET, WORKER_TARGET = 6.0, 1.0, 1.0
-Row = tuple[str, float, str, str | None, bool | None]
+COLD_TARGET, WARM_RATIO, WORKER_TARGET = 6.0, 2.0, 1.0
+Row = tuple  # (name, value, unit, target, passed[, floor in the same unit])
 
 # what `tune` derives on each worker: the certificate, the sampled observer, the law
 DERIVATIONS = """
@@ -98,8 +98,8 @@ def verify_rows() -> list[Row]:
     return [
         (f"cold `verify`, empty cache (best of {COLD_REPEATS}; CPU {cold_cpu:.2f} s)", cold, "s",
          f"≤ {COLD_TARGET:g} s", cold <= COLD_TARGET),
-        (f"warm `verify` (best of {WARM_REPEATS}; CPU {warm_cpu:.2f} s)", warm, "s",
-         f"≤ {WARM_TARGET:g} s", warm <= WARM_TARGET),
+        (f"warm `verify`, every scenario flown (best of {WARM_REPEATS}; CPU {warm_cpu:.2f} s)",
+         warm, "s", f"≤ {WARM_RATIO:g} × floor", warm <= WARM_RATIO * floor, floor),
         ("  floor: python -c 'import sympy, numpy'", floor, "s", None, None),
         ("  ratio cold / warm", cold / warm, "×", None, None),
         (f"Dask worker: tune's derivations, cached (worst of {len(on_workers)})", worst, "s",
@@ -109,6 +109,6 @@ def verify_rows() -> list[Row]:
 
 
 if __name__ == "__main__":
-    for name, value, unit, target, passed in verify_rows():
+    for name, value, unit, target, passed, *_ in verify_rows():
         verdict = "" if passed is None else ("PASS" if passed else "FAIL")
         print(f"{name:62s} {value:8.3f} {unit:2s} {target or '':8s} {verdict}")

@@ -24,13 +24,15 @@ import numpy as np
 from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
-from ..layout import OBSERVER, PLANT
+from ..layout import MEASUREMENT, OBSERVER, PLANT
+from ..simulation.scenario import initial_state
 from ..simulation.verdict import divergence_bound
 from ..symbolic.reference import PiecewiseTrajectory, common_period
 from .flights import CORE, MEASURED, fly, parameters, prepare
 from .shooting import LapMap, Orbit, lap_difference, periodic_flight
 
-__all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled",
+__all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled", "nominal_outcome",
+           "STABLE", "BOUNDED", "LOST", "headings",
            "reference_period", "reference_start", "autonomous", "sampled_observer", "continuous_step",
            "TOLERANCE",
            "sampled_entry", "limits_entry", "render_sampled",
@@ -586,19 +588,32 @@ def reference_start(design: Design) -> np.ndarray:
 
 
 def _nominal_start(design: Design, delay: int) -> _Start:
-    """The plant on the reference, the estimate exact (f̂ = f = 0), the measurement history
-    filled with the first measurement. A hover (`autonomous`) starts moving at the body's
-    velocity δ: at rest on the point the loop is at an equilibrium (T = τ = 0) that the
-    nominal flight would never leave, while every flight off it, as `simulate` flies them,
-    settles on the orbit around the point."""
-    x = reference_start(design)
-    if autonomous(design):
+    """Where `simulate` starts the nominal scenario: the plant at the scenario's initial
+    state, the estimate from the first measurement (as the generated init sets it), the
+    measurement history filled with it. So the certificate's nominal flight is the flight
+    `simulate` flies. A hover (`autonomous`) at rest on the point is at an equilibrium
+    (T = τ = 0) that the flight would never leave: it starts moving at the body's velocity
+    δ, and is judged by the flights off the point, which settle on its orbit or at rest."""
+    trajectory = reference_trajectory(design)
+    x = initial_state(design.scenario("nominal"), trajectory.evaluate([0.0])[0, :2], 1)[0]
+    if autonomous(design) and not np.any(x[PLANT.slice("v")]):
         c, s = math.cos(x[4]), math.sin(x[4])
         d = design.controller.delta
         x[2:4] += (c * d[0] - s * d[1], s * d[0] + c * d[1])
-    xhat = np.array([x[0], x[1], x[2], x[3], 0, 0, math.remainder(x[4], 2 * math.pi), x[5], 0])
-    now = np.array([x[0], x[1], math.remainder(x[4], 2 * math.pi), x[5]])
+    now = x[list(MEASURED)]
+    now[MEASURED.index(PLANT.offset("psi"))] = math.remainder(now[MEASURED.index(PLANT.offset("psi"))], 2 * math.pi)
+    xhat = _first_estimate(now)
     return _Start(np.concatenate([x, xhat, np.tile(now, delay)]), 0.0)
+
+
+def _first_estimate(y: np.ndarray) -> np.ndarray:
+    """The estimate the generated init makes of a first measurement y (p, ψ, ω): each
+    estimated field that is measured starts there, the rest (velocity, forces) at zero."""
+    xhat = np.zeros(OBSERVER.size)
+    for field in OBSERVER.fields:
+        if field.measured is not None:
+            xhat[OBSERVER.slice(field.name)] = y[MEASUREMENT.slice(field.measured)]
+    return xhat
 
 
 def _nominal_flight(design: Design, loop: str, h: float, params: np.ndarray,
@@ -736,6 +751,13 @@ def _continuous(design: Design, window: float, bound: float) -> Outcome:
 def prepare_sampled(design: Design) -> None:
     """Start building what `certify_sampled` flies, if it is not built yet, in the background."""
     prepare(design.simulation.substeps)
+
+
+def nominal_outcome(design: Design) -> Outcome:
+    """The design's own steady nominal flight, classified (`certify_sampled` without the
+    margins and the continuous-time loop)."""
+    window, _ = _window(design)
+    return _nominal(design, design.loop.rate_hz, window, divergence_bound(design))
 
 
 def certify_sampled(design: Design) -> SampledCertificate:
