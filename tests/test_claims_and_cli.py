@@ -90,11 +90,27 @@ def test_cli_table_and_eps(capsys):
     assert "conditions.theta_at_eps" in out and "DOES NOT HOLD" in out
 
 
-def test_cli_passes_a_certified_design(tmp_path, design_text, capsys):
-    text = (design_text.replace("k2 = 1.0", "k2 = 4.0").replace("k3 = 1.0", "k3 = 50.0")
-            .replace("zeta_v = 0.01", "zeta_v = 1.0").replace("zeta_omega = 0.002", "zeta_omega = 1.0"))
+def test_cli_passes_a_certified_design_that_flies(tmp_path, design_text, capsys):
+    text = (design_text.replace("k1 = 2.0", "k1 = 0.388").replace("k2 = 1.0", "k2 = 0.597")
+            .replace("k3 = 1.0", "k3 = 2.395").replace("sigma_v = 30.0", "sigma_v = 29.66")
+            .replace("sigma_omega = 30.0", "sigma_omega = 5.0")
+            .replace("zeta_v = 0.01", "zeta_v = 0.333").replace("zeta_omega = 0.002", "zeta_omega = 0.749"))
     path = tmp_path / "ok.toml"
     path.write_text(text)
     assert main(["verify", str(path), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["conditions"]["feasible"] and data["conditions"]["ultimate_bound"] > 0
+    assert all(f["verdict"] == "pass" for f in data["flights"].values()) and len(data["flights"]) == 6
+
+
+def test_cli_fails_a_certified_design_whose_flights_are_lost(tmp_path, design_text, capsys):
+    """Theorem 3 holds (no sampling, no saturation), but the thrust saturates in flight."""
+    text = (design_text.replace("k2 = 1.0", "k2 = 4.0").replace("k3 = 1.0", "k3 = 50.0")
+            .replace("zeta_v = 0.01", "zeta_v = 1.0").replace("zeta_omega = 0.002", "zeta_omega = 1.0"))
+    path = tmp_path / "lost.toml"
+    path.write_text(text)
+    assert main(["verify", str(path), "--json", "--flights", "nominal"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    checks = {c["name"]: c["passed"] for c in data["checks"]}
+    assert checks["conditions.feasible"] and not checks["sampled.stable"]
+    assert not checks["flights.nominal"] and data["sampled"]["kind"] == "lost"

@@ -198,9 +198,9 @@ def test_cli_refuses_with_exit_code_2_and_one_line(cli_runs):
     assert leftovers(cli_runs["root"], "out") == []
 
 
-def test_generate_replaces_the_folder(design, rendered, tmp_path):
+def test_generate_replaces_the_folder(design, rendered, verification, tmp_path):
     previous = previous_output(tmp_path)
-    result = generate(design, previous)
+    result = generate(design, previous, verification=verification)
     assert result.directory == previous.resolve()
     assert sorted(p.name for p in previous.iterdir()) == sorted(rendered)  # old.c is gone
     assert all((previous / n).read_text(encoding="utf-8") == t for n, t in rendered.items())

@@ -260,12 +260,13 @@ def test_the_certificate_agrees_with_long_flights_of_30_eligible_tuned_designs(d
 
 
 def test_margins_of_the_certificate_hold_in_simulate(six):
-    """The six-waypoint lap's delay margin, as `simulate` flies its nominal flight: at the
-    margin it passes; a few samples beyond, the flight is lost."""
+    """The six-waypoint lap's delay margin (local stability kept: 5 samples), as `simulate`
+    flies its nominal flight: at the margin it passes; at 12 samples it is lost (between,
+    the flight stays bounded without being the same steady flight)."""
     from hovercraft_codegen.design import Scenario
 
     d = certify_sampled(six).delay_margin_samples
-    assert d is not None and d >= 1
-    for delay, verdict in ((d, "pass"), (d + 4, "fail")):
+    assert d is not None and 1 <= d < 12
+    for delay, verdict in ((d, "pass"), (12, "fail")):
         late = six.replace(scenarios=(*six.scenarios, Scenario(name="late", delay=delay)))
         assert simulate(late, scenario="late").summary["verdict"] == verdict, delay

@@ -32,6 +32,7 @@ from ..design import (
     Reference,
 )
 from ..errors import DesignError
+from .derived import derived
 from .expression import T, parse_expression
 from .model import REFERENCE_ORDER
 
@@ -48,8 +49,37 @@ def phase_symbols(n: int) -> list[sp.Symbol]:
 
 def _vectorised(exprs: list[sp.Expr], args: list[sp.Symbol]):
     """numpy function of `args` (each (N,)) → (N, len(exprs)); constants broadcast."""
-    function = sp.lambdify(args, exprs, modules="numpy")
+    return _columns(sp.lambdify(args, exprs, modules="numpy"))
 
+
+NumericSource = tuple[str, tuple[tuple[str, str], ...]]  # code, (name in it, numpy's name)
+
+
+def _numeric_source(exprs: list[sp.Expr], args: list[sp.Symbol]) -> NumericSource | None:
+    """The code SymPy's lambdify prints for `exprs` and the numpy names it calls, so that it
+    can be kept and run again without SymPy's printer; None when a name is not numpy's."""
+    import inspect
+
+    function = sp.lambdify(args, exprs, modules="numpy")
+    names = []
+    for name in function.__code__.co_names:
+        value = function.__globals__.get(name)
+        numpy_name = getattr(value, "__name__", name)
+        if getattr(np, numpy_name, None) is not value:
+            return None
+        names.append((name, numpy_name))
+    return inspect.getsource(function), tuple(names)
+
+
+def _from_source(source: NumericSource):
+    """The function `_numeric_source` printed, run again (see `_vectorised`)."""
+    code, names = source
+    namespace = {name: getattr(np, numpy_name) for name, numpy_name in names}
+    exec(compile(code, "<reference>", "exec"), namespace)  # noqa: S102 - our own printed code
+    return _columns(namespace["_lambdifygenerated"])
+
+
+def _columns(function):
     def evaluate(*values: np.ndarray) -> np.ndarray:
         n = np.shape(values[0])[0] if values else 1
         with np.errstate(all="ignore"):
@@ -68,6 +98,7 @@ class ExpressionTrajectory:
     derivatives: tuple[sp.Matrix, ...]
     frequencies: tuple[float, ...] = ()
     phased: tuple[sp.Matrix, ...] | None = None
+    numeric: NumericSource | None = None  # the printed code of `evaluate`, when kept
 
     @property
     def components(self) -> list[sp.Expr]:
@@ -76,6 +107,8 @@ class ExpressionTrajectory:
 
     @cached_property
     def _numeric(self):
+        if self.numeric is not None:
+            return _from_source(self.numeric)
         return _vectorised(self.components, [T])
 
     def evaluate(self, t) -> np.ndarray:
@@ -199,12 +232,28 @@ def _phased(derivatives: tuple[sp.Matrix, ...]) -> tuple[tuple[float, ...], tupl
     return tuple(float(w) for w in frequencies), phased
 
 
-def expression_trajectory(ref: Reference, source: str = "<memory>") -> ExpressionTrajectory:
-    """The trajectory of an expression kind: p_d and its derivatives to the fourth."""
-    pd = position_expression(ref, source)
+MEMORY = "<memory>"
+
+
+def expression_trajectory(ref: Reference, source: str = MEMORY) -> ExpressionTrajectory:
+    """The trajectory of an expression kind: p_d and its derivatives to the fourth, derived
+    once per reference and version of the code (`derived`), its numeric code kept too."""
+    try:
+        return ExpressionTrajectory(ref.kind, *_expression_parts(ref))
+    except DesignError as error:  # name the design file, not the cached derivation's source
+        text = str(error)
+        raise DesignError(source + text[len(MEMORY):] if text.startswith(MEMORY) else text,
+                          parameter=error.parameter) from None
+
+
+@derived
+def _expression_parts(ref: Reference) -> tuple:
+    """(derivatives, frequencies, phased, numeric source) of an expression kind."""
+    pd = position_expression(ref, MEMORY)
     derivatives = tuple(pd.diff(T, k) if k else pd for k in range(REFERENCE_ORDER))
     frequencies, phased = _phased(derivatives)
-    return ExpressionTrajectory(ref.kind, derivatives, frequencies, phased)
+    components = [e for m in derivatives for e in m]
+    return derivatives, frequencies, phased, _numeric_source(components, [T])
 
 
 # --- finiteness on the flight's time span ---------------------------------------

@@ -606,6 +606,22 @@ def _nominal_start(design: Design, delay: int) -> _Start:
     return _Start(np.concatenate([x, xhat, np.tile(now, delay)]), 0.0)
 
 
+def _on_reference_start(design: Design, delay: int) -> _Start:
+    """The plant on the reference, the estimate exact (f̂ = f = 0), the measurement history
+    filled with the first measurement: where the margin searches start, so that a change
+    (rate, delay, plant) is judged by the local dynamics of the steady flight rather than
+    by a large transient from `simulate`'s start. A hover starts moving at δ (as above)."""
+    x = reference_start(design)
+    if autonomous(design):
+        c, s = math.cos(x[4]), math.sin(x[4])
+        d = design.controller.delta
+        x[2:4] += (c * d[0] - s * d[1], s * d[0] + c * d[1])
+    heading = math.remainder(x[4], 2 * math.pi)
+    xhat = np.array([x[0], x[1], x[2], x[3], 0, 0, heading, x[5], 0])
+    now = np.array([x[0], x[1], heading, x[5]])
+    return _Start(np.concatenate([x, xhat, np.tile(now, delay)]), 0.0)
+
+
 def _first_estimate(y: np.ndarray) -> np.ndarray:
     """The estimate the generated init makes of a first measurement y (p, ψ, ω): each
     estimated field that is measured starts there, the rest (velocity, forces) at zero."""
@@ -617,8 +633,8 @@ def _first_estimate(y: np.ndarray) -> np.ndarray:
 
 
 def _nominal_flight(design: Design, loop: str, h: float, params: np.ndarray,
-                    delay: int = 0) -> _Flight:
-    start = _nominal_start(design, delay)
+                    delay: int = 0, on_reference: bool = False) -> _Flight:
+    start = (_on_reference_start if on_reference else _nominal_start)(design, delay)
     limits, period = design.limits, reference_period(design)
     return _Flight(loop, design.simulation.substeps, params, h, _reference(design), start.s,
                    start.t, (limits.thrust_min, limits.thrust_max, limits.torque_max),
@@ -664,8 +680,8 @@ class SampledCertificate:
 
 class _Searches:
     """Whether the nominal flight of the design with one thing changed (rate, delay, plant
-    mass or inertia) keeps what the design's own flight has, flown from the nominal start
-    as `simulate` flies it: local stability (`strict`: periodic flights by their
+    mass or inertia) keeps what the design's own flight has, flown from the reference
+    (`_on_reference_start`): local stability (`strict`: periodic flights by their
     multipliers, the others by the window product's spectral radius), or, for a design
     whose own flight is bounded without settling, that it stays bounded (not lost)."""
 
@@ -678,7 +694,7 @@ class _Searches:
         rate = rate_hz or self.design.loop.rate_hz
         params = parameters(self.design, 1 / rate, sampled_observer(self.design, rate), mass,
                             inertia)
-        flight = _nominal_flight(self.design, "sampled", 1 / rate, params, delay)
+        flight = _nominal_flight(self.design, "sampled", 1 / rate, params, delay, on_reference=True)
         outcome = _fly(flight, self.window, self.bound,
                        settle=_settle_windows(self.design, self.window), quick=self.strict,
                        orbital=_orbital(self.design), lap=_lap(self.design, self.window, 1 / rate),
