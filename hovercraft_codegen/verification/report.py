@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from ..analysis.trajectory import reference_trajectory
 from ..analysis.ultimate import radius_interval
 from ..design import Design, parse_design
 from ..errors import gathered_warnings
+from ..simulation.controller import generated_for
 from ..symbolic import paper
 from ..symbolic.backstepping import lyapunov_analysis
 from ..symbolic.certificate import NORMS
@@ -128,16 +130,20 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
     flights: which scenarios are flown for the design's duration (none, nominal, all);
     generated: the design's generated folder, when it was just written."""
     scenario_names(design, flights)  # an unknown choice is refused before any work
-    with gathered_warnings() as found:
+    with gathered_warnings() as found, ThreadPoolExecutor(1) as beside:
         reference_trajectory(design)  # first: a reference that cannot be built is bad input
         prepare_sampled(design)  # the compiler runs while the derivation's checks do
+        # the scenarios fly in C beside the checks (the loops release the GIL); the design's
+        # controller is generated here first, when it must be
+        folder = generated_for(design, generated) if scenario_names(design, flights) else None
+        flights_flown = beside.submit(fly_scenarios, design, flights, folder)
         cert = certify(design, eps)
         lyap = lyapunov_analysis()
         findings = [dict(f) for f in _paper_findings()]
         demand = reference_demand(design)
         flying = certify_sampled(design)
         sampled, limits = sampled_entry(flying), limits_entry(design, flying)
-        flown = fly_scenarios(design, flights, generated)
+        flown = flights_flown.result()
     checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
     lost = sampled["exponent_per_s"] is None  # no steady flight to measure: the reason says why
     checks += [Check("sampled.stable", sampled["reason"] if lost else

@@ -850,9 +850,7 @@ def _span(margin: list[float]) -> str:
             f"{'≥ ' if high >= RATIO_SPAN else ''}{high:g}]")
 
 
-CLASS_TEXT = {STABLE: "steady flight: locally stable",
-              BOUNDED: "steady flight: NONE, bounded (kept, not settled)",
-              LOST: "steady flight: NONE"}
+CLASS_TEXT = {STABLE: "locally stable", BOUNDED: "bounded, NOT settled (kept)", LOST: "LOST"}
 
 
 def render_sampled(sampled: dict, limits: dict) -> list[str]:
@@ -862,7 +860,7 @@ def render_sampled(sampled: dict, limits: dict) -> list[str]:
             f"with the command held, saturation), along its steady nominal flight:")
     window = (f"over whole reference periods of {s['window_s']:g} s" if s["reference_periodic"]
               else f"the reference is not periodic: over windows of {s['window_s']:g} s")
-    lines = [head, f"  {CLASS_TEXT[s['kind']]}; {s['reason']}"]
+    lines = [head, f"  {CLASS_TEXT[s['kind']]}: {s['reason']}"]
     if s["exponent_per_s"] is not None:
         kind = ("leading exponents transverse to the orbit (orbital stability)"
                 if s["measure"] == "orbital" else "leading exponents from the Floquet "
