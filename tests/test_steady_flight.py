@@ -107,6 +107,22 @@ def test_the_six_waypoint_lap_flies_a_periodic_flight_of_two_laps(six):
     assert outcome.exponent == pytest.approx(math.log(outcome.multipliers[0]) / 64.0)
 
 
+@pytest.mark.parametrize("delay, kind, verdict", [(7, "bounded", "pass"), (12, LOST, "fail")])
+def test_a_bounded_flight_is_kept_and_a_lost_one_is_not(design_path, delay, kind, verdict):
+    """The six-waypoint lap with a measurement delay in its nominal scenario: at 7 samples
+    neither the one-lap nor the two-lap flight attracts, and the flight stays bounded
+    (kept: `simulate` passes it); at 12 it is lost in both."""
+    late = _design(design_path, SIX_WAYPOINTS + f"[scenario.nominal]\ndelay = {delay}\n",
+                   "six_late.toml")
+    outcome = nominal_outcome(late)
+    assert outcome.kind == kind and outcome.stable is (kind != LOST)
+    if kind == "bounded":
+        assert not outcome.locally_stable and outcome.exponent >= 0
+        assert "bounded flight that does not settle" in outcome.reason
+        assert 0 < outcome.peak_z1 < sampled.divergence_bound(late)
+    assert simulate(late, duration=800.0).summary["verdict"] == verdict
+
+
 def test_floquet_and_lyapunov_exponents_agree_on_a_stable_one_lap_flight(design_path):
     """The waypoint example's lap (28 s = 1260 ticks): the multipliers' exponent equals the
     leading Lyapunov exponent measured window by window along the flight."""

@@ -555,10 +555,12 @@ def _unsettled(flight: _Flight, direction: np.ndarray, window: float, bound: flo
         return _lost(f"{reason}; pushed off along its leading direction, {problem}")
     out = np.hstack([flight.window(ticks)[0] for _ in range(MIN_MEASURED)])
     common |= _commands(flight, out)
+    lead = common["exponents"][0]
+    kind = ("about zero: an invariant circle or torus" if abs(lead) < TOLERANCE else
+            "positive: an irregular flight")
     what = (f"a bounded flight that does not settle: ‖z1‖ stays below {common['peak_z1']:.4g} m "
-            f"over {flight.t:.4g} s, pushed off its steady flight too; the largest exponent "
-            f"{common['exponents'][0]:.4g} /s along it (zero: an invariant circle or torus, "
-            "no periodic flight that attracts)")
+            f"up to t = {flight.t:.4g} s, pushed off its steady flight too; the largest "
+            f"exponent along it {lead:.4g} /s ({kind}; no steady flight attracts it)")
     return Outcome(BOUNDED, "; ".join([what, reason, *notes]), steady="not settled", **common)
 
 
@@ -753,7 +755,8 @@ def _settle_windows(design: Design, window: float) -> tuple[int, int]:
 
 def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
     params = parameters(design, 1 / rate_hz, sampled_observer(design, rate_hz))
-    return _fly(_nominal_flight(design, "sampled", 1 / rate_hz, params), window, bound,
+    delay = design.scenario("nominal").delay  # as `simulate` flies the nominal scenario
+    return _fly(_nominal_flight(design, "sampled", 1 / rate_hz, params, delay), window, bound,
                 settle=_settle_windows(design, window), orbital=_orbital(design),
                 lap=_lap(design, window, 1 / rate_hz))
 
