@@ -151,6 +151,15 @@ def test_a_flight_saturating_beyond_simulates_allowance_is_lost():
     assert "saturates without end" in sampled._steady_problem(flight, out, bound=1.0)
 
 
+def test_the_euler_observer_at_30_hz_stays_lost(design):
+    """Lost in flight (the forward-Euler observer at 30 Hz, below its 31.3 Hz): still lost,
+    never taken for a bounded flight."""
+    slow = design.replace(loop={"rate_hz": 30.0, "discretisation": "euler"})
+    outcome = nominal_outcome(slow)
+    assert outcome.kind == LOST and not outcome.stable and "lost" in outcome.reason
+    assert simulate(slow, duration=200.0).summary["verdict"] == "fail"
+
+
 def test_only_a_lost_flight_fails_the_sampled_check():
     assert Outcome(STABLE, "").stable and Outcome("bounded", "").stable
     assert not Outcome(LOST, "").stable and not Outcome("unstable", "").stable

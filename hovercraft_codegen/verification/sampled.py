@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -779,22 +780,37 @@ def nominal_outcome(design: Design) -> Outcome:
     return _nominal(design, design.loop.rate_hz, window, divergence_bound(design))
 
 
+THREADS = 2  # the compiled loops release the GIL: the searches fly side by side
+
+
 def certify_sampled(design: Design) -> SampledCertificate:
-    """Local stability of the loop that flies, its margins and its steady commands."""
+    """Local stability of the loop that flies, its margins and its steady commands (the
+    continuous-time loop and the four margin searches in threads beside each other)."""
     window, periodic = _window(design)
     bound = divergence_bound(design)
     rate = design.loop.rate_hz
-    nominal = _nominal(design, rate, window, bound)
-    continuous = _continuous(design, window, bound)
-    searches = _Searches(design, window, bound, nominal)
-    top = rate if nominal.stable else max(rate, MAX_RATE_HZ)
-    reachable = nominal.stable or (rate < MAX_RATE_HZ and searches.stable(rate_hz=MAX_RATE_HZ))
-    min_rate = searches.min_rate(top) if reachable else None
-    margins = (searches.delay_margin(), searches.ratio_margin("mass"),
-               searches.ratio_margin("inertia")) if nominal.stable else (None, None, None)
+    with ThreadPoolExecutor(THREADS) as pool:
+        continuous = pool.submit(_continuous, design, window, bound)
+        nominal = _nominal(design, rate, window, bound)
+        searches = _Searches(design, window, bound, nominal)
+        top = rate if nominal.stable else max(rate, MAX_RATE_HZ)
+        min_rate = pool.submit(_min_rate, searches, nominal, top)
+        margins = [pool.submit(search, *args) for search, args in (
+            (searches.delay_margin, ()), (searches.ratio_margin, ("mass",)),
+            (searches.ratio_margin, ("inertia",)))] if nominal.stable else []
+        found = [m.result() for m in margins] or [None, None, None]
+        results = continuous.result(), min_rate.result()
     delays = {s.name: s.delay for s in design.scenarios if s.delay}
     return SampledCertificate(rate, design.loop.discretisation, window, periodic, nominal,
-                              continuous, min_rate, top, *margins, delays)
+                              results[0], results[1], top, *found, delays)
+
+
+def _min_rate(searches: _Searches, nominal: Outcome, top: float) -> float | None:
+    """The lowest rate kept, below the design's (or below MAX_RATE_HZ when its own rate is
+    lost, if that one is kept); None when not even MAX_RATE_HZ is."""
+    rate = searches.design.loop.rate_hz
+    reachable = nominal.stable or (rate < MAX_RATE_HZ and searches.stable(rate_hz=MAX_RATE_HZ))
+    return searches.min_rate(top) if reachable else None
 
 
 def _rounded(value: float | None, digits: int = 4) -> float | None:
