@@ -138,13 +138,15 @@ class ExpressionReference:
 @dataclass(frozen=True)
 class WaypointsReference:
     """Minimum-snap pieces through `points` (m) at `times` (s), or at times from the
-    distances at `speed` (m/s); `closed` loops back to the first point."""
+    distances at `speed` (m/s); `closed` loops back to the first point; `stop`, one flag
+    per point, rests there (velocity, acceleration and jerk zero: a corner kept)."""
 
     kind: str
     points: tuple[tuple[float, float], ...]
     times: tuple[float, ...] | None = None
     speed: float | None = None
     closed: bool = False
+    stop: tuple[bool, ...] | None = None
 
 
 Reference = (EllipseReference | PointReference | LissajousReference | ExpressionReference
@@ -345,6 +347,19 @@ def boolean() -> Check:
     return check
 
 
+def booleans(maximum: int) -> Check:
+    """A list of 1 to `maximum` flags, each true or false."""
+    allowed = f"a list of 1 to {maximum} entries, each true or false"
+
+    def check(value: Any) -> str | None:
+        ok = isinstance(value, list) and 1 <= len(value) <= maximum and \
+            all(isinstance(v, bool) for v in value)
+        return None if ok else allowed
+
+    check.allowed = allowed  # type: ignore[attr-defined]
+    return check
+
+
 def points(minimum: int, maximum: int, element: Check) -> Check:
     """A list of `minimum` to `maximum` [x, y] pairs, each number passing `element`."""
     allowed = f"a list of {minimum} to {maximum} [x, y] pairs, each number {_each(element)}"
@@ -467,8 +482,8 @@ REFERENCE_SCHEMAS: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
     "expression": (ExpressionReference, {"kind": KIND, "x": text(), "y": text()}, frozenset()),
     "waypoints": (WaypointsReference, {"kind": KIND, "points": points(2, MAX_WAYPOINTS, LENGTH),
                                        "times": increasing(TIME), "speed": SPEED_ALONG,
-                                       "closed": boolean()},
-                  frozenset({"times", "speed", "closed"})),
+                                       "closed": boolean(), "stop": booleans(MAX_WAYPOINTS)},
+                  frozenset({"times", "speed", "closed", "stop"})),
 }
 
 
@@ -508,7 +523,8 @@ def _section(where: str, name: str, table: Any, schema: str | None = None,
         if problem:
             raise DesignError(f"{where}: [{name}] {key} = {shown(value)}: must be {problem}")
         if isinstance(value, list):
-            value = _floats(value)
+            value = tuple(value) if value and all(isinstance(v, bool) for v in value) else \
+                _floats(value)
         elif _finite(value) and not getattr(check, "integer", False):
             value = float(value)
         values[key] = value
@@ -549,6 +565,9 @@ def _check_waypoints(where: str, ref: WaypointsReference) -> None:
         closing = " (closed: one more, the return to the first point)" if ref.closed else ""
         raise DesignError(f"{where}: [reference] times = {list(ref.times)!r}: must have "
                           f"{legs + 1} entries for {len(ref.points)} points{closing}")
+    if ref.stop is not None and len(ref.stop) != len(ref.points):
+        raise DesignError(f"{where}: [reference] stop = {[bool(s) for s in ref.stop]!r}: must "
+                          f"have one entry (true or false) for each of the {len(ref.points)} points")
     ends = list(zip(ref.points, ref.points[1:] + ((ref.points[0],) if ref.closed else ())))
     if ref.speed is not None and any(a == b for a, b in ends):
         raise DesignError(f"{where}: [reference] points = {[list(p) for p in ref.points]!r}: "

@@ -239,6 +239,56 @@ def test_no_perturbation_that_keeps_the_constraints_lowers_the_cost(path):
     assert np.abs(null.T @ gradient).max() < 1e-9 * max(1.0, np.abs(gradient).max())
 
 
+SQUARE = np.array([[0.0, 0.0], [1.5, 0.0], [1.5, 1.5], [0.0, 1.5]])
+SQUARE_TIMES = np.array([0.0, 5.0, 10.0, 15.0, 20.0])
+
+
+def test_stopped_corners_rest_and_keep_the_square():
+    """Stops at every corner: velocity, acceleration and jerk zero at each knot from both
+    sides, so each leg is the rest-to-rest degree-7 polynomial, a straight segment (its
+    midpoint on the edge to 1e-12); without stops the loop cuts the corners (velocity
+    at a corner ≈ 0.3 m/s, the midpoints off the edges)."""
+    stopped = minimum_snap(SQUARE, SQUARE_TIMES, closed=True, stops=(True,) * 4)
+    for order in REST:
+        start, end = ends(stopped, order)
+        assert np.abs(start).max() < 1e-12 and np.abs(end).max() < 1e-12, order
+    middles = stopped.evaluate(SQUARE_TIMES[:-1] + 2.5)[:, :2]
+    edges = (SQUARE + np.roll(SQUARE, -1, axis=0)) / 2
+    assert np.abs(middles - edges).max() < 1e-12
+    round_ = minimum_snap(SQUARE, SQUARE_TIMES, closed=True)
+    assert np.hypot(*round_.evaluate([5.0])[0, 2:4]) > 0.2
+    assert np.abs(round_.evaluate(SQUARE_TIMES[:-1] + 2.5)[:, :2] - edges).max() > 0.01
+
+
+def test_one_stop_keeps_the_rest_of_the_path_smooth():
+    """A stop at one interior point of an open path: at rest there; at the other interior
+    knots every derivative to the fourth is still continuous."""
+    stops = (False, False, True, False, False, False)
+    path = minimum_snap(POINTS, TIMES, stops=stops)
+    for order in REST:
+        start, end = ends(path, order)
+        assert np.abs(end[1]).max() < 1e-12 and np.abs(start[2]).max() < 1e-12
+    for order in CONTINUITY:
+        start, end = ends(path, order)
+        scale = max(np.abs(start).max(), 1.0)
+        for knot in (0, 2, 3):  # between pieces k and k + 1
+            assert np.abs(end[knot] - start[knot + 1]).max() < 1e-9 * scale, (order, knot)
+    assert np.abs(path.evaluate(path.knots)[:, :2] - POINTS).max() < 1e-9
+
+
+@pytest.mark.parametrize("stop, message", [
+    ("[true, true]", "must have one entry (true or false) for each of the 4 points"),
+    ("[1, 0, 1, 0]", "each true or false"), ("true", "each true or false")])
+def test_a_bad_stop_is_refused_in_one_line(tmp_path, design_text, capsys, stop, message):
+    from hovercraft_codegen.cli import main
+
+    square = ('[reference]\nkind = "waypoints"\npoints = [[0.0, 0.0], [1.5, 0.0], [1.5, 1.5], '
+              f'[0.0, 1.5]]\nspeed = 0.3\nclosed = true\nstop = {stop}\n')
+    assert main(["verify", str(reference_file(tmp_path, design_text, square))]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "[reference] stop" in err
+
+
 def test_one_piece_and_speed_times():
     from hovercraft_codegen.design import WaypointsReference
 

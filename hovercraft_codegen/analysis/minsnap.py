@@ -2,7 +2,9 @@
 
 Positions are fixed at every waypoint and the pieces are continuous through the fourth
 derivative at the interior ones; an open path rests (velocity, acceleration, jerk zero) at
-its first and last waypoint, a closed one is continuous across the wrap instead. The
+its first and last waypoint, a closed one is continuous across the wrap instead. A waypoint
+marked `stop` is a rest too (velocity, acceleration and jerk zero from both sides, as at
+the ends of an open path), so a path keeps its corners there. The
 quadratic programme has only equality constraints, so its optimum solves one linear KKT
 system [2Q Aᵀ; A 0] [c; λ] = [0; b] exactly (a sparse LU factorisation), both axes at once.
 
@@ -60,9 +62,11 @@ def waypoint_times(ref: WaypointsReference) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(legs / ref.speed)])
 
 
-def kkt_system(points: np.ndarray, times: np.ndarray, closed: bool):
+def kkt_system(points: np.ndarray, times: np.ndarray, closed: bool,
+               stops: tuple[bool, ...] | None = None):
     """(Q, A, b) in the normalised coefficients: cost aᵀ Q a, constraints A a = b (b has
-    a column per axis). `points` has one row per time (closed: the first point again)."""
+    a column per axis). `points` has one row per time (closed: the first point again);
+    `stops`, one per waypoint, marks those where the path rests."""
     import scipy.sparse as sparse  # here: only waypoint references need SciPy's sparse solvers
 
     h = np.diff(times)
@@ -82,8 +86,14 @@ def kkt_system(points: np.ndarray, times: np.ndarray, closed: bool):
         constraint([(k, _row(0.0, 0))], points[k])
         constraint([(k, _row(1.0, 0))], points[k + 1])
     joints = [(k, k + 1) for k in range(pieces - 1)] + ([(pieces - 1, 0)] if closed else [])
+    stopped = set() if stops is None else {k for k, stop in enumerate(stops) if stop}
     for left, right in joints:
         scale = 0.5 * (h[left] + h[right])  # rows of one size whatever the pieces' lengths
+        if right in stopped:  # the joint's waypoint (the right piece's first): at rest
+            for d in REST:
+                constraint([(left, _row(1.0, d))], np.zeros(2))
+                constraint([(right, _row(0.0, d))], np.zeros(2))
+            continue
         for d in CONTINUITY:
             constraint([(left, _row(1.0, d) * (scale / h[left]) ** d),
                         (right, -_row(0.0, d) * (scale / h[right]) ** d)], np.zeros(2))
@@ -100,8 +110,10 @@ def _to_local_time(normalised: np.ndarray, h: np.ndarray) -> np.ndarray:
     return np.transpose(normalised, (0, 2, 1)) * powers[:, None, :]
 
 
-def minimum_snap(points: np.ndarray, times: np.ndarray, closed: bool = False) -> PiecewiseTrajectory:
-    """The minimum-snap pieces through `points` (n, 2) at `times` (n, or n + 1 when closed)."""
+def minimum_snap(points: np.ndarray, times: np.ndarray, closed: bool = False,
+                 stops: tuple[bool, ...] | None = None) -> PiecewiseTrajectory:
+    """The minimum-snap pieces through `points` (n, 2) at `times` (n, or n + 1 when closed),
+    at rest at the points `stops` marks (one per point)."""
     points = np.asarray(points, float)
     times = np.asarray(times, float)
     if closed:
@@ -109,7 +121,7 @@ def minimum_snap(points: np.ndarray, times: np.ndarray, closed: bool = False) ->
     import scipy.sparse as sparse
     from scipy.sparse.linalg import splu
 
-    Q, A, b = kkt_system(points, times, closed)
+    Q, A, b = kkt_system(points, times, closed, stops)
     n, m = Q.shape[0], A.shape[0]
     K = sparse.bmat([[2 * Q, A.T], [A, None]], format="csc")
     solution = splu(K).solve(np.vstack([np.zeros((n, 2)), b]))
@@ -131,4 +143,4 @@ def snap_cost(trajectory: PiecewiseTrajectory) -> float:
 
 def waypoints_trajectory(ref: WaypointsReference) -> PiecewiseTrajectory:
     """The minimum-snap trajectory of a [reference] kind = "waypoints"."""
-    return minimum_snap(np.array(ref.points, float), waypoint_times(ref), ref.closed)
+    return minimum_snap(np.array(ref.points, float), waypoint_times(ref), ref.closed, ref.stop)
