@@ -1,4 +1,4 @@
-"""Command line: `hovercraft-codegen verify|generate|simulate|compare|tune|pil|fmu`.
+"""Command line: `hovercraft-codegen init|verify|generate|simulate|compare|tune|pil|fmu`.
 
 Exit codes: 0 every condition holds (the flight passes), 1 a condition or verdict fails,
 2 unusable input (a design value, an argument, an output path, a missing tool; one line
@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ._version import __version__
-from .design import Design, load_design
+from .design import REFERENCE_KINDS, Design, load_design
 from .errors import HovercraftError, OutputError, VerdictError, gathered_warnings
 from .paths import DESIGN_FILE, default_design
 from .tuning import MIN_BUDGET
@@ -222,6 +222,20 @@ def _fmu(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+def _init(args: argparse.Namespace) -> int:
+    from .starter import write_starter
+
+    try:
+        path = write_starter(args.file, args.reference, force=args.force)
+    except OutputError as error:
+        if error.forcible:
+            raise UsageError(f"{error}; --force replaces it") from None
+        raise
+    print(f"wrote {path}: a complete design, reference of kind {args.reference}; check it "
+          f"with `{PROG} verify {path}`")
+    return EXIT_PASS
+
+
 def _positive_float(text: str) -> float:
     value = float(text)
     if not (value > 0 and value != float("inf")):
@@ -249,6 +263,7 @@ _positive_int = _at_least(1)
 
 EXAMPLES = """\
 examples:
+  hovercraft-codegen init my_design.toml             a complete design file to start from
   hovercraft-codegen verify                          the paper's claims and the design's conditions
   hovercraft-codegen verify --json > report.json     the same, machine-readable
   hovercraft-codegen generate --out generated        C and the Python binding (make generate)
@@ -326,6 +341,12 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     _debug_flag(parser, False)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
                                 title="commands", metavar="COMMAND")
+    init = _command(sub, "init", "write a complete, commented design file to start from",
+                    commands["init"], design=False)
+    init.add_argument("file", metavar="FILE", help="the design file to write")
+    init.add_argument("--reference", choices=REFERENCE_KINDS, default="ellipse",
+                      help="the reference's kind")
+    init.add_argument("--force", action="store_true", help="replace the file if it exists")
     verify = _command(sub, "verify", "check the paper's claims and a design's conditions",
                       commands["verify"])
     verify.add_argument("--eps", type=float,
@@ -392,7 +413,7 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "verify": _verify, "generate": _generate, "simulate": _simulate, "compare": _compare,
+    "init": _init, "verify": _verify, "generate": _generate, "simulate": _simulate, "compare": _compare,
     "tune": _tune, "pil": _pil, "fmu": _fmu}
 
 
