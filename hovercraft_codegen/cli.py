@@ -60,10 +60,15 @@ def _load(path: str, reference: bool = True):
 
 
 def _verify(args: argparse.Namespace) -> int:
+    from .verification.scenario_flights import start_flights
+
+    design = _design(args, reference=False)
+    flying = start_flights(design, args.flights)  # in C while SymPy loads and the checks run
+
     from .outputs import strict_json
     from .verification.report import render_table, verify
 
-    report = verify(_design(args), eps=args.eps, flights=args.flights)
+    report = verify(design, eps=args.eps, flights=args.flights, flying=flying)
     print(strict_json(report) if args.json else render_table(report), end="" if args.json else "\n")
     return EXIT_PASS if report["passed"] else EXIT_FAIL
 

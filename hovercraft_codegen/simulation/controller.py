@@ -13,7 +13,7 @@ from ..design import Design
 from ..paths import PACKAGE, cache_root
 from ..runtime.wrapper import DEFAULT_GENERATED, GeneratedController, load_generated
 
-__all__ = ["controller_for", "generated_for", "generator_fingerprint"]
+__all__ = ["controller_for", "generated_for", "generated_at_hand", "generator_fingerprint"]
 
 CACHE = cache_root() / "designs"
 
@@ -25,13 +25,27 @@ def _generated_digest(folder: Path) -> str | None:
         return None  # none, or not one that generate wrote: generate anew
 
 
+def _cached(design: Design) -> Path:
+    return CACHE / f"{design.digest[:16]}-{generator_fingerprint()}" / "generated"
+
+
+def generated_at_hand(design: Design, generated: Path | None = None) -> Path | None:
+    """The generated folder of exactly this design if one exists (`generated`, default
+    generated/, or the cache's), without generating; None when there is none yet."""
+    chosen = generated if generated is not None else DEFAULT_GENERATED
+    for folder in (chosen, _cached(design)):
+        if folder is not None and _generated_digest(folder) == design.digest:
+            return folder
+    return None
+
+
 def generated_for(design: Design, generated: Path | None = None) -> Path:
     """The generated folder of exactly this design: `generated` (default generated/) if it
     matches, else one generated once under <cache>/designs/<digest>-<generator>/."""
     chosen = generated if generated is not None else DEFAULT_GENERATED
     if chosen is not None and _generated_digest(chosen) == design.digest:
         return chosen
-    target = CACHE / f"{design.digest[:16]}-{generator_fingerprint()}" / "generated"
+    target = _cached(design)
     if _generated_digest(target) != design.digest:
         from ..emit.codegen import generate  # the generator only when nothing matches
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from functools import cache
 from pathlib import Path
 
@@ -123,20 +123,23 @@ def _flight_checks(flown: list[ScenarioFlight]) -> list[Check]:
 
 
 def verify(design: Design, eps: float | None = None, *, flights: str = "all",
-           generated: Path | None = None) -> dict:
+           generated: Path | None = None, flying: Future | None = None) -> dict:
     """The complete verification report (JSON-ready); numerical warnings raised while
     computing it are listed under "warnings" and fail the "numerics" check.
 
     flights: which scenarios are flown for the design's duration (none, nominal, all);
-    generated: the design's generated folder, when it was just written."""
+    generated: the design's generated folder, when it was just written; flying: those
+    flights already started (`scenario_flights.start_flights`)."""
     scenario_names(design, flights)  # an unknown choice is refused before any work
     with gathered_warnings() as found, ThreadPoolExecutor(1) as beside:
         reference_trajectory(design)  # first: a reference that cannot be built is bad input
         prepare_sampled(design)  # the compiler runs while the derivation's checks do
         # the scenarios fly in C beside the checks (the loops release the GIL); the design's
         # controller is generated here first, when it must be
-        folder = generated_for(design, generated) if scenario_names(design, flights) else None
-        flights_flown = beside.submit(fly_scenarios, design, flights, folder)
+        if flying is None:
+            folder = generated_for(design, generated) if scenario_names(design, flights) else None
+            flying = beside.submit(fly_scenarios, design, flights, folder)
+        flights_flown = flying
         cert = certify(design, eps)
         lyap = lyapunov_analysis()
         findings = [dict(f) for f in _paper_findings()]

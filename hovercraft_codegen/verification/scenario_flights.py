@@ -4,13 +4,15 @@ of `simulate` itself (the generated C against the true plant), so that `verify` 
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..design import Design, DesignError
+from ..simulation.controller import generated_at_hand
 from ..simulation.sim import simulate
 
-__all__ = ["FLIGHTS", "ScenarioFlight", "fly_scenarios", "scenario_names"]
+__all__ = ["FLIGHTS", "ScenarioFlight", "fly_scenarios", "scenario_names", "start_flights"]
 
 FLIGHTS = ("none", "nominal", "all")  # which scenarios `verify` flies
 
@@ -44,6 +46,19 @@ def scenario_names(design: Design, flights: str) -> list[str]:
     if flights == "none":
         return []
     return ["nominal"] if flights == "nominal" else [s.name for s in design.scenarios]
+
+
+def start_flights(design: Design, flights: str = "all",
+                  generated: Path | None = None) -> Future | None:
+    """The scenarios `flights` names flying in a thread from now, when the design's
+    generated controller is at hand (nothing to generate first); else None."""
+    folder = generated_at_hand(design, generated)
+    if folder is None or not scenario_names(design, flights):
+        return None
+    pool = ThreadPoolExecutor(1, thread_name_prefix="flights")
+    flying = pool.submit(fly_scenarios, design, flights, folder)
+    pool.shutdown(wait=False)
+    return flying
 
 
 def fly_scenarios(design: Design, flights: str = "all",
