@@ -44,8 +44,10 @@ def _design(args: argparse.Namespace, reference: bool = True) -> Design:
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse exits 2 as well; keep one line
-        self.exit(2, f"{self.prog}: error: {message}\n")
+    def error(self, message: str) -> None:
+        """argparse's usage errors in the tool's own form: one line, the command named."""
+        command = self.prog.removeprefix(PROG).strip()
+        self.exit(2, f"{PROG}: {command + ': ' if command else ''}{message}\n")
 
 
 def _load(path: str, reference: bool = True):
@@ -348,7 +350,7 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
                                 title="commands", metavar="COMMAND")
     init = _command(sub, "init", "write a complete, commented design file to start from",
                     commands["init"], design=False)
-    init.add_argument("file", metavar="FILE", help="the design file to write")
+    init.add_argument("file", metavar="FILE", help="the design file to write (required, no default)")
     init.add_argument("--reference", choices=REFERENCE_KINDS, default="ellipse",
                       help="the reference's kind")
     init.add_argument("--force", action="store_true", help="replace the file if it exists")

@@ -239,9 +239,18 @@ SHOWN = 60  # characters of a refused value quoted in a message
 
 
 def shown(value: Any) -> str:
-    """The repr of a refused value, cut to a readable length."""
-    text = repr(value)
+    """A refused value as the design file spells it (true/false for booleans, else its
+    repr), cut to a readable length."""
+    text = _spelled(value)
     return text if len(text) <= SHOWN else text[:SHOWN - 1] + "…"
+
+
+def _spelled(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(map(_spelled, value)) + "]"
+    return repr(value)
 
 
 def check_argument(name: str, value: Any, rule: Check) -> None:
@@ -557,16 +566,19 @@ def _reference(where: str, table: Any) -> Reference:
 
 
 def _check_waypoints(where: str, ref: WaypointsReference) -> None:
-    if (ref.times is None) == (ref.speed is None):
-        raise DesignError(f"{where}: [reference] kind = \"waypoints\" needs either times or "
-                          "speed (not both)")
+    if ref.times is not None and ref.speed is not None:
+        raise DesignError(f"{where}: [reference] kind = \"waypoints\" takes times or speed, "
+                          "not both")
+    if ref.times is None and ref.speed is None:
+        raise DesignError(f"{where}: [reference] kind = \"waypoints\" needs times (s, at each "
+                          "point) or speed (m/s along the legs)")
     legs = len(ref.points) - (0 if ref.closed else 1)
     if ref.times is not None and len(ref.times) != legs + 1:
         closing = " (closed: one more, the return to the first point)" if ref.closed else ""
         raise DesignError(f"{where}: [reference] times = {list(ref.times)!r}: must have "
                           f"{legs + 1} entries for {len(ref.points)} points{closing}")
     if ref.stop is not None and len(ref.stop) != len(ref.points):
-        raise DesignError(f"{where}: [reference] stop = {[bool(s) for s in ref.stop]!r}: must "
+        raise DesignError(f"{where}: [reference] stop = {shown(ref.stop)}: must "
                           f"have one entry (true or false) for each of the {len(ref.points)} points")
     ends = list(zip(ref.points, ref.points[1:] + ((ref.points[0],) if ref.closed else ())))
     if ref.speed is not None and any(a == b for a, b in ends):

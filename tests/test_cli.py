@@ -37,7 +37,8 @@ def test_every_argument_shows_its_default(command):
         assert action.help, f"{command} {action.dest} has no help"
         help_line = sub._get_formatter()._get_help_string(action)
         assert "default" in help_line, f"{command} {action.dest}: {help_line}"
-    assert "(default: design/hovercraft.toml)" in text
+    if command != "init":  # init writes a design file: it reads none
+        assert "(default: design/hovercraft.toml)" in text
 
 
 def test_scenario_help_lists_the_names():
@@ -82,3 +83,19 @@ def test_simulate_reports_progress_when_asked(tmp_path, capsys):
     assert main(["simulate", "--duration", "2", "--progress", "--out", str(tmp_path)]) == 0
     err = capsys.readouterr().err
     assert "simulate nominal: 90/90 ticks" in err
+
+
+def test_usage_errors_have_the_tools_own_prefix(capsys):
+    """argparse's refusals read like every other: `hovercraft-codegen: COMMAND: what`."""
+    import pytest
+
+    from hovercraft_codegen.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["verify", "--flights", "some"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err.count("\n") == 1
+    assert err.startswith("hovercraft-codegen: verify: argument --flights: invalid choice")
+    with pytest.raises(SystemExit):
+        main(["nope"])
+    assert capsys.readouterr().err.startswith("hovercraft-codegen: argument COMMAND")

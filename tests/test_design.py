@@ -36,7 +36,7 @@ BAD = [
     ("k1 = 2.0", "k1 = nan", r"\[controller\] k1 = nan"),
     ("k1 = 2.0", "k1 = inf", r"\[controller\] k1 = inf"),
     ("k1 = 2.0", 'k1 = "two"', r"\[controller\] k1 = 'two'"),
-    ("k1 = 2.0", "k1 = true", r"\[controller\] k1 = True"),
+    ("k1 = 2.0", "k1 = true", r"\[controller\] k1 = true: must be"),
     ("k1 = 2.0\n", "", r"missing key \[controller\] k1"),
     ("k1 = 2.0", "k1 = 2.0\nk4 = 1.0", r"unknown key \[controller\] k4"),
     ("mass = 0.5", "mass = 0.0", r"\[vehicle\] mass = 0.0"),
@@ -100,3 +100,11 @@ def test_every_command_refuses_a_bad_design_with_exit_2(command, design_text, tm
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "[controller] k2 = -1.0" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_refused_booleans_are_spelled_as_the_file_spells_them():
+    """TOML's true and false, never Python's True and False."""
+    from hovercraft_codegen.design import shown
+
+    assert shown(True) == "true" and shown([True, False]) == "[true, false]"
+    assert shown([1.5, "a"]) == "[1.5, 'a']"
