@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 import traceback
+from contextlib import nullcontext
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -65,6 +66,8 @@ def _verify(args: argparse.Namespace) -> int:
     from .verification.scenario_flights import start_flights
 
     design = _design(args, reference=False)
+    if args.flights != "none":
+        _generated_once(design)
     flying = start_flights(design, args.flights)  # in C while SymPy loads and the checks run
 
     from .outputs import strict_json
@@ -106,7 +109,6 @@ def _simulate(args: argparse.Namespace) -> int:
     from .outputs import output_folder
     from .reports.progress import Progress
     from .reports.simulation import write_outputs, write_scenario_table
-    from .simulation.controller import generated_for
     from .simulation.sim import estimate, simulate
 
     design = _design(args, reference=False)
@@ -116,15 +118,16 @@ def _simulate(args: argparse.Namespace) -> int:
     cost = estimate(design, duration=args.duration, runs=args.runs, seed=args.seed)
     # the controller first: generating it builds the reference (a cached one was generated,
     # so its reference built, from exactly this design), before any flight starts
-    generated_for(design)
+    _generated_once(design)
     duration = args.duration or design.simulation.duration
     long_flight = args.progress or args.runs * duration > LONG_FLIGHT_S
     results = []
     with output_folder(args.out, force=args.force) as staging:
         for name in names:
-            with Progress(f"simulate {name}", cost.ticks, "ticks") as progress:
+            with (Progress(f"simulate {name}", cost.ticks, "ticks") if long_flight
+                  else nullcontext(False)) as progress:
                 result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
-                                  seed=args.seed, progress=progress if long_flight else False)
+                                  seed=args.seed, progress=progress)
             written = write_outputs(result, design, staging / name if len(names) > 1 else staging)
             s = result.summary
             print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady "
@@ -142,6 +145,21 @@ def _simulate(args: argparse.Namespace) -> int:
             table = write_scenario_table(results, design, staging)
             print(f"wrote {Path(args.out) / table.name}")
     return EXIT_PASS if all(r.summary["verdict"] == "pass" for r in results) else EXIT_FAIL
+
+
+def _generated_once(design: Design) -> None:
+    """The design's generated controller, saying so on stderr when it must be generated and
+    built first (seconds, once per design)."""
+    import time
+
+    from .simulation.controller import generated_at_hand, generated_for
+
+    if generated_at_hand(design) is not None:
+        return
+    start = time.perf_counter()
+    _say("generating and building this design's controller (once per design)")
+    generated_for(design)
+    _say(f"built in {time.perf_counter() - start:.1f} s")
 
 
 def _verdict_text(summary: dict) -> str:
