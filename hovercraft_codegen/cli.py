@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 import traceback
-from contextlib import nullcontext
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 
 from ._version import __version__

@@ -75,7 +75,8 @@ center = [0.0, 0.0]        # m (default 0)
 """,
     "expression": """\
 [reference]
-kind = "expression"        # x(t), y(t): numbers, t, pi, + - * / ^, sin cos tan exp log sqrt tanh atan sinh cosh
+kind = "expression"        # x(t), y(t) in t: numbers, pi, + - * / ^,
+                           # sin cos tan exp log sqrt tanh atan sinh cosh
 x = "cos(0.4*t) * (1 + 0.3*cos(1.2*t))"   # m
 y = "sin(0.4*t) * (1 + 0.3*cos(1.2*t))"   # m
 """,

@@ -3,8 +3,8 @@ cycle model and the command."""
 
 import json
 import shutil
-from pathlib import Path
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest

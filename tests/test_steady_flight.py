@@ -15,9 +15,10 @@ import pytest
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.design import parse_design
 from hovercraft_codegen.simulation.sim import simulate
-from hovercraft_codegen.verification import sampled
-from hovercraft_codegen.verification.sampled import LOST, STABLE, Outcome, certify_sampled, nominal_outcome
+from hovercraft_codegen.verification import sampled, steady
+from hovercraft_codegen.verification.sampled import certify_sampled, nominal_outcome
 from hovercraft_codegen.verification.shooting import periodic_flight
+from hovercraft_codegen.verification.steady import LOST, STABLE, Outcome
 
 # a closed lap of six waypoints, 32 s = 1440 ticks at 45 Hz, with slow gains: its steady
 # flight of one lap is unstable (a flip), and it flies the periodic flight of two laps
@@ -133,7 +134,7 @@ def test_floquet_and_lyapunov_exponents_agree_on_a_stable_one_lap_flight(design_
     flight = sampled._nominal_flight(design, "sampled", design.loop.period,
                                      sampled.parameters(design, design.loop.period,
                                                         sampled.sampled_observer(design, 45.0)))
-    by_exponents = sampled._fly(flight, window, sampled.divergence_bound(design),
+    by_exponents = steady.classify_flight(flight, window, sampled.divergence_bound(design),
                                 settle=sampled._settle_windows(design, window))
     assert by_exponents.measure == "lyapunov"
     assert by_shooting.exponent == pytest.approx(by_exponents.exponent, abs=1e-3)
@@ -142,13 +143,13 @@ def test_floquet_and_lyapunov_exponents_agree_on_a_stable_one_lap_flight(design_
 # --- the classes and the saturation rule ----------------------------------------------
 
 def test_a_flight_saturating_beyond_simulates_allowance_is_lost():
-    flight = sampled._Flight("sampled", 8, np.zeros(1), 0.1, lambda t: t, np.zeros(3), 0.0,
+    flight = steady.AnalysedFlight("sampled", 8, np.zeros(1), 0.1, lambda t: t, np.zeros(3), 0.0,
                              (-1.0, 1.0, 0.1), 0.01)
     out = np.zeros((3, 1000))
     out[1, :10] = 1.001                      # 1.0 % clipped: allowed
-    assert sampled._steady_problem(flight, out, bound=1.0) is None
+    assert steady._steady_problem(flight, out, bound=1.0) is None
     out[2, 10] = -0.1001                     # 1.1 %: beyond
-    assert "saturates without end" in sampled._steady_problem(flight, out, bound=1.0)
+    assert "saturates without end" in steady._steady_problem(flight, out, bound=1.0)
 
 
 def test_the_euler_observer_at_30_hz_stays_lost(design):
