@@ -156,6 +156,9 @@ def _generated_once(design: Design) -> None:
 
     if generated_at_hand(design) is not None:
         return
+    from .analysis.trajectory import reference_trajectory
+
+    reference_trajectory(design)  # a reference that cannot be built is refused first
     start = time.perf_counter()
     _say("generating and building this design's controller (once per design)")
     generated_for(design)

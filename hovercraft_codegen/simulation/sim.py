@@ -8,6 +8,7 @@ amplitudes and noise, all vehicles advanced together through the batch calls.
 from __future__ import annotations
 
 import os
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -321,12 +322,16 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
 def simulate(design: Design | str | Path, *, duration: float | None = None,
              scenario: str = "nominal", runs: int = 1, seed: int | None = None,
              generated: Path | None = None, progress: bool = False,
-             discretisation: str | None = None, wrap_heading: bool = True) -> SimulationResult:
+             discretisation: str | None = None, wrap_heading: bool = True,
+             gather: bool = True) -> SimulationResult:
     """Fly the design's generated controller against the true plant.
 
     design: a path or a loaded design; duration defaults to [simulation] duration;
     discretisation overrides the design's observer scheme (generating that variant);
-    wrap_heading reports the measured ψ in [-π, π), as a real heading sensor does.
+    wrap_heading reports the measured ψ in [-π, π), as a real heading sensor does;
+    gather: numerical warnings are listed in summary["warnings"] (False: they reach the
+    caller's own gathering, as a flight in a thread must leave them, the warnings filters
+    being the process's).
     """
     if not isinstance(design, Design):
         design = load_design(design)
@@ -337,7 +342,7 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
     chosen = design.scenario(scenario)
     seed = design.simulation.seed if seed is None else seed
     folder = generated_for(design, generated)
-    with gathered_warnings() as found:
+    with gathered_warnings() if gather else nullcontext([]) as found:
         result = run(design, chosen, controller_for(design, folder), duration, runs, seed,
                      progress=progress, wrap_heading=wrap_heading, loop=generated_loop(folder))
     result.summary["warnings"] = found

@@ -64,10 +64,11 @@ def start_flights(design: Design, flights: str = "all",
 def fly_scenarios(design: Design, flights: str = "all",
                   generated: Path | None = None) -> list[ScenarioFlight]:
     """Each scenario `flights` names, flown by `simulate` for the design's duration
-    (`generated`: the design's generated folder, if it was just written)."""
+    (`generated`: the design's generated folder, if it was just written). Numerical
+    warnings reach the caller's gathering (`verify`'s numerics check)."""
     out = []
     for name in scenario_names(design, flights):
-        s = simulate(design, scenario=name, generated=generated).summary
+        s = simulate(design, scenario=name, generated=generated, gather=False).summary
         out.append(ScenarioFlight(name, s["verdict"], s["rmse_z1"],
                                   s["steady_saturated_fraction"], tuple(s["reasons"]),
                                   s["duration_s"]))
