@@ -225,9 +225,10 @@ class _Searches:
         self.design, self.window, self.bound = design, window, bound
         self.strict, self.laps = nominal.kind != BOUNDED, max(1, nominal.laps)
 
-    def stable(self, *, rate_hz: float | None = None, delay: int = 0, mass: float = 1.0,
-               inertia: float = 1.0) -> bool:
+    def stable(self, *, rate_hz: float | None = None, delay: int | None = None,
+               mass: float = 1.0, inertia: float = 1.0) -> bool:
         rate = rate_hz or self.design.loop.rate_hz
+        delay = self.design.scenario("nominal").delay if delay is None else delay
         params = parameters(self.design, 1 / rate, sampled_observer(self.design, rate), mass,
                             inertia)
         flight = _nominal_flight(self.design, "sampled", 1 / rate, params, delay, on_reference=True)
@@ -420,12 +421,12 @@ def render_sampled(sampled: dict, limits: dict) -> list[str]:
     rate = ("none up to " + f"{s['max_rate_tried_hz']:g} Hz" if s["min_rate_hz"] is None else
             f"{s['min_rate_hz']:g} Hz (bisection to {RATE_RESOLUTION_HZ:g} Hz, "
             f"{s['discretisation']} observer)")
-    lines += [f"  lowest stable rate: {rate}"]
+    kept = "stable" if s["kind"] == STABLE else "bounded"
+    lines += [f"  lowest rate kept {kept}: {rate}"]
     if s["delay_margin_samples"] is not None:
         delays = "; ".join(f"scenario {k}: {v['samples']}, "
                            f"{'within' if v['within_margin'] else 'BEYOND'}"
                            for k, v in s["scenario_delays"].items())
-        kept = "stable" if s["kind"] == STABLE else "bounded"
         lines += [f"  measurement delay margin (kept {kept}): {s['delay_margin_samples']} samples "
                   f"({s['delay_margin_samples'] / s['rate_hz'] * 1e3:.0f} ms)"
                   + (f"; {delays}" if delays else ""),

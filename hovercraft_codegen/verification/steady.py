@@ -503,7 +503,7 @@ def _unsettled(flight: AnalysedFlight, direction: np.ndarray, window: float, bou
     what = (f"a bounded flight that does not settle: ‖z1‖ stays below {common['peak_z1']:.4g} m "
             f"up to t = {flight.t:.4g} s, pushed off its steady flight too; the largest "
             f"exponent along it {lead:.4g} /s ({kind}; no steady flight attracts it)")
-    return Outcome(BOUNDED, "; ".join([what, reason, *notes]), steady="not settled", **common)
+    return Outcome(BOUNDED, "; ".join([what, *notes]), steady="not settled", **common)
 
 
 def _frame(n: int) -> np.ndarray:
@@ -511,4 +511,4 @@ def _frame(n: int) -> np.ndarray:
     return np.linalg.qr(np.random.default_rng(SEED).standard_normal((n, min(DIRECTIONS, n))))[0]
 
 
-CLASS_TEXT = {STABLE: "locally stable", BOUNDED: "bounded, NOT settled (kept)", LOST: "LOST"}
+CLASS_TEXT = {STABLE: "locally stable", BOUNDED: "NOT locally stable, bounded (kept)", LOST: "LOST"}
