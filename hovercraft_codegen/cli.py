@@ -14,10 +14,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ._version import __version__
-from .design import Design, load_design
+from .design import OBJECTIVES, Design, load_design
 from .errors import HovercraftError, OutputError, VerdictError, gathered_warnings
 from .paths import DESIGN_FILE, default_design
-from .tuning import MIN_BUDGET
+from .tuning import MIN_BUDGET, STRATEGIES
 
 __all__ = ["main", "EXIT_PASS", "EXIT_FAIL", "EXIT_USAGE", "EXIT_INTERNAL"]
 
@@ -153,27 +153,42 @@ def _tune(args: argparse.Namespace) -> int:
     from .outputs import output_files
     from .reports.progress import Progress
     from .reports.tuning import tuned_outputs, write_tuned
-    from .tuning.search import check_search, cluster, search
+    from .tuning.optimise import optimise
+    from .tuning.search import check_search, check_tuning, cluster
+    from .tuning.select import select
 
-    design = _design(args)
+    design = _tuning_design(args)
     fix = tuple(f for f in (args.fix or "").split(",") if f)
-    check_search(budget=args.budget, fix=fix, seed=args.seed)  # before a cluster starts
+    budget = design.tuning.budget
+    check_search(budget=budget, fix=fix, seed=args.seed)  # before a cluster starts
+    check_tuning(design)
     with output_files(tuned_outputs(Path(args.out))) as temporaries:
         try:
             with cluster(args.scheduler, args.workers) as client, \
-                    Progress("tune", args.budget, "candidates") as bar:
-                result = search(design, budget=args.budget, fix=fix, seed=args.seed, client=client,
-                                progress=bar.update)
+                    Progress("tune", budget, "candidates") as bar:
+                result = optimise(design, fix=fix, seed=args.seed, strategy=args.strategy,
+                                  client=client, progress=bar.update)
         except OSError as error:  # an unreachable --scheduler
             raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
         if result.note is not None:
             print(f"tune: {result.note}", file=sys.stderr)
-        write_tuned(design, result, Path(args.out), args.seed, args.budget, into=temporaries)
-    w = result.winner
-    print(f"{len(result.candidates)} candidates ({result.executor}); winner: certified bound "
-          f"{w.bound:.4g}, gains " + ", ".join(f"{k} {v:.4g}" for k, v in w.gains.items()))
+        selection = select(design, result.candidates)
+        header = {"strategy": args.strategy, "seed": str(args.seed), "budget": str(budget),
+                  "objective": design.tuning.objective}
+        write_tuned(design, result, selection, Path(args.out), header, into=temporaries)
+    w = selection.winner
+    print(f"{len(result.candidates)} candidates ({result.executor}); winner "
+          f"({design.tuning.objective}): worst-scenario RMSE ‖z1‖ {w.rmse:.4f} m, certified "
+          f"bound {w.bound:.4g}, gains " + ", ".join(f"{k} {v:.4g}" for k, v in w.gains.items()))
     print("wrote " + ", ".join(str(p) for p in tuned_outputs(Path(args.out))))
     return EXIT_PASS
+
+
+def _tuning_design(args: argparse.Namespace) -> Design:
+    """The design with the command line's --budget and --objective in its [tuning]."""
+    design = _design(args)
+    given = {k: getattr(args, k) for k in ("budget", "objective") if getattr(args, k) is not None}
+    return design.replace(tuning=given) if given else design
 
 
 def _pil(args: argparse.Namespace) -> int:
@@ -236,7 +251,7 @@ examples:
   hovercraft-codegen simulate --scenario all         400 s flights of every scenario, figures in out/
   hovercraft-codegen simulate --scenario experiment --runs 1000 --duration 60
   hovercraft-codegen compare --duration 60           observer discretisations against continuous time
-  hovercraft-codegen tune --budget 200 --out tuned.toml
+  hovercraft-codegen tune --budget 400 --out tuned.toml
   hovercraft-codegen pil --duration 60               the Cortex-M4F build flown on QEMU
   hovercraft-codegen fmu --out hovercraft.fmu        an FMI 2.0 co-simulation FMU of the controller
 
@@ -331,8 +346,16 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
                     commands["tune"])
     tune.add_argument("--fix", metavar="NAMES",
                       help="comma-separated gains to hold, e.g. k1,zeta_v (default: none)")
-    tune.add_argument("--budget", type=_at_least(MIN_BUDGET), default=200, metavar="N",
-                      help=f"candidates to evaluate, at least {MIN_BUDGET}")
+    tune.add_argument("--budget", type=_at_least(MIN_BUDGET), metavar="N",
+                      help=f"candidates to evaluate, at least {MIN_BUDGET} (default: the "
+                           "design's [tuning] budget)")
+    tune.add_argument("--objective", choices=OBJECTIVES,
+                      help="the winner: lowest worst-scenario RMSE (tracking), smallest "
+                           "certified bound (bound), the front's knee (balanced) (default: "
+                           "the design's [tuning] objective)")
+    tune.add_argument("--strategy", choices=STRATEGIES, default="tpe",
+                      help="the sampler: multi-objective TPE, NSGA-II, or the earlier "
+                           "hand-written search (refine)")
     tune.add_argument("--seed", type=int, default=0, metavar="S", help="random seed")
     tune.add_argument("--out", default="tuned.toml", metavar="FILE",
                       help="tuned design file (report and Pareto plot beside it)")

@@ -35,6 +35,7 @@ __all__ = [
     "WaypointsReference",
     "Simulation",
     "Scenario",
+    "Tuning",
     "Design",
     "load_design",
     "parse_design",
@@ -43,6 +44,8 @@ __all__ = [
 ]
 
 DISCRETISATIONS = ("euler", "exact")
+OBJECTIVES = ("tracking", "bound", "balanced")
+TUNED_GAINS = ("k1", "k2", "k3", "sigma_v", "sigma_omega", "zeta_v", "zeta_omega")
 DISTURBANCES = ("none", "constant", "sinusoidal", "random")
 REFERENCE_KINDS = ("ellipse", "point", "lissajous", "expression", "waypoints")
 
@@ -187,6 +190,31 @@ NOMINAL = Scenario()
 
 
 @dataclass(frozen=True)
+class Tuning:
+    """How `tune` searches: its budget, the winner's objective, the scenarios flown, the
+    floors on the sampled loop's margins and the searched box (low, high) of each gain."""
+
+    budget: int = 400                  # candidates
+    objective: str = "tracking"        # tracking, bound or balanced
+    scenarios: tuple[str, ...] = ("nominal", "experiment")
+    noise_seeds: int = 3               # seeds a noisy scenario's RMSE is averaged over
+    min_delay_margin: int = 2          # samples of measurement delay the loop must stand
+    max_rate_fraction: float = 0.5     # of the design's rate: the highest lowest stable rate
+    checks: int = 24                   # candidates given the sampled certificate, at most
+    k1: tuple[float, float] = (0.2, 10.0)
+    k2: tuple[float, float] = (0.2, 20.0)
+    k3: tuple[float, float] = (0.5, 200.0)
+    sigma_v: tuple[float, float] = (5.0, 150.0)
+    sigma_omega: tuple[float, float] = (5.0, 150.0)
+    zeta_v: tuple[float, float] = (0.02, 8.5)
+    zeta_omega: tuple[float, float] = (0.02, 8.5)
+
+    def box(self, name: str) -> tuple[float, float]:
+        """The searched interval of a gain."""
+        return getattr(self, name)
+
+
+@dataclass(frozen=True)
 class Design:
     vehicle: Vehicle
     controller: Controller
@@ -197,6 +225,7 @@ class Design:
     limits: Limits = Limits()
     simulation: Simulation = Simulation()
     scenarios: tuple[Scenario, ...] = (NOMINAL,)
+    tuning: Tuning = Tuning()
     source: str = "<memory>"
 
     def scenario(self, name: str) -> Scenario:
@@ -210,8 +239,10 @@ class Design:
 
     @property
     def digest(self) -> str:
-        """SHA-256 of the validated content (not of the file's bytes or path)."""
-        content = {k: v for k, v in dataclasses.asdict(self).items() if k != "source"}
+        """SHA-256 of the validated content (not of the file's bytes or path, nor of
+        [tuning], which changes how gains are searched, not what a design flies)."""
+        content = {k: v for k, v in dataclasses.asdict(self).items()
+                   if k not in ("source", "tuning")}
         return hashlib.sha256(repr(sorted(content.items())).encode()).hexdigest()
 
     def replace(self, **sections: Any) -> "Design":
@@ -335,6 +366,19 @@ def text() -> Check:
     return check
 
 
+def names(pattern: re.Pattern, maximum: int) -> Check:
+    """A list of 1 to `maximum` distinct names, each matching `pattern`."""
+    allowed = f"a list of 1 to {maximum} distinct names of letters, digits, _ or -"
+
+    def check(value: Any) -> str | None:
+        ok = (isinstance(value, list) and 1 <= len(value) <= maximum and len(set(value)) ==
+              len(value) and all(isinstance(v, str) and pattern.fullmatch(v) for v in value))
+        return None if ok else allowed
+
+    check.allowed = allowed  # type: ignore[attr-defined]
+    return check
+
+
 def boolean() -> Check:
     allowed = "true or false"
 
@@ -408,6 +452,7 @@ DELAY = integer(0, 1000)                # samples
 ANGLE = number(-1e3, 1e3, "rad")
 SPEED = number(-1e3, 1e3)               # m/s of v0, rad/s of ω0
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")  # a scenario name is a folder name
+BUDGET = integer(4, 10_000)             # candidates: about 0.03 s each on 2 cores
 
 SCHEMA: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
     # section: (dataclass, key -> check, optional keys)
@@ -428,6 +473,15 @@ SCHEMA: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
                                 "max_saturated_fraction": number(0.0, 1.0)},
                    frozenset({"duration", "steady_from", "substeps", "seed",
                               "max_saturated_fraction"})),
+    "tuning": (Tuning, {"budget": BUDGET, "objective": one_of(*OBJECTIVES),
+                        "scenarios": names(SCENARIO_NAME, 8), "noise_seeds": integer(1, 16),
+                        "min_delay_margin": integer(0, 64),
+                        "max_rate_fraction": number(0.0, 1.0, open_low=True),
+                        "checks": integer(1, 1000),
+                        **{g: pair(r) for g, r in zip(TUNED_GAINS, (GAIN, GAIN, GAIN, SIGMA, SIGMA,
+                                                                     ZETA, ZETA))}},
+               frozenset({"budget", "objective", "scenarios", "noise_seeds", "min_delay_margin",
+                          "max_rate_fraction", "checks", *TUNED_GAINS})),
 }
 SCENARIO_KEYS: dict[str, Check] = {
     "disturbance": one_of(*DISTURBANCES), "fv": pair(ACCELERATION), "fomega": ACCELERATION,
@@ -437,7 +491,7 @@ SCENARIO_KEYS: dict[str, Check] = {
     "omega0": SPEED, "mass": MASS, "inertia": INERTIA,
 }
 SCHEMA["scenario"] = (Scenario, SCENARIO_KEYS, frozenset(SCENARIO_KEYS))
-OPTIONAL_SECTIONS = frozenset({"limits", "simulation", "scenario"})
+OPTIONAL_SECTIONS = frozenset({"limits", "simulation", "tuning", "scenario"})
 MIN_TICKS = 2  # a flight of fewer control periods has no statistics
 MAX_TICKS = 10**7  # control periods of one flight: 2.6 days at 45 Hz, 83 min at 2 kHz
 
@@ -517,7 +571,8 @@ def _section(where: str, name: str, table: Any, schema: str | None = None,
 
 def _floats(value: list) -> tuple:
     """A TOML list (of numbers, or of lists of numbers) as nested tuples of floats."""
-    return tuple(_floats(v) if isinstance(v, list) else float(v) for v in value)
+    return tuple(_floats(v) if isinstance(v, list) else v if isinstance(v, str) else float(v)
+                 for v in value)
 
 
 def _reference(where: str, table: Any) -> Reference:
@@ -556,6 +611,15 @@ def _check_waypoints(where: str, ref: WaypointsReference) -> None:
                           "has no time)")
 
 
+def _check_box(where: str, tuning: Tuning) -> None:
+    """Each gain's searched interval is [low, high] with low below high."""
+    for name in TUNED_GAINS:
+        low, high = tuning.box(name)
+        if not low < high:
+            raise DesignError(f"{where}: [tuning] {name} = {[low, high]!r}: must be [low, high] "
+                              "with low below high")
+
+
 def _scenarios(where: str, tables: Any) -> tuple[Scenario, ...]:
     if not isinstance(tables, dict) or not all(isinstance(t, dict) for t in tables.values()):
         raise DesignError(f"{where}: [scenario] must hold named tables such as [scenario.nominal]")
@@ -587,6 +651,7 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
     if limits.thrust_min >= limits.thrust_max:
         raise DesignError(f"{source}: [limits] thrust_min = {limits.thrust_min:g} must be below "
                           f"thrust_max = {limits.thrust_max:g}")
+    _check_box(source, sections.get("tuning", Tuning()))
     design = Design(**sections, source=source)
     problem = ticks_problem(design.simulation.duration * design.loop.rate_hz, design.loop.rate_hz)
     if problem:
@@ -637,6 +702,8 @@ def dump_design(design: Design, comment: str = "") -> str:
     tables = [(name, table) for name, table in data.items()]
     tables += [(f"scenario.{name}", table) for name, table in scenarios.items()]
     for header, table in tables:
+        if header == "tuning" and not table:  # every default: no section
+            continue
         lines += [f"[{header}]", *(f"{k} = {_toml_value(v)}" for k, v in table.items()), ""]
     return "\n".join(lines)
 

@@ -28,7 +28,8 @@ from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.lyapunov import lambda_max_closed_form
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import certificate_values
-from ..design import SEED, Design, DesignError, check_argument, integer, shown
+from ..design import (BUDGET, SEED, TUNED_GAINS, Design, DesignError, Scenario, Tuning,
+                      check_argument, integer, shown)
 from ..emit.casadi_output import emit_casadi
 from ..emit.kernels import init_function, tuning_parameters, tuning_step
 from ..layout import COMMAND, LAYOUT, Variant
@@ -36,20 +37,22 @@ from ..simulation.flight import LoopController
 from ..simulation.flight import template as flight_template
 from ..simulation.sim import run
 from ..simulation.tracking import error_gains
-from . import MIN_BUDGET
 
 __all__ = ["LocalStart", "SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
-           "candidate_design", "pareto_front", "TuneResult", "cluster", "check_search"]
+           "candidate_design", "TuneResult", "cluster", "check_search", "fly_candidates",
+           "screened", "box", "executed", "evaluate_all", "check_tuning"]
 
-SEARCHED = ("k1", "k2", "k3", "sigma_v", "sigma_omega", "zeta_v", "zeta_omega")
-BOUNDS = {"k1": (0.2, 10.0), "k2": (0.2, 20.0), "k3": (0.5, 200.0), "sigma_v": (5.0, 150.0),
-          "sigma_omega": (5.0, 150.0), "zeta_v": (0.02, 8.5), "zeta_omega": (0.02, 8.5)}
+SEARCHED = TUNED_GAINS
+BOUNDS = {name: Tuning().box(name) for name in SEARCHED}  # the default searched box
 SECTION = {"k1": "controller", "k2": "controller", "k3": "controller", "sigma_v": "observer",
            "sigma_omega": "observer", "zeta_v": "observer", "zeta_omega": "observer"}
 SIM_DURATION = 40.0  # s per scenario in the loop
-BUDGET = integer(MIN_BUDGET, 10_000)  # candidates: about 0.06 s each on 2 cores
 WORKERS = integer(0, 256)  # local Dask worker processes
-SCENARIOS = ("nominal", "experiment")
+
+
+def box(design: Design) -> dict[str, tuple[float, float]]:
+    """The searched interval of each gain: the design's [tuning]."""
+    return {name: design.tuning.box(name) for name in SEARCHED}
 
 
 def candidate_design(design: Design, gains: dict[str, float]) -> Design:
@@ -65,6 +68,24 @@ def current_gains(design: Design) -> dict[str, float]:
 
 
 @dataclass(frozen=True)
+class SampledCheck:
+    """The compiled-loop certificate of a candidate (`verification.sampled`) against the
+    design's [tuning] floors, and its full-duration re-check (None until it is made)."""
+
+    stable: bool                 # locally stable at the design's rate
+    limits_within: bool          # the steady nominal commands within [limits]
+    delay_margin: int | None     # samples
+    min_rate_hz: float | None
+    delay_ok: bool
+    rate_ok: bool
+    recheck: str | None = None   # "pass", or why the full-duration re-check fails
+
+    @property
+    def holds(self) -> bool:
+        return self.stable and self.limits_within and self.delay_ok and self.rate_ok
+
+
+@dataclass(frozen=True)
 class Candidate:
     gains: dict[str, float]
     feasible: bool                 # some ε makes every ϑ_i > 0
@@ -73,6 +94,21 @@ class Candidate:
     lambda_max_qw: float
     spectral_radius: float
     simulated: dict[str, dict[str, float]]  # scenario -> rmse_z1, rmse_vtilde, peaks, ...
+    min_theta: float = math.nan    # the largest min ϑ_i over ε: > 0 when feasible
+    sampled: SampledCheck | None = None  # for the few checked (see `tuning.select`)
+
+    @property
+    def rmse(self) -> float:
+        """Worst steady-state RMSE ‖z1‖ over the tuning scenarios (inf when not flown)."""
+        return max((s["rmse_z1"] for s in self.simulated.values()), default=math.inf)
+
+    @property
+    def peaks(self) -> tuple[float, float]:
+        """Steady-state peak |T| and |τ| over the tuning scenarios (inf when not flown)."""
+        if not self.simulated:
+            return math.inf, math.inf
+        return (max(s["steady_peak_thrust"] for s in self.simulated.values()),
+                max(s["steady_peak_torque"] for s in self.simulated.values()))
 
     @property
     def stable(self) -> bool:
@@ -86,8 +122,15 @@ class Candidate:
                                             for s in self.simulated.values())
 
     @property
-    def eligible(self) -> bool:
+    def screened(self) -> bool:
+        """The cheap constraints, known for every candidate: certified, a stable sampled
+        observer, every tuning flight passes."""
         return self.feasible and self.stable and self.flies
+
+    @property
+    def eligible(self) -> bool:
+        """Screened, and the sampled loop's certificate meets the floors."""
+        return self.screened and self.sampled is not None and self.sampled.holds
 
 
 class CandidateBatch:
@@ -154,28 +197,59 @@ def tuning_sources(design: Design) -> dict[str, str]:
             "flight_controller.h": adapter}
 
 
-def _simulate(design: Design, rows: list[Design],
-              observers: list[DiscreteObserver]) -> list[dict[str, dict[str, float]]]:
-    """Fly every candidate design in each scenario, all candidates in one batch."""
+def noisy(scenario: Scenario) -> bool:
+    """Whether a flight of the scenario depends on its seed (measurement noise, a random
+    disturbance)."""
+    return scenario.disturbance == "random" or any(
+        (scenario.noise_p, scenario.noise_psi, scenario.noise_omega))
+
+
+def _seeds(design: Design, scenario: Scenario) -> list[int]:
+    first = design.simulation.seed
+    return list(range(first, first + design.tuning.noise_seeds)) if noisy(scenario) else [first]
+
+
+def _flight_entry(summary: dict, command: np.ndarray, i: int, steady: int) -> dict:
+    return {"rmse_z1": float(summary["rmse_z1_runs"][i]),
+            "rmse_vtilde": float(summary["rmse_vtilde_runs"][i]),
+            "peak_thrust": float(np.abs(command[:, i, 0]).max()),
+            "peak_torque": float(np.abs(command[:, i, 1]).max()),
+            "steady_peak_thrust": float(np.abs(command[steady:, i, 0]).max()),
+            "steady_peak_torque": float(np.abs(command[steady:, i, 1]).max()),
+            "steady_saturation": float(summary["steady_saturated_fraction_runs"][i]),
+            "verdict": summary["verdict_runs"][i]}
+
+
+def _merged(entries: list[dict]) -> dict:
+    """One scenario's flights over several seeds: RMSEs averaged, the worst of the rest."""
+    merged = {k: max(e[k] for e in entries) for k in entries[0] if k != "verdict"}
+    merged |= {k: float(np.mean([e[k] for e in entries])) for k in ("rmse_z1", "rmse_vtilde")}
+    merged["verdict"] = "pass" if all(e["verdict"] == "pass" for e in entries) else "fail"
+    return merged
+
+
+def fly_candidates(design: Design, rows: list[Design], observers: list[DiscreteObserver], *,
+                   duration: float = SIM_DURATION, steady_from: float | None = None,
+                   seeds: list[int] | None = None) -> list[dict[str, dict[str, float]]]:
+    """Fly every candidate design in each tuning scenario, all candidates in one batch of
+    the C loop (a noisy scenario once per seed of `seeds`, by default [tuning] noise_seeds
+    of them); statistics from steady_from (default: half the flight)."""
     params = np.array([tuning_parameters(d, o) for d, o in zip(rows, observers)])
     gains = np.array([error_gains(d) for d in rows])
-    results: list[dict] = [{} for _ in rows]
-    steady_from = SIM_DURATION / 2
+    steady_from = duration / 2 if steady_from is None else steady_from
     timing = design.replace(simulation={"steady_from": steady_from})
-    for name in SCENARIOS:
-        ctrl = CandidateBatch(design, params)
-        res = run(timing, design.scenario(name), ctrl, SIM_DURATION, len(rows),
-                  design.simulation.seed, randomize=False, gains=gains, loop=ctrl.loop)
-        command, summary = res.command.reshape(-1, len(rows), 2), res.summary
+    steady = int(round(steady_from / design.loop.period))
+    results: list[dict] = [{} for _ in rows]
+    for name in design.tuning.scenarios:
+        scenario, flights = design.scenario(name), []
+        for seed in seeds or _seeds(design, design.scenario(name)):
+            ctrl = CandidateBatch(design, params)
+            res = run(timing, scenario, ctrl, duration, len(rows), seed, randomize=False,
+                      gains=gains, loop=ctrl.loop)
+            command = res.command.reshape(-1, len(rows), 2)
+            flights.append([_flight_entry(res.summary, command, i, steady) for i in range(len(rows))])
         for i, out in enumerate(results):
-            out[name] = {
-                "rmse_z1": float(summary["rmse_z1_runs"][i]),
-                "rmse_vtilde": float(summary["rmse_vtilde_runs"][i]),
-                "peak_thrust": float(np.abs(command[:, i, 0]).max()),
-                "peak_torque": float(np.abs(command[:, i, 1]).max()),
-                "steady_saturation": float(summary["steady_saturated_fraction_runs"][i]),
-                "verdict": summary["verdict_runs"][i],
-            }
+            out[name] = _merged([f[i] for f in flights])
     return results
 
 
@@ -186,33 +260,33 @@ def evaluate(design: Design, gains_list: list[dict[str, float]]) -> list[Candida
     observers = [discretise(d) for d in rows]
     radii = [o.spectral_radius for o in observers]
     fly = [i for i, (c, r) in enumerate(zip(certs, radii)) if c.conditions.feasible and r < 1]
-    flown = dict(zip(fly, _simulate(design, [rows[i] for i in fly],
-                                    [observers[i] for i in fly]))) if fly else {}
+    flown = dict(zip(fly, fly_candidates(design, [rows[i] for i in fly],
+                                         [observers[i] for i in fly]))) if fly else {}
     return [Candidate(gains=dict(g), feasible=c.conditions.feasible,
                       bound=c.conditions.best_ultimate_bound, lambda_max_qv=c.q_v.lambda_max,
                       lambda_max_qw=c.q_w.lambda_max, spectral_radius=r,
-                      simulated=flown.get(i, {}))
+                      simulated=flown.get(i, {}), min_theta=c.conditions.best_min_theta)
             for i, (g, c, r) in enumerate(zip(gains_list, certs, radii))]
 
 
 # --- search ------------------------------------------------------------------
 
-def _sample(free: list[str], n: int, seed: int) -> list[dict[str, float]]:
+def _sample(design: Design, free: list[str], n: int, seed: int) -> list[dict[str, float]]:
     """Log-uniform Latin hypercube over the box of the free gains."""
     unit = qmc.LatinHypercube(d=len(free), seed=seed).random(n)
-    low = np.log([BOUNDS[f][0] for f in free])
-    high = np.log([BOUNDS[f][1] for f in free])
+    low = np.log([design.tuning.box(f)[0] for f in free])
+    high = np.log([design.tuning.box(f)[1] for f in free])
     return [dict(zip(free, map(float, np.exp(low + row * (high - low))))) for row in unit]
 
 
 SCREEN = 20000  # points of the cheap, vectorised certificate screen
 
 
-def _screened(design: Design, free: list[str], n: int, seed: int) -> list[dict[str, float]]:
+def screened(design: Design, free: list[str], n: int, seed: int) -> list[dict[str, float]]:
     """n points of a large Latin hypercube that pass the certificate screen (ϑ_i > 0 for
     some ε, vectorised over the points), topped up with unscreened points if too few pass."""
     base = current_gains(design)
-    pool = [{**base, **p} for p in _sample(free, SCREEN, seed)]
+    pool = [{**base, **p} for p in _sample(design, free, SCREEN, seed)]
     values = {name: np.array([p[name] for p in pool]) for name in SEARCHED}
     low, high = feasible_eps(screen_values(design, values))
     passing = [p for p, ok in zip(pool, low < high) if ok]
@@ -227,7 +301,7 @@ def screen_values(design: Design, gains: dict[str, np.ndarray]) -> dict[str, np.
                               lambda_max_closed_form(gains["zeta_omega"]), **gains)
 
 
-def _perturb(best: list[Candidate], free: list[str], n: int, seed: int,
+def _perturb(design: Design, best: list[Candidate], free: list[str], n: int, seed: int,
              spread: float) -> list[dict[str, float]]:
     """Log-normal steps around the best candidates, clipped to the box."""
     rng = np.random.default_rng(seed)
@@ -236,7 +310,7 @@ def _perturb(best: list[Candidate], free: list[str], n: int, seed: int,
         parent = best[k % len(best)].gains
         point = {}
         for name in free:
-            low, high = BOUNDS[name]
+            low, high = design.tuning.box(name)
             point[name] = float(np.clip(parent[name] * math.exp(spread * rng.standard_normal()),
                                         low, high))
         out.append({**parent, **point})
@@ -244,26 +318,12 @@ def _perturb(best: list[Candidate], free: list[str], n: int, seed: int,
 
 
 def _rank(c: Candidate) -> tuple[float, float]:
-    worst = max(s["rmse_z1"] for s in c.simulated.values())
-    return (c.bound, worst)
-
-
-def pareto_front(candidates: list[Candidate]) -> list[Candidate]:
-    """Eligible candidates not dominated in (certified bound, nominal RMSE ‖z1‖)."""
-    pts = sorted((c for c in candidates if c.eligible),
-                 key=lambda c: (c.bound, c.simulated["nominal"]["rmse_z1"]))
-    front, best_rmse = [], math.inf
-    for c in pts:
-        if c.simulated["nominal"]["rmse_z1"] < best_rmse:
-            front.append(c)
-            best_rmse = c.simulated["nominal"]["rmse_z1"]
-    return front
+    return (c.bound, c.rmse)
 
 
 @dataclass(frozen=True)
 class TuneResult:
-    candidates: list[Candidate]
-    winner: Candidate | None
+    candidates: list[Candidate]  # in the order evaluated
     free: list[str]
     executor: str
     note: str | None = None  # why a local cluster was not used, for the user
@@ -273,7 +333,7 @@ def _chunks(items: list, size: int) -> list[list]:
     return [items[i:i + size] for i in range(0, len(items), size)]
 
 
-def _evaluate_all(design: Design, points: list[dict[str, float]], client,
+def evaluate_all(design: Design, points: list[dict[str, float]], client,
                   progress) -> list[Candidate]:
     if isinstance(client, LocalStart):
         return client.share(design, _chunks(points, client.chunk(len(points))), progress)
@@ -428,28 +488,43 @@ def check_search(*, budget: int, fix: tuple[str, ...], seed: int) -> None:
     check_argument("seed", seed, SEED)
 
 
+def check_tuning(design: Design) -> None:
+    """DesignError (before any work) when a [tuning] scenario is not in the design file."""
+    for name in design.tuning.scenarios:
+        if name not in {s.name for s in design.scenarios}:
+            defined = ", ".join(s.name for s in design.scenarios)
+            raise DesignError(f"{design.source}: [tuning] scenarios names {shown(name)}, which "
+                              f"the design file does not define (defined: {defined}); add "
+                              f"[scenario.{name}] or set [tuning] scenarios")
+
+
 def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed: int = 0,
            client=None, progress=lambda n: None) -> TuneResult:
-    """Deterministic for a seed: a Latin hypercube, then two rounds of refinement around the
-    best eligible candidates; the winner has the smallest certified bound."""
+    """The hand-written search (`tune --strategy refine`), deterministic for a seed: a
+    screened Latin hypercube, then two rounds of log-normal refinement around the eligible
+    candidates of smallest certified bound."""
     check_search(budget=budget, fix=fix, seed=seed)
     free = [g for g in SEARCHED if g not in fix]
     if isinstance(client, LocalStart):
         client.budget = budget
     if not free:
-        candidates = _evaluate_all(design, [current_gains(design)], client, progress)
+        candidates = evaluate_all(design, [current_gains(design)], client, progress)
     else:
-        candidates = _evaluate_all(design, _screened(design, free, budget // 2, seed), client,
+        candidates = evaluate_all(design, screened(design, free, budget // 2, seed), client,
                                    progress)
     for round_, spread in enumerate((0.3, 0.1)):
         n = (budget - budget // 2) // 2 if round_ == 0 else budget - len(candidates)
         if not free or n <= 0:
             break
         best = sorted((c for c in candidates if c.eligible), key=_rank)[:5]
-        points = (_perturb(best, free, n, seed + 1 + round_, spread) if best else
-                  _screened(design, free, n, seed + 1 + round_))  # nothing yet: explore anew
-        candidates += _evaluate_all(design, points, client, progress)
-    eligible = sorted((c for c in candidates if c.eligible), key=_rank)
+        points = (_perturb(design, best, free, n, seed + 1 + round_, spread) if best else
+                  screened(design, free, n, seed + 1 + round_))  # nothing yet: explore anew
+        candidates += evaluate_all(design, points, client, progress)
+    return TuneResult(candidates, free, *executed(client))
+
+
+def executed(client) -> tuple[str, str | None]:
+    """Where the candidates were evaluated, and why a local cluster was not used."""
     executor = ("serial" if client is None else client.executor
                 if isinstance(client, LocalStart) else f"dask {client.scheduler.address}")
     note = None
@@ -459,7 +534,7 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
                "it was not up before the work was done here")
         note = (f"the local cluster was not used ({why}); the candidates were evaluated "
                 "serially in this process")
-    return TuneResult(candidates, eligible[0] if eligible else None, free, executor, note)
+    return executor, note
 
 
 @contextmanager

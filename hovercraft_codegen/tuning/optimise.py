@@ -1,0 +1,106 @@
+"""The constrained multi-objective gain search of `tune`, on Optuna's ask-and-tell
+interface: a batch of trials is asked, flown together in one C loop (`search.evaluate`,
+chunks on Dask when a client is given), and told its four objectives (worst-scenario
+steady RMSE ‖z1‖, certified bound, steady peak |T| and |τ|) and its three cheap
+constraints (Theorem 3 feasible, sampled observer stable, every tuning flight passes; each
+as a number ≤ 0 when it holds, larger the worse it fails). The design's own gains are the
+first trial, screened Latin-hypercube points (Theorem 3's vectorised screen) fill the
+first batch. Deterministic for a seed: the sampler is seeded, the batches are told in
+order, and a batch's results do not depend on where it was evaluated.
+
+Sampler: multi-objective TPE with constraints (default; on the paper's design it finds
+certified designs near 0.036 m in 500 evaluations, NSGA-II with SBX crossover 0.049 m in
+1200), NSGA-II, or the earlier hand-written search (`refine`) for comparison.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+from ..design import Design
+from . import STRATEGIES
+from .search import (SEARCHED, Candidate, LocalStart, TuneResult, check_search, current_gains,
+                     evaluate_all, executed, screened, search)
+
+__all__ = ["optimise", "STRATEGIES", "BATCH", "objectives", "violations"]
+
+BATCH = 50     # trials asked, flown and told together (NSGA-II: its population)
+SEARCHED_OBJECTIVES = 2  # the sampler minimises the first two
+WORST = 1e6    # an objective's value for a candidate without it (not flown, no bound)
+
+
+def objectives(c: Candidate) -> list[float]:
+    """Worst-scenario RMSE ‖z1‖, certified bound, steady peak |T|, |τ| (all minimised)."""
+    values = [c.rmse, c.bound if c.bound is not None else math.inf, *c.peaks]
+    return [v if math.isfinite(v) else WORST for v in values]
+
+
+def violations(c: Candidate) -> list[float]:
+    """Theorem 3, the observer, the flights: ≤ 0 each when it holds."""
+    theta = -c.min_theta / (1 + abs(c.min_theta)) if math.isfinite(c.min_theta) else 1.0
+    failed = (sum(f["verdict"] != "pass" for f in c.simulated.values()) if c.simulated
+              else 1 + len(c.simulated))
+    return [theta if not c.feasible else -1.0, c.spectral_radius - 1.0,
+            float(failed) if not c.flies else -1.0]
+
+
+def _sampler(strategy: str, seed: int):
+    import optuna
+
+    if strategy == "tpe":
+        return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=BATCH)
+    return optuna.samplers.NSGAIISampler(population_size=BATCH, seed=seed,
+                                         crossover=optuna.samplers.nsgaii.SBXCrossover())
+
+
+def _study(design: Design, strategy: str, free: list[str], seed: int):
+    """A study whose first trials are the design's gains and screened points."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(directions=["minimize"] * SEARCHED_OBJECTIVES,
+                                sampler=_sampler(strategy, seed))
+    first = current_gains(design)
+    with warnings.catch_warnings():  # the design's own gains may lie outside the box
+        warnings.simplefilter("ignore")
+        study.enqueue_trial({g: first[g] for g in free}, skip_if_exists=False)
+    for point in screened(design, free, BATCH - 1, seed):
+        study.enqueue_trial({g: point[g] for g in free})
+    return study
+
+
+def _ask(design: Design, study, free: list[str], n: int) -> tuple[list, list[dict[str, float]]]:
+    base = current_gains(design)
+    trials = [study.ask() for _ in range(n)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        points = [{**base, **{g: t.suggest_float(g, *design.tuning.box(g), log=True)
+                              for g in free}} for t in trials]
+    return trials, points
+
+
+def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] = (),
+             seed: int = 0, strategy: str = "tpe", client=None,
+             progress=lambda n: None) -> TuneResult:
+    """The candidates of a search of `budget` evaluations (default: [tuning] budget)."""
+    budget = design.tuning.budget if budget is None else budget
+    if strategy == "refine":
+        return search(design, budget=budget, fix=fix, seed=seed, client=client, progress=progress)
+    check_search(budget=budget, fix=fix, seed=seed)
+    free = [g for g in SEARCHED if g not in fix]
+    if isinstance(client, LocalStart):
+        client.budget = budget
+    if not free:
+        return TuneResult(evaluate_all(design, [current_gains(design)], client, progress), free,
+                          *executed(client))
+    study, candidates = _study(design, strategy, free, seed), []
+    while len(candidates) < budget:
+        trials, points = _ask(design, study, free, min(BATCH, budget - len(candidates)))
+        batch = evaluate_all(design, points, client, progress)
+        for trial, c in zip(trials, batch):
+            for name, value in zip(("theorem3", "observer", "flights"), violations(c)):
+                trial.set_constraint(name, value)
+            study.tell(trial, objectives(c)[:SEARCHED_OBJECTIVES])
+        candidates += batch
+    return TuneResult(candidates, free, *executed(client))
