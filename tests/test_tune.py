@@ -1,5 +1,7 @@
-"""Certified gain tuning."""
+"""Certified gain tuning: the search, the winner's choice and re-check, the outputs."""
 
+import csv
+import json
 import tomllib
 
 import numpy as np
@@ -11,22 +13,38 @@ from hovercraft_codegen.design import DesignError, load_design, parse_design
 from hovercraft_codegen.emit.kernels import tuning_parameters
 from hovercraft_codegen.simulation.sim import run, simulate
 from hovercraft_codegen.simulation.tracking import error_gains
+from hovercraft_codegen.tuning import search as search_module
+from hovercraft_codegen.tuning import select as selection
+from hovercraft_codegen.tuning.front import HV_REFERENCE, hypervolume, pareto_front
+from hovercraft_codegen.tuning.optimise import optimise
 from hovercraft_codegen.tuning.search import (
     SEARCHED,
+    Candidate,
     CandidateBatch,
     LocalStart,
     cluster,
-    pareto_front,
     screen_values,
     search,
 )
 
 BUDGET = 16
+PAPER_GAINS = {"k1": 2.0, "k2": 1.0, "k3": 1.0, "sigma_v": 30.0, "sigma_omega": 30.0,
+               "zeta_v": 0.01, "zeta_omega": 0.002}  # section 6 of the paper
+PAPER_EXPERIMENT_RMSE = 0.0529  # m: the paper's gains, `simulate --scenario experiment`, 400 s
+TUNED_BUDGET = 200  # the shared run on the paper's design: ~15 s
 
 
 @pytest.fixture(scope="module")
 def serial(design):
-    return search(design, budget=BUDGET, seed=1)
+    return optimise(design, budget=BUDGET, seed=1)
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory):
+    """`tune` on the paper's design, once for the tests of its winner and outputs."""
+    out = tmp_path_factory.mktemp("tuned") / "tuned.toml"
+    code = main(["tune", "--budget", str(TUNED_BUDGET), "--workers", "0", "--out", str(out)])
+    return code, out
 
 
 def test_screen_agrees_with_the_exact_conditions(design):
@@ -70,33 +88,37 @@ def test_the_c_tuning_step_flies_like_the_casadi_map(design):
 
 
 @pytest.mark.slow
-def test_search_is_deterministic_and_certified(design, serial):
-    again = search(design, budget=BUDGET, seed=1)
+def test_search_is_deterministic_and_starts_from_the_design(design, serial):
+    again = optimise(design, budget=BUDGET, seed=1)
     assert [c.gains for c in again.candidates] == [c.gains for c in serial.candidates]
     assert len(serial.candidates) == BUDGET
-    w = serial.winner
-    assert w is not None and w.eligible and w.bound > 0
-    assert all(w.bound <= c.bound for c in serial.candidates if c.eligible)
-    front = pareto_front(serial.candidates)
-    assert front and all(c.eligible for c in front)
+    assert serial.candidates[0].gains == PAPER_GAINS  # the design's own gains first
+    assert not serial.candidates[0].feasible  # the paper's gains carry no certificate
+    other = optimise(design, budget=BUDGET, seed=2)
+    assert [c.gains for c in other.candidates] != [c.gains for c in serial.candidates]
+    asked = [optimise(design, budget=60, seed=1) for _ in range(2)]  # 10 asked of the sampler
+    assert [c.gains for c in asked[0].candidates] == [c.gains for c in asked[1].candidates]
+    assert asked[0].candidates[:BUDGET] == serial.candidates
 
 
 @pytest.mark.slow
 def test_fixed_gains_are_held(design):
-    result = search(design, budget=8, seed=1, fix=("k1", "zeta_v"))
+    result = optimise(design, budget=8, seed=1, fix=("k1", "zeta_v"))
     assert all(c.gains["k1"] == 2.0 and c.gains["zeta_v"] == 0.01 for c in result.candidates)
     with pytest.raises(DesignError, match="fix = .k9.: not a searched gain"):
-        search(design, budget=8, fix=("k9",))
+        optimise(design, budget=8, fix=("k9",))
 
 
 @pytest.mark.slow
-def test_dask_local_cluster_gives_the_serial_result(design, serial, monkeypatch):
+def test_dask_local_cluster_gives_the_serial_result(design, monkeypatch):
     monkeypatch.setattr(LocalStart, "STARTUP_CPU", -1.0)  # started whatever was measured
+    monkeypatch.setattr(search_module, "CHUNK", 4)        # chunks small enough to share
+    serial = optimise(design, budget=BUDGET, seed=1)
     with cluster(workers=2) as client:
         assert client is not None
-        parallel = search(design, budget=BUDGET, seed=1, client=client)
+        parallel = optimise(design, budget=BUDGET, seed=1, client=client)
     assert [c.gains for c in parallel.candidates] == [c.gains for c in serial.candidates]
-    assert parallel.winner.gains == serial.winner.gains
+    assert [c.rmse for c in parallel.candidates] == [c.rmse for c in serial.candidates]
     assert parallel.executor.startswith("dask local cluster (2 workers) beside this process")
 
 
@@ -104,7 +126,7 @@ def test_a_local_cluster_that_would_not_pay_is_not_started_and_says_so(design, s
                                                                        monkeypatch):
     monkeypatch.setattr(LocalStart, "STARTUP_CPU", float("inf"))
     with cluster(workers=2) as client:
-        result = search(design, budget=BUDGET, seed=1, client=client)
+        result = optimise(design, budget=BUDGET, seed=1, client=client)
         assert client.ready() is None and client.on_cluster == 0
     assert [c.gains for c in result.candidates] == [c.gains for c in serial.candidates]
     assert result.executor.startswith("serial: the local cluster was not started")
@@ -127,19 +149,156 @@ def test_without_the_extra_it_runs_serially(monkeypatch, capsys):
 
 
 @pytest.mark.slow
-def test_cli_writes_a_design_that_verify_passes(tmp_path, capsys):
-    out = tmp_path / "tuned.toml"
-    assert main(["tune", "--budget", str(BUDGET), "--seed", "1", "--workers", "0",
-                 "--out", str(out)]) == 0
-    assert f"tune: {BUDGET}/{BUDGET} candidates" in capsys.readouterr().err  # off a terminal
-    tuned = parse_design(tomllib.loads(out.read_text()), str(out))
+def test_the_earlier_search_stays_available(design):
+    result = search(design, budget=8, seed=1)
+    assert len(result.candidates) == 8 and result.free == list(SEARCHED)
+
+
+# --- the front -----------------------------------------------------------------------------
+
+def _point(rmse: float, bound: float) -> Candidate:
+    flight = {"rmse_z1": rmse, "verdict": "pass", "steady_peak_thrust": 1.0,
+              "steady_peak_torque": 0.1}
+    return Candidate(dict(PAPER_GAINS), True, bound, 1.0, 1.0, 0.5, {"nominal": flight})
+
+
+def test_front_and_hypervolume_against_a_hand_computed_case():
+    a, b, c, dominated = _point(0.1, 1.0), _point(0.05, 10.0), _point(0.02, 100.0), \
+        _point(0.1, 10.0)
+    assert pareto_front([dominated, c, a, b]) == [a, b, c]
+    # reference (0.2 m, 10²): strips of (0.2 - 0.1) × 2 + (0.1 - 0.05) × 1 decades; c sits on it
+    assert hypervolume([a, b, c]) == pytest.approx(0.1 * 2 + 0.05 * 1)
+    assert HV_REFERENCE == (0.2, 2.0)
+
+
+def test_a_failed_recheck_falls_back_to_the_next_best(design, monkeypatch):
+    """The best by tracking fails its full-duration re-check: the next is taken, and the
+    first is listed as passed over, with why."""
+    best, second, third = _point(0.03, 20.0), _point(0.04, 10.0), _point(0.05, 5.0)
+    holds = selection.SampledCheck(True, True, 4, 5.0, True, True)
+    monkeypatch.setattr(selection, "sampled_check", lambda design, c: holds)
+    verdicts = {id(best): "verify fails: limits.within", id(second): "pass"}
+    monkeypatch.setattr(selection, "recheck", lambda design, c: verdicts[id(c)])
+    chosen = selection.select(design, [third, best, second])
+    assert chosen.winner.rmse == 0.04 and chosen.winner.eligible
+    assert [(c.rmse, why) for c, why in chosen.passed_over] == [(0.03, "verify fails: limits.within")]
+    assert chosen.candidates[0].sampled is None  # third: never checked
+    assert selection.select(design, [best, second], objective="bound").winner.bound == 10.0
+
+
+# --- the command line ----------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_the_winner_on_the_papers_design_verifies_and_tracks_better(tuned, design_path):
+    code, out = tuned
+    assert code == 0
+    assert main(["verify", str(design_path)]) == 1  # the paper's gains: Theorem 3 infeasible
     assert main(["verify", str(out)]) == 0
-    assert main(["generate", str(out), "--out", str(tmp_path / "gen")]) == 0
-    report = (tmp_path / "tuned_report.md").read_text()
-    assert "no certificate" in report and "certified bound" in report
-    assert (tmp_path / "tuned_pareto.png").stat().st_size > 0
-    assert tuned.controller.delta == load_design("design/hovercraft.toml").controller.delta
-    assert main(["tune", "--fix", "nope", "--out", str(tmp_path / "x.toml")]) == 2
+    flight = simulate(load_design(out), scenario="experiment").summary  # 400 s
+    assert flight["verdict"] == "pass" and flight["duration_s"] == 400.0
+    assert flight["rmse_z1"] < PAPER_EXPERIMENT_RMSE
+    tuned_design = parse_design(tomllib.loads(out.read_text()), str(out))
+    assert tuned_design.controller.delta == load_design(design_path).controller.delta
+
+
+@pytest.mark.slow
+def test_the_outputs_list_every_candidate_and_the_front(tuned):
+    code, out = tuned
+    rows = list(csv.DictReader(out.with_name("tuned_candidates.csv").open()))
+    assert len(rows) == TUNED_BUDGET
+    assert {k: float(rows[0][k]) for k in SEARCHED} == PAPER_GAINS
+    assert {r["eligible"] for r in rows} <= {"yes", "no", "not checked"}
+    assert rows[0]["theorem3"] == "no" and rows[0]["eligible"] == "no"
+    front = json.loads(out.with_name("tuned_pareto.json").read_text())["front"]
+    points = [(float(r["rmse_z1_worst"]), float(r["bound"])) for r in rows
+              if r["theorem3"] == r["observer"] == r["flights"] == "yes"]
+    for entry in front:  # none of the screened candidates dominates a point of the front
+        assert not any(p[0] < entry["rmse_z1"] and p[1] <= entry["bound"] for p in points)
+    winner = [r for r in rows if r["recheck"] == "pass"]
+    assert len(winner) == 1 and winner[0]["eligible"] == "yes"
+    assert int(winner[0]["delay_margin_samples"]) >= 2
+    assert float(winner[0]["min_rate_hz"]) <= 0.5 * 45.0
+    for name in ("tuned_pareto.png", "tuned_hypervolume.png"):
+        assert out.with_name(name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "Objective `tracking`" in out.with_name("tuned_report.md").read_text()
+
+
+WAYPOINTS = """
+[reference]
+kind = "waypoints"
+points = [[0.0, 0.0], [1.5, 0.3], [2.0, 1.5], [1.0, 2.2], [-0.5, 1.8], [-1.0, 0.6]]
+times = [0.0, 5.0, 11.0, 16.0, 21.0, 27.0, 32.0]
+closed = true
+"""
+
+
+def _variant(design_path, tmp_path, replaced: str, added: str = "") -> str:
+    """The paper's design file with its [reference] replaced (or kept) and text added."""
+    text = design_path.read_text()
+    if replaced:
+        start = text.index("[reference]")
+        text = text[:start] + replaced + text[text.index("[simulation]"):]
+    path = tmp_path / "design.toml"
+    path.write_text(text + added)
+    return str(path)
+
+
+@pytest.mark.slow
+def test_a_closed_waypoint_path_ends_with_a_design_verify_accepts(design_path, tmp_path,
+                                                                 capsys):
+    """A six-waypoint, 32 s lap (where the winner of the smallest bound failed its own
+    re-check, and nothing was written): a winner that verify accepts and whose flights, as
+    simulate flies them, pass."""
+    path = _variant(design_path, tmp_path, WAYPOINTS, "\n[tuning]\nbudget = 60\n")
+    text = (tmp_path / "design.toml").read_text().replace("duration = 400.0", "duration = 64.0")
+    (tmp_path / "design.toml").write_text(text.replace("steady_from = 100.0", "steady_from = 32.0"))
+    out = tmp_path / "tuned.toml"
+    assert main(["tune", path, "--workers", "0", "--out", str(out)]) == 0
+    assert main(["verify", str(out)]) == 0
+    for scenario in ("nominal", "experiment"):
+        assert simulate(load_design(out), scenario=scenario).summary["verdict"] == "pass"
+
+
+def test_a_box_with_no_eligible_point_exits_1_with_the_counts(design_path, tmp_path, capsys,
+                                                             design):
+    box = "k1 = [0.001, 0.002]\nk2 = [0.001, 0.002]\nk3 = [0.001, 0.002]\n"
+    path = _variant(design_path, tmp_path, "", f"\n[tuning]\nbudget = 8\n{box}")
+    for corner in ((0.001, 0.001, 0.001), (0.002, 0.002, 0.002)):  # the oracle: certify
+        low = design.replace(controller=dict(zip(("k1", "k2", "k3"), corner)))
+        assert not certify(low).conditions.feasible
+    out = tmp_path / "tuned.toml"
+    assert main(["tune", path, "--workers", "0", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("hovercraft-codegen: no eligible candidate of 8 (0 given the "
+                              "sampled certificate); ruled out by theorem3 8")
+    assert not out.exists() and not (tmp_path / "tuned_candidates.csv").exists()
+
+
+@pytest.mark.parametrize("added, message", [
+    ("speed = 3", "unknown key [tuning] speed; allowed: budget"),
+    ('objective = "fast"', '[tuning] objective = \'fast\': must be one of "tracking"'),
+    ("k1 = [5.0, 1.0]", "[tuning] k1 = [5.0, 1.0]: must be [low, high] with low below high"),
+    ("min_delay_margin = -1", "[tuning] min_delay_margin = -1: must be a whole number in [0, 64]"),
+    ('scenarios = ["nominal", "storm"]', "[tuning] scenarios names 'storm', which the design "
+                                         "file does not define"),
+])
+def test_a_bad_tuning_key_is_exit_2_in_one_line(design_path, tmp_path, capsys, added, message):
+    path = _variant(design_path, tmp_path, "", f"\n[tuning]\n{added}\n")
+    out = tmp_path / "tuned.toml"
+    assert main(["tune", path, "--workers", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_design_without_a_tuning_scenario_is_refused_before_any_work(tmp_path, capsys, root):
+    text = (root / "design" / "hovercraft.toml").read_text()
+    cut = text[:text.index("[scenario.experiment]")]
+    (tmp_path / "d.toml").write_text(cut)
+    assert main(["tune", str(tmp_path / "d.toml"), "--workers", "0",
+                 "--out", str(tmp_path / "t.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "scenarios names 'experiment'" in err and "tune: 0/" not in err
 
 
 def test_tune_says_on_stderr_why_a_local_cluster_was_not_used(design_path, tmp_path,
@@ -148,6 +307,5 @@ def test_tune_says_on_stderr_why_a_local_cluster_was_not_used(design_path, tmp_p
     code = main(["tune", str(design_path), "--budget", str(BUDGET), "--seed", "1",
                  "--out", str(tmp_path / "tuned.toml")])
     out, err = capsys.readouterr()
-    assert code == 0, err
+    assert code in (0, 1), err
     assert "tune: the local cluster was not used (not started: measured" in err
-    assert "candidates (serial: the local cluster was not started, see above)" in out

@@ -20,8 +20,18 @@ import warnings
 
 from ..design import Design
 from . import STRATEGIES
-from .search import (SEARCHED, Candidate, LocalStart, TuneResult, check_search, current_gains,
-                     evaluate_all, executed, screened, search)
+from .search import (
+    SEARCHED,
+    Candidate,
+    LocalStart,
+    TuneResult,
+    check_search,
+    current_gains,
+    evaluate_all,
+    executed,
+    screened,
+    search,
+)
 
 __all__ = ["optimise", "STRATEGIES", "BATCH", "objectives", "violations"]
 

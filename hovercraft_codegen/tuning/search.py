@@ -28,8 +28,18 @@ from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.lyapunov import lambda_max_closed_form
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import certificate_values
-from ..design import (BUDGET, SEED, TUNED_GAINS, Design, DesignError, Scenario, Tuning,
-                      check_argument, integer, shown)
+from ..design import (
+    BUDGET,
+    SEED,
+    TUNED_GAINS,
+    Design,
+    DesignError,
+    Scenario,
+    Tuning,
+    check_argument,
+    integer,
+    shown,
+)
 from ..emit.casadi_output import emit_casadi
 from ..emit.kernels import init_function, tuning_parameters, tuning_step
 from ..layout import COMMAND, LAYOUT, Variant
@@ -329,16 +339,21 @@ class TuneResult:
     note: str | None = None  # why a local cluster was not used, for the user
 
 
-def _chunks(items: list, size: int) -> list[list]:
+CHUNK = 25  # candidates per task, whatever evaluates them: ~0.5 s of certificates and
+# flights, ≫ a task's overhead. Fixed, so that every executor flies the same batches: a
+# flight's last bits depend on the batch it is flown in, and the sampler sees them.
+
+
+def _chunks(items: list, size: int | None = None) -> list[list]:
+    size = size or CHUNK
     return [items[i:i + size] for i in range(0, len(items), size)]
 
 
 def evaluate_all(design: Design, points: list[dict[str, float]], client,
                   progress) -> list[Candidate]:
     if isinstance(client, LocalStart):
-        return client.share(design, _chunks(points, client.chunk(len(points))), progress)
-    workers = len(client.scheduler_info()["workers"]) if client is not None else 1
-    chunks = _chunks(points, max(1, math.ceil(len(points) / (2 * workers))))
+        return client.share(design, _chunks(points), progress)
+    chunks = _chunks(points)
     if client is None:
         out = []
         for chunk in chunks:
@@ -363,8 +378,6 @@ class LocalStart:
     the end are also evaluated here, whichever finishes first counts (evaluate is
     deterministic, so the result is the serial one). The cluster can then only add
     throughput; what it took is counted and reported."""
-
-    MIN_CHUNK = 20  # candidates per task: ~0.2 s of certificates and flights, ≫ a task's overhead
 
     STARTUP_CPU = 3.0  # s of CPU per worker: a process, its imports, the tuning step's build
     # (measured on the 2-core VM); it competes with this process for the cores
@@ -418,9 +431,6 @@ class LocalStart:
         if self.decision is None:
             self._decide()
         return out
-
-    def chunk(self, n: int) -> int:
-        return max(self.MIN_CHUNK, math.ceil(n / (4 * (self.workers + 1))))
 
     def ready(self):
         return None if self._thread is None or self._thread.is_alive() else self._client
