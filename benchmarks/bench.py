@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from bench_import import import_rows
 from bench_sim import simulation_rows
+from bench_tune import tune_rows
 from bench_verify import verify_rows
 from bench_wrapper import wrapper_rows
 
@@ -239,6 +240,7 @@ def user_wrapper_rows() -> list[Row]:
 SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
                                                  "wrapper, as users call it": user_wrapper_rows,
                                                  "simulation and tuning": simulation_rows,
+                                                 "tuning search": tune_rows,
                                                  "import": import_rows,
                                                  "verify": verify_rows}
 

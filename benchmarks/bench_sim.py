@@ -140,11 +140,11 @@ def _one_core():
 
 
 def tuning_rows(design) -> list[Row]:
-    """Candidate flights of 40 s per second, one core, and the default search."""
+    """Candidate flights of 40 s per second, one core (the search: bench_tune.py)."""
     from hovercraft_codegen.emit.kernels import tuning_parameters
     from hovercraft_codegen.simulation.sim import run
     from hovercraft_codegen.simulation.tracking import error_gains
-    from hovercraft_codegen.tuning.search import SIM_DURATION, CandidateBatch, cluster, search
+    from hovercraft_codegen.tuning.search import SIM_DURATION, CandidateBatch
 
     rng = np.random.default_rng(0)
     designs = [design.replace(controller={"k3": float(k3)}) for k3 in rng.uniform(0.8, 3, CANDIDATES)]
@@ -162,37 +162,11 @@ def tuning_rows(design) -> list[Row]:
         before = 2 * BEFORE_CANDIDATES / _timed(lambda: fly(BEFORE_CANDIDATES, False))
         seconds, floor = _with_floor(lambda: fly(CANDIDATES, True), 3)
     after, floor_rate = 2 * CANDIDATES / seconds, 2 * CANDIDATES / floor
-    search(design, budget=8, seed=0)  # the kernels, once per process
-    serial = _timed(lambda: search(design, budget=200, seed=0))
-    with cluster(workers=2) as client:
-        dask = _timed(lambda: search(design, budget=200, seed=0, client=client))
-    with tempfile.TemporaryDirectory() as out:
-        def tune(*options: str) -> float:
-            command = [str(CLI), "tune", str(DESIGN), *options, "--out", f"{out}/tuned.toml"]
-            return _timed(lambda: subprocess.run(command, check=True, capture_output=True,
-                                                 cwd=ROOT))
-
-        tune("--workers", "0")  # warm the caches
-        cli = min(tune("--workers", "0") for _ in range(2))
-        serial_1000 = tune("--budget", "1000", "--workers", "0")
-        local_1000 = tune("--budget", "1000")  # the default: a local cluster of 2 workers
     return [
         ("tuning flights of 40 s per second: CasADi map, Python loop (before)", before,
          "flights/s", None, None, None),
         ("tuning flights of 40 s per second, one core", after, "flights/s", "≥ 200/s",
          after >= 200, floor_rate),
-        ("tune, default budget (200), serial, in process", serial, "s", "≤ 6 s", serial <= 6,
-         None),
-        ("`hovercraft-codegen tune` default budget, --workers 0, end to end", cli, "s", "≤ 6 s",
-         cli <= 6, serial),
-        ("tune, 200 candidates, local Dask cluster (2 workers, cold)", dask, "s", "≤ 60 s",
-         dask <= 60, None),
-        ("`hovercraft-codegen tune --budget 1000 --workers 0`", serial_1000, "s", None, None,
-         None),
-        ("`hovercraft-codegen tune --budget 1000` (local cluster, 2 workers)", local_1000, "s",
-         None, None, None),
-        ("  local cluster against serial, budget 1000", local_1000 / serial_1000, "×", "≤ 1×",
-         local_1000 <= serial_1000, None),
     ]
 
 

@@ -194,7 +194,7 @@ class Tuning:
     """How `tune` searches: its budget, the winner's objective, the scenarios flown, the
     floors on the sampled loop's margins and the searched box (low, high) of each gain."""
 
-    budget: int = 400                  # candidates
+    budget: int = 500                  # candidates
     objective: str = "tracking"        # tracking, bound or balanced
     scenarios: tuple[str, ...] = ("nominal", "experiment")
     noise_seeds: int = 3               # seeds a noisy scenario's RMSE is averaged over
@@ -206,8 +206,8 @@ class Tuning:
     k3: tuple[float, float] = (0.5, 200.0)
     sigma_v: tuple[float, float] = (5.0, 150.0)
     sigma_omega: tuple[float, float] = (5.0, 150.0)
-    zeta_v: tuple[float, float] = (0.02, 8.5)
-    zeta_omega: tuple[float, float] = (0.02, 8.5)
+    zeta_v: tuple[float, float] = (0.002, 8.5)  # down to the paper's ζ_ω
+    zeta_omega: tuple[float, float] = (0.002, 8.5)
 
     def box(self, name: str) -> tuple[float, float]:
         """The searched interval of a gain."""

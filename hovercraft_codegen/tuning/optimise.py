@@ -35,8 +35,8 @@ from .search import (
 
 __all__ = ["optimise", "STRATEGIES", "BATCH", "objectives", "violations"]
 
-BATCH = 50     # trials asked, flown and told together (NSGA-II: its population)
-SEARCHED_OBJECTIVES = 2  # the sampler minimises the first two
+BATCH = 25     # trials asked, flown and told together (NSGA-II: its population)
+STARTUP = 100  # the first trials: the design's gains and screened points
 WORST = 1e6    # an objective's value for a candidate without it (not flown, no bound)
 
 
@@ -44,6 +44,14 @@ def objectives(c: Candidate) -> list[float]:
     """Worst-scenario RMSE ‖z1‖, certified bound, steady peak |T|, |τ| (all minimised)."""
     values = [c.rmse, c.bound if c.bound is not None else math.inf, *c.peaks]
     return [v if math.isfinite(v) else WORST for v in values]
+
+
+def searched(c: Candidate) -> list[float]:
+    """What the sampler minimises: RMSE ‖z1‖ and log10 of the bound, the plane of the front
+    and of its hypervolume (the sampler weighs the front's points by their hypervolume
+    contributions, which the bound's raw scale would dominate)."""
+    rmse, bound = objectives(c)[:2]
+    return [rmse, math.log10(bound)]
 
 
 def violations(c: Candidate) -> list[float]:
@@ -59,7 +67,7 @@ def _sampler(strategy: str, seed: int):
     import optuna
 
     if strategy == "tpe":
-        return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=BATCH)
+        return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=STARTUP)
     return optuna.samplers.NSGAIISampler(population_size=BATCH, seed=seed,
                                          crossover=optuna.samplers.nsgaii.SBXCrossover())
 
@@ -69,13 +77,13 @@ def _study(design: Design, strategy: str, free: list[str], seed: int):
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(directions=["minimize"] * SEARCHED_OBJECTIVES,
+    study = optuna.create_study(directions=["minimize"] * 2,
                                 sampler=_sampler(strategy, seed))
     first = current_gains(design)
     with warnings.catch_warnings():  # the design's own gains may lie outside the box
         warnings.simplefilter("ignore")
         study.enqueue_trial({g: first[g] for g in free}, skip_if_exists=False)
-    for point in screened(design, free, BATCH - 1, seed):
+    for point in screened(design, free, STARTUP - 1, seed):
         study.enqueue_trial({g: point[g] for g in free})
     return study
 
@@ -111,6 +119,6 @@ def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] 
         for trial, c in zip(trials, batch):
             for name, value in zip(("theorem3", "observer", "flights"), violations(c)):
                 trial.set_constraint(name, value)
-            study.tell(trial, objectives(c)[:SEARCHED_OBJECTIVES])
+            study.tell(trial, searched(c))
         candidates += batch
     return TuneResult(candidates, free, *executed(client))
