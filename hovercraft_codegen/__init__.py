@@ -27,12 +27,14 @@ if TYPE_CHECKING:
     from .emit.codegen import generate
     from .runtime.wrapper import load_generated
     from .simulation.sim import simulate
+    from .tuning.optimise import optimise
     from .tuning.search import search
+    from .tuning.select import select
     from .verification.report import verify
 
 __all__ = ["__version__", "load_design", "Design", "verify", "certify", "generate",
-           "load_generated", "simulate", "search", "HovercraftError", "DesignError",
-           "GenerationError", "BuildError", "OutputError", "VerdictError"]
+           "load_generated", "simulate", "optimise", "select", "search", "HovercraftError",
+           "DesignError", "GenerationError", "BuildError", "OutputError", "VerdictError"]
 
 _LAZY = {  # name -> the module that defines it
     "load_design": ".design",
@@ -42,6 +44,8 @@ _LAZY = {  # name -> the module that defines it
     "generate": ".emit.codegen",
     "load_generated": ".runtime.wrapper",
     "simulate": ".simulation.sim",
+    "optimise": ".tuning.optimise",
+    "select": ".tuning.select",
     "search": ".tuning.search",
 }
 

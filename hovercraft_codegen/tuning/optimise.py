@@ -1,16 +1,19 @@
 """The constrained multi-objective gain search of `tune`, on Optuna's ask-and-tell
 interface: a batch of trials is asked, flown together in one C loop (`search.evaluate`,
-chunks on Dask when a client is given), and told its four objectives (worst-scenario
-steady RMSE ‖z1‖, certified bound, steady peak |T| and |τ|) and its three cheap
-constraints (Theorem 3 feasible, sampled observer stable, every tuning flight passes; each
-as a number ≤ 0 when it holds, larger the worse it fails). The design's own gains are the
-first trial, screened Latin-hypercube points (Theorem 3's vectorised screen) fill the
-first batch. Deterministic for a seed: the sampler is seeded, the batches are told in
-order, and a batch's results do not depend on where it was evaluated.
+chunks on Dask when a client is given), and told two objectives (worst-scenario steady
+RMSE ‖z1‖ and log10 of the certified bound; the steady peaks |T| and |τ|, the other two
+objectives, are reported, not searched: told them too, the sampler spread its trials over
+four dimensions and tracked worse) and its three cheap constraints (Theorem 3 feasible,
+sampled observer stable, every tuning flight passes; each a number ≤ 0 when it holds,
+larger the worse it fails). The design's own gains are the first trial, screened
+Latin-hypercube points (Theorem 3's vectorised screen) the rest of the start-up.
+Deterministic for a seed: the sampler is seeded, the batches are told in order, and a
+batch's results do not depend on where it was evaluated.
 
-Sampler: multi-objective TPE with constraints (default; on the paper's design it finds
-certified designs near 0.036 m in 500 evaluations, NSGA-II with SBX crossover 0.049 m in
-1200), NSGA-II, or the earlier hand-written search (`refine`) for comparison.
+Sampler: multi-objective TPE with constraints (default; on the paper's design, seed 0,
+500 evaluations: best screened RMSE 0.033 m, hypervolume 0.227), NSGA-II with SBX
+crossover (0.051 m, 0.209), or the earlier hand-written search (`refine`: 0.051 m, 0.216)
+for comparison.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from __future__ import annotations
 import math
 import warnings
 
-from ..design import Design
+from ..design import Design, check_argument, one_of
 from . import STRATEGIES
 from .search import (
     SEARCHED,
@@ -48,19 +51,19 @@ def objectives(c: Candidate) -> list[float]:
 
 def searched(c: Candidate) -> list[float]:
     """What the sampler minimises: RMSE ‖z1‖ and log10 of the bound, the plane of the front
-    and of its hypervolume (the sampler weighs the front's points by their hypervolume
-    contributions, which the bound's raw scale would dominate)."""
+    and of its hypervolume."""
     rmse, bound = objectives(c)[:2]
     return [rmse, math.log10(bound)]
 
 
 def violations(c: Candidate) -> list[float]:
-    """Theorem 3, the observer, the flights: ≤ 0 each when it holds."""
+    """Theorem 3 (how far min ϑ_i is below 0, squashed to (0, 1)), the observer (spectral
+    radius - 1), the flights (how many fail; 0 for a candidate not flown, whom the first
+    two rule out): ≤ 0 each when it holds."""
     theta = -c.min_theta / (1 + abs(c.min_theta)) if math.isfinite(c.min_theta) else 1.0
-    failed = (sum(f["verdict"] != "pass" for f in c.simulated.values()) if c.simulated
-              else 1 + len(c.simulated))
+    failed = sum(f["verdict"] != "pass" for f in c.simulated.values())
     return [theta if not c.feasible else -1.0, c.spectral_radius - 1.0,
-            float(failed) if not c.flies else -1.0]
+            float(failed) if failed else -1.0]
 
 
 def _sampler(strategy: str, seed: int):
@@ -103,6 +106,7 @@ def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] 
              progress=lambda n: None) -> TuneResult:
     """The candidates of a search of `budget` evaluations (default: [tuning] budget)."""
     budget = design.tuning.budget if budget is None else budget
+    check_argument("strategy", strategy, one_of(*STRATEGIES))
     if strategy == "refine":
         return search(design, budget=budget, fix=fix, seed=seed, client=client, progress=progress)
     check_search(budget=budget, fix=fix, seed=seed)
