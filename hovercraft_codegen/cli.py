@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ._version import __version__
-from .design import OBJECTIVES, Design, load_design
+from .design import BUDGET, OBJECTIVES, Design, check_argument, load_design
 from .errors import HovercraftError, OutputError, VerdictError, gathered_warnings
 from .paths import DESIGN_FILE, default_design
 from .tuning import MIN_BUDGET, STRATEGIES
@@ -187,6 +187,8 @@ def _tune(args: argparse.Namespace) -> int:
 def _tuning_design(args: argparse.Namespace) -> Design:
     """The design with the command line's --budget and --objective in its [tuning]."""
     design = _design(args)
+    if args.budget is not None:
+        check_argument("budget", args.budget, BUDGET)  # the flag named, not the section
     given = {k: getattr(args, k) for k in ("budget", "objective") if getattr(args, k) is not None}
     return design.replace(tuning=given) if given else design
 

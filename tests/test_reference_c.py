@@ -184,7 +184,7 @@ def test_tune_takes_a_waypoints_design(root, tmp_path, capsys):
     from hovercraft_codegen.cli import main
 
     out = tmp_path / "tuned.toml"
-    assert main(["tune", str(root / "design" / "examples" / "waypoints.toml"), "--budget", "8",
+    assert main(["tune", str(root / "design" / "examples" / "waypoints.toml"), "--budget", "40",
                  "--workers", "0", "--out", str(out)]) == 0
     tuned = tomllib.loads(out.read_text())
     assert tuned["reference"]["kind"] == "waypoints" and tuned["reference"]["closed"] is True

@@ -210,10 +210,13 @@ def test_the_outputs_list_every_candidate_and_the_front(tuned):
     assert {r["eligible"] for r in rows} <= {"yes", "no", "not checked"}
     assert rows[0]["theorem3"] == "no" and rows[0]["eligible"] == "no"
     front = json.loads(out.with_name("tuned_pareto.json").read_text())["front"]
-    points = [(float(r["rmse_z1_worst"]), float(r["bound"])) for r in rows
-              if r["theorem3"] == r["observer"] == r["flights"] == "yes"]
-    for entry in front:  # none of the screened candidates dominates a point of the front
-        assert not any(p[0] < entry["rmse_z1"] and p[1] <= entry["bound"] for p in points)
+    points = {int(r["candidate"]): (float(r["rmse_z1_worst"]), float(r["bound"])) for r in rows
+              if r["theorem3"] == r["observer"] == r["flights"] == "yes"}
+    close = 1 - 1e-5  # the CSV's 6 digits
+    for entry in front:  # no other screened candidate dominates a point of the front
+        assert entry["candidate"] in points
+        assert not any(p[0] < close * entry["rmse_z1"] and p[1] < close * entry["bound"]
+                       for i, p in points.items() if i != entry["candidate"])
     winner = [r for r in rows if r["recheck"] == "pass"]
     assert len(winner) == 1 and winner[0]["eligible"] == "yes"
     assert int(winner[0]["delay_margin_samples"]) >= 2
