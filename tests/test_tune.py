@@ -15,7 +15,7 @@ from hovercraft_codegen.simulation.sim import run, simulate
 from hovercraft_codegen.simulation.tracking import error_gains
 from hovercraft_codegen.tuning import search as search_module
 from hovercraft_codegen.tuning import select as selection
-from hovercraft_codegen.tuning.front import HV_REFERENCE, hypervolume, pareto_front
+from hovercraft_codegen.tuning.front import HV_REFERENCE, hypervolume, knee, pareto_front, ranked
 from hovercraft_codegen.tuning.optimise import optimise
 from hovercraft_codegen.tuning.search import (
     SEARCHED,
@@ -169,6 +169,15 @@ def test_front_and_hypervolume_against_a_hand_computed_case():
     # reference (0.2 m, 10²): strips of (0.2 - 0.1) × 2 + (0.1 - 0.05) × 1 decades; c sits on it
     assert hypervolume([a, b, c]) == pytest.approx(0.1 * 2 + 0.05 * 1)
     assert HV_REFERENCE == (0.2, 2.0)
+
+
+def test_the_knee_is_the_point_nearest_the_scaled_ideal_point():
+    """Front (RMSE, log10 bound): (0.10, 0), (0.04, 1), (0.02, 2): scaled to [0, 1] each,
+    (1, 0), (0.25, 0.5), (0, 1); distances to (0, 0) 1, 0.559, 1: the middle one."""
+    front = [_point(0.10, 1.0), _point(0.04, 10.0), _point(0.02, 100.0)]
+    assert knee(front) is front[1]
+    assert ranked(front, "balanced")[0] is front[1]
+    assert ranked(front, "tracking")[0] is front[2] and ranked(front, "bound")[0] is front[0]
 
 
 def test_a_failed_recheck_falls_back_to_the_next_best(design, monkeypatch):

@@ -50,7 +50,7 @@ from ..simulation.tracking import error_gains
 
 __all__ = ["LocalStart", "SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
            "candidate_design", "TuneResult", "cluster", "check_search", "fly_candidates",
-           "screened", "box", "executed", "evaluate_all", "check_tuning"]
+           "screened", "executed", "evaluate_all", "check_tuning"]
 
 SEARCHED = TUNED_GAINS
 BOUNDS = {name: Tuning().box(name) for name in SEARCHED}  # the default searched box
@@ -58,11 +58,6 @@ SECTION = {"k1": "controller", "k2": "controller", "k3": "controller", "sigma_v"
            "sigma_omega": "observer", "zeta_v": "observer", "zeta_omega": "observer"}
 SIM_DURATION = 40.0  # s per scenario in the loop
 WORKERS = integer(0, 256)  # local Dask worker processes
-
-
-def box(design: Design) -> dict[str, tuple[float, float]]:
-    """The searched interval of each gain: the design's [tuning]."""
-    return {name: design.tuning.box(name) for name in SEARCHED}
 
 
 def candidate_design(design: Design, gains: dict[str, float]) -> Design:

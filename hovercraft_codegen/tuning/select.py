@@ -13,7 +13,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..analysis.discretise import discretise
@@ -84,14 +84,13 @@ def _why(check: SampledCheck) -> str:
     return "fails " + ", ".join(f"{n} ({CONSTRAINTS[n]})" for n in names)
 
 
-def select(design: Design, candidates: Sequence[Candidate], *, objective: str | None = None,
-           progress: Callable[[str], None] = lambda label: None) -> Selection:
+def select(design: Design, candidates: Sequence[Candidate], *,
+           objective: str | None = None) -> Selection:
     """The winner by the objective (default: the design's [tuning] objective); see the
     module's docstring for the rule."""
     out, passed_over = list(candidates), []
     index = {id(c): i for i, c in enumerate(out)}
     for c in ranked(candidates, objective or design.tuning.objective)[:design.tuning.checks]:
-        progress(f"checking candidate {index[id(c)]}")
         check = sampled_check(design, c)
         if check.holds:
             check = dataclasses.replace(check, recheck=recheck(design, c))
