@@ -175,16 +175,3 @@ def test_tuning_flies_the_reference_of_the_generated_c(designs, controllers):
         batch = CandidateBatch(design, np.array([tuning_parameters(design)]))
         tuned = np.concatenate(batch.reference(t), axis=1)
         assert np.abs(tuned - c_values(controllers[name][0], t)).max() < 1e-9, name
-
-
-@pytest.mark.slow
-def test_tune_takes_a_waypoints_design(root, tmp_path, capsys):
-    import tomllib
-
-    from hovercraft_codegen.cli import main
-
-    out = tmp_path / "tuned.toml"
-    assert main(["tune", str(root / "design" / "examples" / "waypoints.toml"), "--budget", "40",
-                 "--workers", "0", "--out", str(out)]) == 0
-    tuned = tomllib.loads(out.read_text())
-    assert tuned["reference"]["kind"] == "waypoints" and tuned["reference"]["closed"] is True

@@ -267,6 +267,8 @@ def test_a_closed_waypoint_path_ends_with_a_design_verify_accepts(design_path, t
     out = tmp_path / "tuned.toml"
     assert main(["tune", path, "--workers", "0", "--out", str(out)]) == 0
     assert main(["verify", str(out)]) == 0
+    tuned = tomllib.loads(out.read_text())["reference"]
+    assert tuned["kind"] == "waypoints" and tuned["closed"] is True and len(tuned["points"]) == 6
     for scenario in ("nominal", "experiment"):
         assert simulate(load_design(out), scenario=scenario).summary["verdict"] == "pass"
 
