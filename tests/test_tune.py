@@ -148,6 +148,16 @@ def test_without_the_extra_it_runs_serially(monkeypatch, capsys):
         assert client is None
 
 
+def test_nsga2_runs_without_warnings_and_an_unknown_strategy_is_refused(design):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a library's warning would reach the user's stderr
+        assert len(optimise(design, budget=8, seed=1, strategy="nsga2").candidates) == 8
+    with pytest.raises(DesignError, match='strategy = .cmaes.: must be one of "tpe"'):
+        optimise(design, budget=8, strategy="cmaes")
+
+
 @pytest.mark.slow
 def test_the_earlier_search_stays_available(design):
     result = search(design, budget=8, seed=1)

@@ -71,8 +71,10 @@ def _sampler(strategy: str, seed: int):
 
     if strategy == "tpe":
         return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=STARTUP)
-    return optuna.samplers.NSGAIISampler(population_size=BATCH, seed=seed,
-                                         crossover=optuna.samplers.nsgaii.SBXCrossover())
+    with warnings.catch_warnings():  # SBX is "experimental" since Optuna 3.0: not the user's
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        crossover = optuna.samplers.nsgaii.SBXCrossover()
+    return optuna.samplers.NSGAIISampler(population_size=BATCH, seed=seed, crossover=crossover)
 
 
 def _study(design: Design, strategy: str, free: list[str], seed: int):
