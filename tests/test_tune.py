@@ -11,6 +11,7 @@ from hovercraft_codegen.analysis.conditions import certify, feasible_eps
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.design import DesignError, load_design, parse_design
 from hovercraft_codegen.emit.kernels import tuning_parameters
+from hovercraft_codegen.reports.tuning import no_winner
 from hovercraft_codegen.simulation.sim import run, simulate
 from hovercraft_codegen.simulation.tracking import error_gains
 from hovercraft_codegen.tuning import search as search_module
@@ -202,6 +203,10 @@ def test_a_failed_recheck_falls_back_to_the_next_best(design, monkeypatch):
     assert chosen.winner.rmse == 0.04 and chosen.winner.eligible
     assert [(c.rmse, why) for c, why in chosen.passed_over] == [(0.03, "verify fails: limits.within")]
     assert chosen.candidates[0].sampled is None  # third: never checked
+    capped = selection.select(design.replace(tuning={"checks": 1}), [third, best, second])
+    assert capped.winner is None
+    assert no_winner(design.replace(tuning={"checks": 1}), capped).endswith(
+        "recheck 1; 2 more passed the screens but only the best 1 are checked ([tuning] checks)")
     assert selection.select(design, [best, second], objective="bound").winner.bound == 10.0
 
 

@@ -190,12 +190,16 @@ def _front_json(result: TuneResult, selection: Selection) -> bytes:
     return (strict_json(json.loads(json.dumps(data))) + "\n").encode()
 
 
-def no_winner(selection: Selection) -> str:
+def no_winner(design: Design, selection: Selection) -> str:
     """Why no candidate won: the count each constraint ruled out, on one line."""
     counts = ruled_out(selection)
     checked = sum(c.sampled is not None for c in selection.candidates)
+    unchecked = sum(c.screened for c in selection.candidates) - checked
+    cap = (f"; {unchecked} more passed the screens but only the best {checked} are checked "
+           "([tuning] checks)" if unchecked and checked == design.tuning.checks else "")
     return (f"no eligible candidate of {len(selection.candidates)} ({checked} given the sampled "
-            "certificate); ruled out by " + ", ".join(f"{n} {k}" for n, k in counts.items()))
+            "certificate); ruled out by " + ", ".join(f"{n} {k}" for n, k in counts.items())
+            + cap)
 
 
 def _report(design: Design, result: TuneResult, selection: Selection, tuned: Design,
@@ -225,7 +229,7 @@ def tuned_contents(design: Design, result: TuneResult, selection: Selection, out
                    header: dict[str, str]) -> list[bytes]:
     """The bytes of each of `tuned_outputs(out)`; VerdictError when nothing won."""
     if selection.winner is None:
-        raise VerdictError(no_winner(selection))
+        raise VerdictError(no_winner(design, selection))
     w = selection.winner
     tuned = candidate_design(design, w.gains)
     cert = certify(design).conditions.best_ultimate_bound
