@@ -1,0 +1,130 @@
+"""The constrained multi-objective gain search of `tune`, on Optuna's ask-and-tell
+interface: a batch of trials is asked, flown together in one C loop (`search.evaluate`,
+chunks on Dask when a client is given), and told two objectives (worst-scenario steady
+RMSE ‖z1‖ and log10 of the certified bound; the steady peaks |T| and |τ|, the other two
+objectives, are reported, not searched: told them too, the sampler spread its trials over
+four dimensions and tracked worse) and its three cheap constraints (Theorem 3 feasible,
+sampled observer stable, every tuning flight passes; each a number ≤ 0 when it holds,
+larger the worse it fails). The design's own gains are the first trial, screened
+Latin-hypercube points (Theorem 3's vectorised screen) the rest of the start-up.
+Deterministic for a seed: the sampler is seeded, the batches are told in order, and a
+batch's results do not depend on where it was evaluated.
+
+Sampler: multi-objective TPE with constraints (default; on the paper's design, seed 0,
+500 evaluations: best screened RMSE 0.033 m, hypervolume 0.227), NSGA-II with SBX
+crossover (0.051 m, 0.209), or the earlier hand-written search (`refine`: 0.051 m, 0.216)
+for comparison.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+from ..design import Design, check_argument, one_of
+from . import STRATEGIES
+from .search import (
+    SEARCHED,
+    Candidate,
+    LocalStart,
+    TuneResult,
+    check_search,
+    current_gains,
+    evaluate_all,
+    executed,
+    screened,
+    search,
+)
+
+__all__ = ["optimise", "STRATEGIES", "BATCH", "objectives", "violations"]
+
+BATCH = 25     # trials asked, flown and told together (NSGA-II: its population)
+STARTUP = 100  # the first trials: the design's gains and screened points
+WORST = 1e6    # an objective's value for a candidate without it (not flown, no bound)
+
+
+def objectives(c: Candidate) -> list[float]:
+    """Worst-scenario RMSE ‖z1‖, certified bound, steady peak |T|, |τ| (all minimised)."""
+    values = [c.rmse, c.bound if c.bound is not None else math.inf, *c.peaks]
+    return [v if math.isfinite(v) else WORST for v in values]
+
+
+def searched(c: Candidate) -> list[float]:
+    """What the sampler minimises: RMSE ‖z1‖ and log10 of the bound, the plane of the front
+    and of its hypervolume."""
+    rmse, bound = objectives(c)[:2]
+    return [rmse, math.log10(bound)]
+
+
+def violations(c: Candidate) -> list[float]:
+    """Theorem 3 (how far min ϑ_i is below 0, squashed to (0, 1)), the observer (spectral
+    radius - 1), the flights (how many fail; 0 for a candidate not flown, whom the first
+    two rule out): ≤ 0 each when it holds."""
+    theta = -c.min_theta / (1 + abs(c.min_theta)) if math.isfinite(c.min_theta) else 1.0
+    failed = sum(f["verdict"] != "pass" for f in c.simulated.values())
+    return [theta if not c.feasible else -1.0, c.spectral_radius - 1.0,
+            float(failed) if failed else -1.0]
+
+
+def _sampler(strategy: str, seed: int):
+    import optuna
+
+    if strategy == "tpe":
+        return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=STARTUP)
+    with warnings.catch_warnings():  # SBX is "experimental" since Optuna 3.0: not the user's
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        crossover = optuna.samplers.nsgaii.SBXCrossover()
+    return optuna.samplers.NSGAIISampler(population_size=BATCH, seed=seed, crossover=crossover)
+
+
+def _study(design: Design, strategy: str, free: list[str], seed: int):
+    """A study whose first trials are the design's gains and screened points."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(directions=["minimize"] * 2,
+                                sampler=_sampler(strategy, seed))
+    first = current_gains(design)
+    with warnings.catch_warnings():  # the design's own gains may lie outside the box
+        warnings.simplefilter("ignore")
+        study.enqueue_trial({g: first[g] for g in free}, skip_if_exists=False)
+    for point in screened(design, free, STARTUP - 1, seed):
+        study.enqueue_trial({g: point[g] for g in free})
+    return study
+
+
+def _ask(design: Design, study, free: list[str], n: int) -> tuple[list, list[dict[str, float]]]:
+    base = current_gains(design)
+    trials = [study.ask() for _ in range(n)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        points = [{**base, **{g: t.suggest_float(g, *design.tuning.box(g), log=True)
+                              for g in free}} for t in trials]
+    return trials, points
+
+
+def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] = (),
+             seed: int = 0, strategy: str = "tpe", client=None,
+             progress=lambda n: None) -> TuneResult:
+    """The candidates of a search of `budget` evaluations (default: [tuning] budget)."""
+    budget = design.tuning.budget if budget is None else budget
+    check_argument("strategy", strategy, one_of(*STRATEGIES))
+    if strategy == "refine":
+        return search(design, budget=budget, fix=fix, seed=seed, client=client, progress=progress)
+    check_search(budget=budget, fix=fix, seed=seed)
+    free = [g for g in SEARCHED if g not in fix]
+    if isinstance(client, LocalStart):
+        client.budget = budget
+    if not free:
+        return TuneResult(evaluate_all(design, [current_gains(design)], client, progress), free,
+                          *executed(client))
+    study, candidates = _study(design, strategy, free, seed), []
+    while len(candidates) < budget:
+        trials, points = _ask(design, study, free, min(BATCH, budget - len(candidates)))
+        batch = evaluate_all(design, points, client, progress)
+        for trial, c in zip(trials, batch):
+            for name, value in zip(("theorem3", "observer", "flights"), violations(c)):
+                trial.set_constraint(name, value)
+            study.tell(trial, searched(c))
+        candidates += batch
+    return TuneResult(candidates, free, *executed(client))
