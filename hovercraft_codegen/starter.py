@@ -32,8 +32,8 @@ delta = [-0.15, 0.0]       # m, the body-frame point that tracks p_d (delta_1 mu
 [observer]                 # the extended-state observers (6)-(7)
 sigma_v = 29.66            # 1/s, bandwidth of the velocity and f_v observer
 sigma_omega = 5.0          # 1/s, bandwidth of the yaw-rate and f_omega observer
-zeta_v = 0.333             # shape of the poles, in (0, 9): Hurwitz (Theorem 2)
-zeta_omega = 0.749
+zeta_v = 0.333             # shape of the velocity observer's poles, in (0, 9): Hurwitz (Theorem 2)
+zeta_omega = 0.749         # of the yaw-rate observer
 
 [disturbance_bounds]       # bounds on the disturbances' derivatives (Theorems 2-3)
 fv_dot = 0.0               # m/s^3, bound on |d f_v / dt|
@@ -97,6 +97,22 @@ steady_from = 100.0        # s, statistics and verdicts over [steady_from, durat
 substeps = 8               # RK4 steps of the plant per control period
 seed = 1                   # of the noise and the Monte Carlo draws
 max_saturated_fraction = 0.01  # of the steady ticks a passing flight may clip
+
+[tuning]                   # how `hovercraft-codegen tune` searches gains
+budget = 500               # candidates evaluated
+objective = "tracking"     # the winner: "tracking" (lowest RMSE), "bound", or "balanced"
+scenarios = ["nominal", "experiment"]  # flown for each candidate (worst RMSE counts)
+noise_seeds = 3            # seeds a noisy scenario's RMSE is averaged over
+min_delay_margin = 2       # samples of measurement delay the winner must stand
+max_rate_fraction = 0.5    # of rate_hz: the winner's lowest stable rate, at most
+checks = 24                # candidates given the sampled-loop certificate, at most
+k1 = [0.2, 10.0]           # the searched box of each gain, [low, high]
+k2 = [0.2, 20.0]           # (gains: as in [controller])
+k3 = [0.5, 200.0]
+sigma_v = [5.0, 150.0]     # 1/s
+sigma_omega = [5.0, 150.0] # 1/s
+zeta_v = [0.002, 8.5]      # (inside (0, 9): Hurwitz)
+zeta_omega = [0.002, 8.5]
 
 [scenario.nominal]         # no disturbance, exact measurements
 
