@@ -266,15 +266,17 @@ def test_the_certificate_agrees_with_a_long_flight_of_every_example(design_path,
 
 @pytest.mark.slow
 def test_the_certificate_agrees_with_long_flights_of_30_eligible_tuned_designs(design):
-    """A seeded sample of the tuner's eligible candidates: lost in the certificate ⇔ their
-    long noise-free flight (every candidate in one batch, 600 s) fails."""
+    """A seeded sample of the tuner's candidates that pass its screen (certified, a stable
+    sampled observer, their tuning flights pass; the sampled certificate is the one judged
+    here): lost in the certificate ⇔ their long noise-free flight (every candidate in one
+    batch, 600 s) fails."""
     from hovercraft_codegen.emit.kernels import tuning_parameters
     from hovercraft_codegen.simulation.sim import run
     from hovercraft_codegen.simulation.tracking import error_gains
     from hovercraft_codegen.tuning.search import CandidateBatch, candidate_design, evaluate, screened
 
     free = ["k1", "k2", "k3", "sigma_v", "sigma_omega", "zeta_v", "zeta_omega"]
-    eligible = [c for c in evaluate(design, screened(design, free, 300, seed=21)) if c.eligible][:30]
+    eligible = [c for c in evaluate(design, screened(design, free, 300, seed=21)) if c.screened][:30]
     assert len(eligible) == 30
     rows = [candidate_design(design, c.gains) for c in eligible]
     batch = CandidateBatch(design, np.array([tuning_parameters(d) for d in rows]))
