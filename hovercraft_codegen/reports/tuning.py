@@ -157,6 +157,7 @@ def _constraint_cells(c: Candidate) -> dict[str, str]:
     return {"min_theta": _number(c.min_theta), "theorem3": _yes(c.feasible),
             "spectral_radius": _number(c.spectral_radius), "observer": _yes(c.stable),
             "flights": _yes(c.flies) if c.simulated else "",
+            "failed_other_scenarios": " ".join(n for n, v in c.guards.items() if v != "pass"),
             "sampled": checked(s and _yes(s.stable)), "limits": checked(s and _yes(s.limits_within)),
             "delay_margin_samples": checked(s and _number(s.delay_margin)),
             "min_rate_hz": checked(s and _number(s.min_rate_hz)),

@@ -16,7 +16,7 @@ import time
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 
 import casadi as ca
@@ -101,6 +101,7 @@ class Candidate:
     simulated: dict[str, dict[str, float]]  # scenario -> rmse_z1, rmse_vtilde, peaks, ...
     min_theta: float = math.nan    # the largest min ϑ_i over ε: > 0 when feasible
     sampled: SampledCheck | None = None  # for the few checked (see `tuning.select`)
+    guards: dict[str, str] = field(default_factory=dict)  # other scenario -> its verdict
 
     @property
     def rmse(self) -> float:
@@ -122,9 +123,12 @@ class Candidate:
     @property
     def flies(self) -> bool:
         """Every scenario's flight passes the simulation verdict (finite, not diverged,
-        steady-state saturation within [simulation] max_saturated_fraction)."""
+        steady-state saturation within [simulation] max_saturated_fraction): the tuning
+        scenarios', and the design's other scenarios' (`guards`, flown once each), which
+        `verify` flies too."""
         return bool(self.simulated) and all(s["verdict"] == "pass"
-                                            for s in self.simulated.values())
+                                            for s in self.simulated.values()) and \
+            all(v == "pass" for v in self.guards.values())
 
     @property
     def screened(self) -> bool:
@@ -233,6 +237,27 @@ def _merged(entries: list[dict]) -> dict:
     return merged
 
 
+def guard_verdicts(design: Design, rows: list[Design],
+                   observers: list[DiscreteObserver]) -> list[dict[str, str]]:
+    """The verdict of every candidate in each scenario of the design that is not a tuning
+    scenario, flown once (the design's seed) for SIM_DURATION, all candidates in one batch:
+    `verify` flies every scenario, so a winner must keep them all."""
+    others = [s.name for s in design.scenarios if s.name not in design.tuning.scenarios]
+    verdicts: list[dict[str, str]] = [{} for _ in rows]
+    if not others:
+        return verdicts
+    params = np.array([tuning_parameters(d, o) for d, o in zip(rows, observers)])
+    gains = np.array([error_gains(d) for d in rows])
+    timing = design.replace(simulation={"steady_from": SIM_DURATION / 2})
+    for name in others:
+        ctrl = CandidateBatch(design, params)
+        res = run(timing, design.scenario(name), ctrl, SIM_DURATION, len(rows),
+                  design.simulation.seed, randomize=False, gains=gains, loop=ctrl.loop)
+        for out, verdict in zip(verdicts, res.summary["verdict_runs"]):
+            out[name] = verdict
+    return verdicts
+
+
 def fly_candidates(design: Design, rows: list[Design], observers: list[DiscreteObserver], *,
                    duration: float = SIM_DURATION, steady_from: float | None = None,
                    seeds: list[int] | None = None) -> list[dict[str, dict[str, float]]]:
@@ -267,10 +292,13 @@ def evaluate(design: Design, gains_list: list[dict[str, float]]) -> list[Candida
     fly = [i for i, (c, r) in enumerate(zip(certs, radii)) if c.conditions.feasible and r < 1]
     flown = dict(zip(fly, fly_candidates(design, [rows[i] for i in fly],
                                          [observers[i] for i in fly]))) if fly else {}
+    guarded = dict(zip(fly, guard_verdicts(design, [rows[i] for i in fly],
+                                           [observers[i] for i in fly]))) if fly else {}
     return [Candidate(gains=dict(g), feasible=c.conditions.feasible,
                       bound=c.conditions.best_ultimate_bound, lambda_max_qv=c.q_v.lambda_max,
                       lambda_max_qw=c.q_w.lambda_max, spectral_radius=r,
-                      simulated=flown.get(i, {}), min_theta=c.conditions.best_min_theta)
+                      simulated=flown.get(i, {}), min_theta=c.conditions.best_min_theta,
+                      guards=guarded.get(i, {}))
             for i, (g, c, r) in enumerate(zip(gains_list, certs, radii))]
 
 
