@@ -79,6 +79,8 @@ class DisturbanceBounds:
 class Loop:
     rate_hz: float
     discretisation: str = "exact"
+    max_coast: int = 0             # ticks the step coasts on its prediction before the safe command
+    innovation_gate: float = 0.0   # m, a measurement this far from the estimate is refused; 0: off
 
     @property
     def period(self) -> float:
@@ -181,6 +183,19 @@ class Scenario:
     omega0: float = 0.0                   # initial yaw rate, rad/s
     mass: float | None = None             # true plant mass (default: the vehicle's)
     inertia: float | None = None          # true plant inertia
+    loss: float = 0.0                     # probability that a measurement is lost
+    loss_burst: float = 1.0               # mean length of a burst of losses, ticks (Gilbert-Elliott)
+    outliers: float = 0.0                 # probability per tick of a position outlier
+    outlier_m: float = 0.0                # m, its size (a random direction)
+    heading_flip: float = 0.0             # probability per tick of a marker swap, psi + pi
+    actuator_lag: tuple[float, float] = (0.0, 0.0)  # s, first-order time constants of T, tau
+    jitter: float = 0.0                   # s, uniform spread of the sample time around 1/rate
+
+    @property
+    def link_faults(self) -> bool:
+        """Whether the scenario loses, corrupts or jitters measurements or lags the actuators."""
+        return bool(self.loss or self.outliers or self.heading_flip or self.jitter
+                    or any(self.actuator_lag))
 
 
 NOMINAL = Scenario()
@@ -405,6 +420,12 @@ FREQUENCY = number(1e-6, 1e3, "rad/s")
 NOISE_LENGTH = number(0.0, 1e3)         # standard deviation per sample: m of p, rad/s of ω
 NOISE_ANGLE = number(0.0, 10.0, "rad")
 DELAY = integer(0, 1000)                # samples
+PROBABILITY = number(0.0, 1.0, open_high=True)
+BURST = number(1.0, 1e4, "ticks")
+TIME_CONSTANT = number(0.0, 10.0, "s")
+JITTER = number(0.0, 1.0, "s")         # and below one period: checked with the rate
+COAST = integer(0, 10_000)              # ticks
+GATE = number(0.0, 1e3, "m")
 ANGLE = number(-1e3, 1e3, "rad")
 SPEED = number(-1e3, 1e3)               # m/s of v0, rad/s of ω0
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")  # a scenario name is a folder name
@@ -418,8 +439,9 @@ SCHEMA: dict[str, tuple[type, dict[str, Check], frozenset[str]]] = {
                             "zeta_omega": ZETA}, frozenset()),
     "disturbance_bounds": (DisturbanceBounds, {"fv_dot": DERIVATIVE_BOUND,
                                                "fomega_dot": DERIVATIVE_BOUND}, frozenset()),
-    "loop": (Loop, {"rate_hz": RATE, "discretisation": one_of(*DISCRETISATIONS)},
-             frozenset({"discretisation"})),
+    "loop": (Loop, {"rate_hz": RATE, "discretisation": one_of(*DISCRETISATIONS),
+                    "max_coast": COAST, "innovation_gate": GATE},
+             frozenset({"discretisation", "max_coast", "innovation_gate"})),
     "limits": (Limits, {"thrust_min": FORCE, "thrust_max": FORCE, "torque_max": TORQUE},
                frozenset({"thrust_min", "thrust_max", "torque_max"})),
     "reference": (EllipseReference, {}, frozenset()),  # by kind: REFERENCE_SCHEMAS
@@ -434,7 +456,9 @@ SCENARIO_KEYS: dict[str, Check] = {
     "frequency": FREQUENCY, "fv_bias": pair(ACCELERATION), "fomega_bias": ACCELERATION,
     "noise_p": NOISE_LENGTH, "noise_psi": NOISE_ANGLE, "noise_omega": NOISE_LENGTH,
     "delay": DELAY, "p_offset": pair(LENGTH), "psi0": ANGLE, "v0": pair(SPEED),
-    "omega0": SPEED, "mass": MASS, "inertia": INERTIA,
+    "omega0": SPEED, "mass": MASS, "inertia": INERTIA, "loss": PROBABILITY,
+    "loss_burst": BURST, "outliers": PROBABILITY, "outlier_m": NOISE_LENGTH,
+    "heading_flip": PROBABILITY, "actuator_lag": pair(TIME_CONSTANT), "jitter": JITTER,
 }
 SCHEMA["scenario"] = (Scenario, SCENARIO_KEYS, frozenset(SCENARIO_KEYS))
 OPTIONAL_SECTIONS = frozenset({"limits", "simulation", "scenario"})
@@ -588,11 +612,25 @@ def parse_design(data: dict[str, Any], source: str = "<memory>") -> Design:
         raise DesignError(f"{source}: [limits] thrust_min = {limits.thrust_min:g} must be below "
                           f"thrust_max = {limits.thrust_max:g}")
     design = Design(**sections, source=source)
+    _check_link(design)
     problem = ticks_problem(design.simulation.duration * design.loop.rate_hz, design.loop.rate_hz)
     if problem:
         raise DesignError(f"{source}: [simulation] duration = {design.simulation.duration:g} s: "
                           f"{problem}")
     return design
+
+
+def _check_link(design: Design) -> None:
+    """A gate needs coasting (a refused measurement is a missing one, and the gate is lifted
+    after max_coast of them); jitter must stay below one period."""
+    loop = design.loop
+    if loop.innovation_gate > 0 and loop.max_coast == 0:
+        raise DesignError(f"{design.source}: [loop] innovation_gate = {loop.innovation_gate:g} "
+                          "needs max_coast of at least 1 (a gated measurement is a missing one)")
+    for s in design.scenarios:
+        if s.jitter >= loop.period:
+            raise DesignError(f"{design.source}: [scenario.{s.name}] jitter = {s.jitter:g}: must "
+                              f"be below one period ({loop.period:g} s at {loop.rate_hz:g} Hz)")
 
 
 def _table_data(obj: Any, skip: tuple[str, ...] = ()) -> dict[str, Any]:

@@ -11,7 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 __all__ = ["Variant", "VARIANTS", "variants", "Field", "Struct", "Flag", "Layout", "LAYOUT", "MEASUREMENT",
-           "REFERENCE", "OBSERVER", "COMMAND", "PLANT", "FLAGS", "INVALID_INPUT",
+           "REFERENCE", "OBSERVER", "ESTIMATE", "COMMAND", "PLANT", "FLAGS", "INVALID_INPUT",
+           "COASTING", "GATED", "SAFE", "MISSING",
            "THRUST_SATURATED", "TORQUE_SATURATED", "SATURATED", "LAW_INPUTS", "REFERENCE_EXTRA"]
 
 
@@ -71,6 +72,12 @@ class Struct:
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.fields)
+
+    @property
+    def derived(self) -> "Struct":
+        """The fields that hold symbols of the derivation, the C code's bookkeeping dropped:
+        what the kernels compute on (the same offsets while the bookkeeping comes last)."""
+        return Struct(self.name, self.doc, tuple(f for f in self.fields if f.symbol is not None))
 
     @property
     def widths(self) -> tuple[int, ...]:
@@ -168,16 +175,21 @@ LAYOUT = Layout(
          Field("pd3", 2, "pd[3]"))),
     observer=Struct(
         "observer",
-        "Observer state: estimates of p, v, f_v, psi (kept in [-pi, pi)), omega, f_omega.",
+        "Observer state: estimates of p, v, f_v, psi (kept in [-pi, pi)), omega, f_omega; "
+        "missed, the consecutive ticks without an accepted measurement.",
         (Field("p_hat", 2, "p_hat", measured="p"), Field("v_hat", 2, "v_hat"),
          Field("fv_hat", 2, "f_v_hat"), Field("psi_hat", 1, "psi_hat", measured="psi", angle=True),
-         Field("omega_hat", 1, "w_hat", measured="omega"), Field("fomega_hat", 1, "f_w_hat"))),
+         Field("omega_hat", 1, "w_hat", measured="omega"), Field("fomega_hat", 1, "f_w_hat"),
+         Field("missed", 1, None))),
     command=Struct(
         "command", "Command: thrust T (N) along the body x axis, yaw torque tau (N m).",
         (Field("thrust", 1, "T"), Field("torque", 1, "tau"))),
     flags=(Flag("THRUST_SATURATED", 1, "the thrust was clipped to its limits", saturates="thrust"),
            Flag("TORQUE_SATURATED", 2, "the torque was clipped to its limit", saturates="torque"),
-           Flag("INVALID_INPUT", 4, "non-finite input: safe command, state untouched")),
+           Flag("INVALID_INPUT", 4, "non-finite reference or state: safe command, state untouched"),
+           Flag("COASTING", 8, "no measurement: command from the observer's prediction"),
+           Flag("GATED", 16, "measurement refused: its position innovation exceeds the gate"),
+           Flag("SAFE", 32, "no measurement for longer than max_coast: safe command")),
     plant=Struct(
         "plant", "True plant state: position, velocity, heading, yaw rate.",
         (Field("p", 2, "p"), Field("v", 2, "v"), Field("psi", 1, "psi"), Field("omega", 1, "w"))),
@@ -189,10 +201,13 @@ LAYOUT = Layout(
 
 MEASUREMENT, REFERENCE, OBSERVER, COMMAND, PLANT = (
     LAYOUT.measurement, LAYOUT.reference, LAYOUT.observer, LAYOUT.command, LAYOUT.plant)
+ESTIMATE = OBSERVER.derived  # the observer's estimates: the state of the derived observer
 FLAGS = LAYOUT.flags
 INVALID_INPUT = LAYOUT.flag("INVALID_INPUT")
 THRUST_SATURATED = LAYOUT.flag("THRUST_SATURATED")
 TORQUE_SATURATED = LAYOUT.flag("TORQUE_SATURATED")
 SATURATED = THRUST_SATURATED | TORQUE_SATURATED
+COASTING, GATED, SAFE = (LAYOUT.flag(n) for n in ("COASTING", "GATED", "SAFE"))
+MISSING = COASTING | SAFE  # a tick without an accepted measurement
 LAW_INPUTS = LAYOUT.law_columns()
 REFERENCE_EXTRA = 2  # p_d'''' beside the reference struct in reference_at's output

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hovercraft_codegen.layout import LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE
+from hovercraft_codegen.layout import ESTIMATE, LAW_INPUTS, MEASUREMENT, REFERENCE
 
 __all__ = ["LAW_FIELDS", "random_points", "kernel_columns"]
 
@@ -25,4 +25,4 @@ def kernel_columns(points: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarra
     estimates of p, ψ, ω (which the law does not read) are the measurements."""
     n = len(points["psi"])
     return tuple(np.vstack([np.reshape(points[f.measured or f.name], (n, f.width)).T
-                            for f in struct.fields]) for struct in (MEASUREMENT, OBSERVER, REFERENCE))
+                            for f in struct.fields]) for struct in (MEASUREMENT, ESTIMATE, REFERENCE))

@@ -299,7 +299,7 @@ def test_manifest(design, rendered):
     assert set(manifest["files"]) == expected
     for name, digest in manifest["files"].items():
         assert hashlib.sha256(rendered[name].encode()).hexdigest() == digest, name
-    assert set(manifest["instructions"]) == {"init", "control_law", "step", "reference"}
+    assert set(manifest["instructions"]) == {"init", "control_law", "step", "coast", "reference"}
 
 
 # --- (e) the SymPy → CasADi law against CasADi's own derivation --------------------

@@ -15,6 +15,7 @@ from hovercraft_codegen.layout import (
     LAW_INPUTS,
     LAYOUT,
     MEASUREMENT,
+    ESTIMATE,
     OBSERVER,
     PLANT,
     REFERENCE_EXTRA,
@@ -48,10 +49,10 @@ def template_values(layout: Layout) -> dict:
                 guard="HC_H", module="_hc", format="d", digest="0", buffers="", kernels="",
                 layout=layout, columns=layout.law_columns(), extra=REFERENCE_EXTRA,
                 local={"measurement": "y", "observer": "obs", "reference": "ref"},
-                lvalues=lvalues, rate_hz=45.0, scheme="exact", unchecked=[],
+                lvalues=lvalues, rate_hz=45.0, scheme="exact", unchecked=[], max_coast=0, gate=0.0,
                 limits=dataclasses.make_dataclass("L", ["thrust_min", "thrust_max", "torque_max"])(
                     -1.0, 1.0, float("inf")),
-                calls={k: nothing for k in ("init", "step", "control_law", "reference")},
+                calls={k: nothing for k in ("init", "step", "coast", "control_law", "reference")},
                 reference=dict(form="constant", closed=False, phases=0, phase_per_tick=[],
                                phase_per_second=[], values=[0.0] * 10),
                 width=layout.reference.size + REFERENCE_EXTRA,
@@ -59,10 +60,11 @@ def template_values(layout: Layout) -> dict:
 
 
 def test_the_python_sizes_are_the_table_s():
-    assert STATE_SIZE == OBSERVER.size == len(OBSERVER_STATE) == 9
+    assert STATE_SIZE == OBSERVER.size == ESTIMATE.size + 1 == len(OBSERVER_STATE) + 1 == 10
+    assert OBSERVER.names[-1] == "missed" and OBSERVER.offset("missed") == ESTIMATE.size
     assert OBSERVER_STATE[:2] == ("p_hat_x", "p_hat_y") and OBSERVER_STATE[-1] == "fomega_hat"
     assert MEASURED == [0, 1, 4, 5]  # p, ψ, ω in (p, v, ψ, ω)
-    assert state_symbols() == field_symbols(OBSERVER)
+    assert state_symbols() == field_symbols(ESTIMATE)
     x = symbols()
     assert field_symbols(MEASUREMENT) == [*x.p, x.psi, x.w]
     assert field_symbols(PLANT) == [*x.p, *x.v, x.psi, x.w]
@@ -96,7 +98,7 @@ def test_an_added_field_reaches_the_finiteness_tests_and_the_binding(extended):
     assert f"widths[] = {{{ny}, {nx}, 8, 2}};" in binding          # control_law_batch
     assert f"widths[] = {{{nx}, {ny}, 8, 2, 1}};" in binding       # step_batch
     assert f"open_buffer(args[0], &state, &one, {nx}, 1)" in binding
-    assert "obs = {{0}, {0}, {0}, 0, 0, 0, 0};" in binding  # the zero initializer
+    assert "obs = {{0}, {0}, {0}, 0, 0, 0, 0, 0};" in binding  # the zero initializer
 
 
 def test_the_binding_of_the_table_compiles_to_the_checked_in_text():

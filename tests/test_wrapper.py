@@ -15,7 +15,7 @@ from hovercraft_codegen.analysis.values import symbol_values
 from hovercraft_codegen.design import Limits
 from hovercraft_codegen.emit.codegen import generate
 from hovercraft_codegen.emit.kernels import build_kernels
-from hovercraft_codegen.layout import MEASUREMENT, OBSERVER, REFERENCE, Struct
+from hovercraft_codegen.layout import ESTIMATE, MEASUREMENT, OBSERVER, REFERENCE, Struct
 from hovercraft_codegen.runtime.wrapper import load_generated
 from hovercraft_codegen.symbolic.backstepping import control_law as derived_law
 from hovercraft_codegen.symbolic.model import symbols
@@ -126,7 +126,7 @@ def test_batch_init_and_step_equal_scalar_calls(any_ctrl):
     n = 200
     pts = random_points(rng, n)
     batch = any_ctrl.init(pts["p"], pts["psi"], pts["omega"])
-    assert batch.shape == (n, 9) and batch.dtype == any_ctrl.dtype
+    assert batch.shape == (n, OBSERVER.size) and batch.dtype == any_ctrl.dtype
     singles = [any_ctrl.init(pts["p"][i], float(pts["psi"][i]), float(pts["omega"][i]))
                for i in range(n)]
     assert np.array_equal(np.array(singles), batch)
@@ -185,7 +185,7 @@ def run_sequence(controller, psi: np.ndarray, omega: float) -> tuple[np.ndarray,
     n = len(psi)
     ref = controller.reference(np.arange(n) / controller.rate_hz)
     rng = np.random.default_rng(11)
-    p = ref.pd + rng.uniform(-0.2, 0.2, (n, 2))
+    p = ref.pd + rng.uniform(-0.05, 0.05, (n, 2))  # within the design's innovation gate
     w = omega + rng.uniform(-0.1, 0.1, n)
     state = controller.init(p[0], float(psi[0]), float(w[0]))
     commands, states = [], []
@@ -215,7 +215,7 @@ def test_heading_wrap_does_not_matter(any_ctrl, rate):
     assert np.abs(cmd_a[:, :2] - cmd_b[:, :2]).max() <= tolerance
     psi_difference = wrap_half_open(states_a[:, PSI_HAT] - states_b[:, PSI_HAT])
     assert np.abs(psi_difference).max() <= tolerance
-    others = [i for i in range(OBSERVER.size) if i != PSI_HAT]  # p̂, v̂, f̂_v, ω̂, f̂_ω
+    others = [i for i in range(OBSERVER.size) if i != PSI_HAT]  # p̂, v̂, f̂_v, ω̂, f̂_ω, missed
     assert np.abs(states_a[:, others] - states_b[:, others]).max() <= tolerance
     assert np.abs(states_a[:, PSI_HAT]).max() <= np.pi  # ψ̂ is kept in [-π, π)
     assert np.ptp(cmd_a[:, 1]) > 0 and not np.all(cmd_a[:, 2] == 0)
@@ -228,8 +228,9 @@ LIMITS = {"thrust_min": 0.1, "thrust_max": 0.3, "torque_max": 0.01}
 
 @pytest.fixture(scope="module")
 def limited(design, tmp_path_factory):
-    """The design with tight limits, generated and built in a temporary folder."""
-    small = design.replace(limits=LIMITS)
+    """The design with tight limits, no coasting and no gate (random measurements far from
+    the estimates are taken as they come), generated and built in a temporary folder."""
+    small = design.replace(limits=LIMITS, loop={"max_coast": 0, "innovation_gate": 0.0})
     folder = tmp_path_factory.mktemp("limited")
     generate(small, folder / "generated")
     build = folder / "build"
@@ -246,7 +247,7 @@ def test_saturation_matches_casadi_step(limited):
     for i in range(300):
         pts = row(random_points(rng, 1), 0)
         state = controller.init(pts["p"], pts["psi"], pts["omega"])
-        state[:] = np.concatenate([rng.uniform(-3, 3, 2), pts["v_hat"], pts["fv_hat"],
+        state[:ESTIMATE.size] = np.concatenate([rng.uniform(-3, 3, 2), pts["v_hat"], pts["fv_hat"],
                                    [rng.uniform(-3, 3), rng.uniform(-3, 3), pts["fomega_hat"]]])
         if i % 3 == 0:  # near p_d, heading along p̈_d, small estimates: unsaturated ticks
             state[OBSERVER.indices(["v_hat", "fv_hat", "fomega_hat"])] = 0.0
@@ -255,11 +256,11 @@ def test_saturation_matches_casadi_step(limited):
                         pd1=[0.0, 0.0], pd2=[0.5, 0.0], pd3=[0.0, 0.0])
         y = [*pts["p"], pts["psi"], pts["omega"]]
         r = [e for k in ("pd", "pd1", "pd2", "pd3") for e in pts[k]]
-        u, applied, xhat_next = (np.array(v).ravel() for v in step(y, state.copy(), r))
+        u, applied, xhat_next = (np.array(v).ravel() for v in step(y, state[:ESTIMATE.size], r))
         T, tau, status = controller.step(state, pts["p"], pts["psi"], pts["omega"], pts["pd"],
                                          pts["pd1"], pts["pd2"], pts["pd3"])
         assert np.allclose([T, tau], applied, rtol=1e-12, atol=1e-15)  # FMA may differ
-        assert np.abs(state - xhat_next).max() <= 1e-12 * max(1.0, np.abs(xhat_next).max())
+        assert np.abs(state[:ESTIMATE.size] - xhat_next).max() <= 1e-12 * max(1.0, np.abs(xhat_next).max())
         torque_saturated = abs(u[1]) > LIMITS["torque_max"]
         thrust_saturated = not LIMITS["thrust_min"] <= u[0] <= LIMITS["thrust_max"]
         assert bool(status & controller.TORQUE_SATURATED) == torque_saturated
@@ -284,7 +285,7 @@ def test_observer_uses_the_applied_command(limited, design):
     unlimited = build_kernels(design.replace(limits=Limits())).step
     state = controller.init([0.5, -0.2], 0.3, 0.0)
     y, r = [0.5, -0.2, 0.3, 0.0], [1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0]
-    u, _, raw_next = (np.array(v).ravel() for v in unlimited(y, state.copy(), r))
+    u, _, raw_next = (np.array(v).ravel() for v in unlimited(y, state[:ESTIMATE.size], r))
     assert abs(u[1]) > 10 * LIMITS["torque_max"]
     T, tau, status = controller.step(state, y[:2], y[2], y[3], r[0:2], r[2:4], r[4:6], r[6:8])
     assert status & controller.TORQUE_SATURATED and abs(tau) == LIMITS["torque_max"]
@@ -310,12 +311,13 @@ def corrupt(inputs: dict[str, object], name: str, index: int | None, value: floa
     return bad
 
 
-def check_rejected(controller, limits: Limits, bad: dict[str, object]) -> None:
+def check_rejected(controller, limits: Limits, bad: dict[str, object], flag: str) -> None:
+    """The safe command, the whole state untouched, status `flag` alone."""
     state = controller.init([0.4, -0.3], 0.7, 0.2)
-    state[2:] = [0.1, -0.2, 0.05, 0.02, 0.6, 0.3, -0.1]
+    state[2:ESTIMATE.size] = [0.1, -0.2, 0.05, 0.02, 0.6, 0.3, -0.1]
     before = state.copy()
     T, tau, status = controller.step(state, **bad)
-    assert status & controller.INVALID_INPUT
+    assert status == getattr(controller, flag)
     safe = controller.dtype.type(min(max(0.0, limits.thrust_min), limits.thrust_max))
     assert T == safe and tau == 0.0
     assert state.tobytes() == before.tobytes()
@@ -326,22 +328,29 @@ def check_rejected(controller, limits: Limits, bad: dict[str, object]) -> None:
                          ids=[f"{n}{'' if i is None else i}"
                               for n, i in MEASUREMENT_FIELDS + REFERENCE_FIELDS])
 def test_non_finite_input_is_rejected(any_ctrl, design, limited, name, index, value):
+    """A non-finite reference: INVALID_INPUT; a non-finite measurement is a missing one,
+    with max_coast = 0 the safe command at once (SAFE; the paper's design coasts, test_link)."""
     bad = corrupt(nominal_inputs(), name, index, value)
-    check_rejected(any_ctrl, design.limits, bad)
+    measured = name in MEASUREMENT.names
+    if not measured:
+        check_rejected(any_ctrl, design.limits, bad, "INVALID_INPUT")
     tight = limited["ctrl"] if any_ctrl.precision == "double" else limited["ctrl32"]
-    check_rejected(tight, limited["design"].limits, bad)  # clip(0) = thrust_min = 0.1 here
+    check_rejected(tight, limited["design"].limits, bad,  # clip(0) = thrust_min = 0.1 here
+                   "SAFE" if measured else "INVALID_INPUT")
 
 
 def test_non_finite_row_of_a_batch(any_ctrl):
     n = 4
     state = any_ctrl.init(np.zeros((n, 2)), np.zeros(n), np.zeros(n))
     before = state.copy()
+    pd = np.array([[0.5, -0.2], [0.5, -0.2], [np.nan, -0.2], [0.5, -0.2]])
     psi = np.array([0.1, np.nan, 0.2, 0.3])
-    T, tau, status = any_ctrl.step(state, np.full((n, 2), 0.1), psi, np.zeros(n), [0.5, -0.2],
+    T, tau, status = any_ctrl.step(state, np.full((n, 2), 0.1), psi, np.zeros(n), pd,
                                    [0.1, 1.2], [-1.1, 0.0], [0.0, -1.2])
-    assert status[1] == any_ctrl.INVALID_INPUT and T[1] == 0 and tau[1] == 0
-    assert np.array_equal(state[1], before[1])
-    assert not np.any(status[[0, 2, 3]] & any_ctrl.INVALID_INPUT)
+    assert status[2] == any_ctrl.INVALID_INPUT and T[2] == 0 and tau[2] == 0
+    assert np.array_equal(state[2], before[2])
+    assert status[1] & any_ctrl.COASTING and state[1, OBSERVER.offset("missed")] == 1
+    assert not np.any(status[[0, 1, 3]] & any_ctrl.INVALID_INPUT)
     assert not np.array_equal(state[0], before[0])
 
 

@@ -15,7 +15,7 @@ from math import factorial
 import numpy as np
 
 from ..design import Design
-from ..layout import OBSERVER
+from ..layout import ESTIMATE
 from ..symbolic.model import symbols
 from ..symbolic.observer import error_dynamics
 from ..symbolic.observer_form import observer_form
@@ -108,14 +108,14 @@ def discretise(design: Design, scheme: str | None = None) -> DiscreteObserver:
     values, h = parameter_values(design), design.loop.period
     A, B, L_c, H = (_numeric(name)(values) for name in ("A", "B", "L", "H"))
     if scheme == "euler":
-        return DiscreteObserver(scheme, h, np.eye(OBSERVER.size) + h * A, h * B, h * L_c, H)
+        return DiscreteObserver(scheme, h, np.eye(ESTIMATE.size) + h * A, h * B, h * L_c, H)
     if scheme != "exact":
         raise ValueError(f"unknown discretisation {scheme!r}; expected 'euler' or 'exact'")
     Phi, Gamma = _nilpotent_exponential(A, B, h)
-    L = np.zeros((OBSERVER.size, 3))
+    L = np.zeros((ESTIMATE.size, 3))
     poles = continuous_poles(design)
     for column, channel in enumerate(("v", "v", "omega")):
-        rows = [OBSERVER.offset(name) + (column if channel == "v" else 0) for name in _CHAINS[channel]]
+        rows = [ESTIMATE.offset(name) + (column if channel == "v" else 0) for name in _CHAINS[channel]]
         block = Phi[np.ix_(rows, rows)]
         L[rows, column] = ackermann(block.T, np.array([1.0, 0.0, 0.0]), np.exp(poles[channel] * h))
     return DiscreteObserver(scheme, h, Phi, Gamma, L, H)

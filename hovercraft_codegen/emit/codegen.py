@@ -21,7 +21,7 @@ from ..analysis.discretise import DiscreteObserver, continuous_poles, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
 from ..errors import GenerationError
-from ..layout import LAW_INPUTS, LAYOUT, REFERENCE_EXTRA, Struct, Variant, variants
+from ..layout import ESTIMATE, LAW_INPUTS, LAYOUT, REFERENCE_EXTRA, Struct, Variant, variants
 from ..outputs import output_folder
 from ..toolchain import BuildConfig
 from .casadi_output import DEFAULT_OPTIONS, api_kernels
@@ -79,14 +79,14 @@ def _stamp(design: Design, kernels: Kernels) -> str:
 
 def _functions(kernels: Kernels) -> list[ca.Function]:
     """The CasADi kernels (a reference of waypoints has tables instead)."""
-    return [f for f in (kernels.init, kernels.control_law, kernels.step, kernels.reference)
-            if f is not None]
+    return [f for f in (kernels.init, kernels.control_law, kernels.step, kernels.coast,
+                        kernels.reference) if f is not None]
 
 
 # The structs behind the kernels' vector arguments, and the C variable of the API functions
 # each kernel argument is bound to.
-STRUCTS: dict[str, Struct] = {"y": LAYOUT.measurement, "xhat": LAYOUT.observer,
-                              "xhat_next": LAYOUT.observer, "r": LAYOUT.reference}
+STRUCTS: dict[str, Struct] = {"y": LAYOUT.measurement, "xhat": ESTIMATE,
+                              "xhat_next": ESTIMATE, "r": LAYOUT.reference}
 _BINDINGS = {"y": "y", "xhat": "observer", "xhat_next": "next", "r": "ref", "u": "u",
              "u_applied": "applied", "t": "&t", "theta": "theta", "derivatives": "derivatives"}
 
@@ -199,6 +199,14 @@ def unchecked_lvalues(uncarried: list[tuple[str, int]]) -> list[tuple[str, str]]
     return [lvalues(_BINDINGS[name], STRUCTS[name])[index] for name, index in uncarried]
 
 
+def _unchecked(kernels: Kernels) -> list[tuple[str, str]]:
+    """The lvalues of the observer and the reference that step or coast may not reveal in
+    their checked outputs (the measurement is tested whole: a non-finite one is missing)."""
+    found = [u for f in (kernels.step, kernels.coast)
+             for u in uncarried_inputs(f, ("u", "xhat_next")) if u[0] != "y"]
+    return unchecked_lvalues(sorted(set(found)))
+
+
 # --- the stability gate --------------------------------------------------------------
 
 def check_stable(design: Design) -> DiscreteObserver:
@@ -259,7 +267,8 @@ def render(design: Design, config: EmitConfig | None = None,
         reference=reference_context(reference_tables(reference_trajectory(design), design.loop.rate_hz)),
         width=LAYOUT.reference.size + REFERENCE_EXTRA,
         reference_kind=design.reference.kind,
-        unchecked=unchecked_lvalues(uncarried_inputs(kernels.step, ("u", "xhat_next"))))
+        unchecked=_unchecked(kernels), max_coast=design.loop.max_coast,
+        gate=design.loop.innovation_gate)
     files: dict[str, str] = {}
     for variant in config.variants:
         files |= _variant_files(design, kernels, variant, config, values)

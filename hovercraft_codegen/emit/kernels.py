@@ -17,7 +17,7 @@ from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import symbol_values
 from ..design import Design
-from ..layout import COMMAND, MEASUREMENT, OBSERVER, REFERENCE
+from ..layout import COMMAND, MEASUREMENT, ESTIMATE, REFERENCE
 from ..symbolic.backstepping import control_law as derived_law
 from ..symbolic.model import field_symbols, symbols
 from ..symbolic.observer_form import observer_form
@@ -26,7 +26,7 @@ from .casadi_bridge import to_casadi
 from .reference import reference_function
 
 __all__ = ["Kernels", "build_kernels", "tuning_step", "tuning_parameters", "TUNING_PARAMETERS",
-           "wrap_angle", "ObserverMatrices", "step_graph"]
+           "wrap_angle", "ObserverMatrices", "step_graph", "predicted_measurement"]
 
 def wrap_angle(angle: ca.SX) -> ca.SX:
     """The representative of `angle` in [-π, π) (a product by 1/2π, not a division)."""
@@ -40,6 +40,8 @@ class Kernels:
     init: ca.Function          # y → x̂ from a first measurement
     control_law: ca.Function   # (y, x̂, r) → (T, τ), the continuous-time law, unsaturated
     step: ca.Function          # (y, x̂, r) → (command, applied command, x̂ next)
+    coast: ca.Function         # (x̂, r) → the same without a measurement: law and model on
+                               # the predicted measurement, the observer's correction removed
     reference: ca.Function | None  # phases θ or t → (p_d, ..., p_d⁽⁴⁾); None: a table in the C
     observer: DiscreteObserver
 
@@ -48,7 +50,7 @@ def _environment(y: ca.SX, xhat: ca.SX, r: ca.SX) -> dict[sp.Symbol, ca.SX]:
     """The symbols of the law and the observer bound to the kernel arguments' elements."""
     x = symbols()
     env = {}
-    for struct, vector in ((MEASUREMENT, y), (OBSERVER, xhat), (REFERENCE, r)):
+    for struct, vector in ((MEASUREMENT, y), (ESTIMATE, xhat), (REFERENCE, r)):
         env |= dict(zip(field_symbols(struct), ca.vertsplit(vector)))
     psi = y[MEASUREMENT.offset("psi")]
     return env | {x.c: ca.cos(psi), x.s: ca.sin(psi)}
@@ -146,7 +148,7 @@ def _graph(laws: list[sp.Expr], values: dict[sp.Symbol, float], gains: dict[sp.S
     nxt = _wrapped(nxt)
     shared = ca.cse(ca.vertcat(command, applied, nxt))  # one elimination over all outputs
     n = COMMAND.size
-    return shared[0:n], shared[n:2 * n], shared[2 * n:2 * n + OBSERVER.size]
+    return shared[0:n], shared[n:2 * n], shared[2 * n:2 * n + ESTIMATE.size]
 
 
 def _innovation(y: ca.SX, xhat: ca.SX) -> list[ca.SX]:
@@ -154,25 +156,32 @@ def _innovation(y: ca.SX, xhat: ca.SX) -> list[ca.SX]:
     minus its estimate, for the fields the observer form injects (all but ω)."""
     out = []
     for name in ("p_hat", "psi_hat"):
-        field = OBSERVER.field(name)
+        field = ESTIMATE.field(name)
         for i, j in zip(range(*MEASUREMENT.slice(field.measured).indices(MEASUREMENT.size)),
-                        range(*OBSERVER.slice(name).indices(OBSERVER.size))):
+                        range(*ESTIMATE.slice(name).indices(ESTIMATE.size))):
             out.append(wrap_angle(y[i] - xhat[j]) if field.angle else y[i] - xhat[j])
     return out
 
 
 def _wrapped(xhat: ca.SX) -> ca.SX:
     """The observer state with its angle fields in [-π, π)."""
-    angles = set(OBSERVER.indices([f.name for f in OBSERVER.fields if f.angle]))
+    angles = set(ESTIMATE.indices([f.name for f in ESTIMATE.fields if f.angle]))
     return ca.vertcat(*(wrap_angle(xhat[i]) if i in angles else xhat[i]
-                        for i in range(OBSERVER.size)))
+                        for i in range(ESTIMATE.size)))
+
+
+def predicted_measurement(xhat: ca.SX) -> ca.SX:
+    """The measurement the estimate predicts: each measured field's estimate (for a tick
+    without a measurement, whose innovation is then zero)."""
+    by_measured = {f.measured: f.name for f in ESTIMATE.fields if f.measured is not None}
+    return ca.vertcat(*(xhat[ESTIMATE.slice(by_measured[name])] for name in MEASUREMENT.names))
 
 
 def _first_estimate(y: ca.SX) -> ca.SX:
     """x̂ from a first measurement: each estimate of a measured field starts there (angles
     wrapped), the rest at zero."""
     parts = []
-    for field in OBSERVER.fields:
+    for field in ESTIMATE.fields:
         if field.measured is None:
             parts += [0] * field.width
         else:
@@ -200,7 +209,7 @@ def step_graph(obs: ObserverMatrices, L: ca.SX, y: ca.SX, xhat: ca.SX, r: ca.SX,
 
 
 def _symbols_in() -> tuple[ca.SX, ca.SX, ca.SX]:
-    return (ca.SX.sym("y", MEASUREMENT.size), ca.SX.sym("xhat", OBSERVER.size),
+    return (ca.SX.sym("y", MEASUREMENT.size), ca.SX.sym("xhat", ESTIMATE.size),
             ca.SX.sym("r", REFERENCE.size))
 
 
@@ -217,11 +226,14 @@ def build_kernels(design: Design) -> Kernels:
     command, applied, nxt = _step_graph(design, obs, y, xhat, r, {}, _constant(obs.L))
     trajectory = reference_trajectory(design)
     names = dict(input_names=["y", "xhat", "r"])
+    outputs = ["u", "u_applied", "xhat_next"]
     return Kernels(
         init=init_function(),
         control_law=ca.Function("control_law", [y, xhat, r], [command], *names.values(), ["u"]),
-        step=ca.Function("step", [y, xhat, r], [command, applied, nxt], *names.values(),
-                         ["u", "u_applied", "xhat_next"]),
+        step=ca.Function("step", [y, xhat, r], [command, applied, nxt], *names.values(), outputs),
+        coast=ca.Function("coast", [xhat, r], list(_step_graph(
+            design, obs, predicted_measurement(xhat), xhat, r, {}, ca.DM(*obs.L.shape))),
+            ["xhat", "r"], outputs),
         reference=reference_function(trajectory) if isinstance(trajectory, ExpressionTrajectory)
         else None,
         observer=obs,

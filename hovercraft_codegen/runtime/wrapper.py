@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import BuildError
-from ..layout import COMMAND, LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE, REFERENCE_EXTRA, VARIANTS, Struct
+from ..layout import COMMAND, FLAGS, LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE, REFERENCE_EXTRA, VARIANTS, Struct
 from ..paths import default_generated
 from .build import build_extension, load_extension
 
@@ -95,9 +95,8 @@ class GeneratedController:
         self.rate_hz = float(module.rate_hz)
         self.period = 1.0 / self.rate_hz
         self.design_digest = module.design_digest
-        self.INVALID_INPUT = module.INVALID_INPUT
-        self.THRUST_SATURATED = module.THRUST_SATURATED
-        self.TORQUE_SATURATED = module.TORQUE_SATURATED
+        for flag in FLAGS:  # INVALID_INPUT, THRUST_SATURATED, ..., COASTING, GATED, SAFE
+            setattr(self, flag.name, getattr(module, flag.name))
         self._bind_entries(module)
 
     def _bind_entries(self, module) -> None:
@@ -139,7 +138,8 @@ class GeneratedController:
         return Reference(*(part[0] for part in parts) if _is_scalar(t) else parts)
 
     def init(self, p, psi, omega) -> np.ndarray:
-        """Observer state (9,) or (N, 9) from a first measurement; NaN input → ValueError."""
+        """Observer state (10,) or (N, 10) from a first measurement (the estimates, then the
+        count of missed ticks); NaN input → ValueError."""
         n = _batch_size("psi", psi)
         state = np.empty((n or 1, STATE_SIZE), self.dtype)
         status = np.empty(n or 1, self.dtype)
@@ -149,7 +149,9 @@ class GeneratedController:
         return state[0] if n is None else state
 
     def step(self, state: np.ndarray, p, psi, omega, pd, pd1, pd2, pd3):
-        """One tick: (T, τ, status) applied; `state` (9,) or (N, 9) is updated in place."""
+        """One tick: (T, τ, status) applied; `state` (10,) or (N, 10) is updated in place.
+        A measurement with a NaN (or infinite) element is missing: the step coasts
+        (COASTING), then gives the safe command (SAFE) after the design's max_coast ticks."""
         if (not isinstance(state, np.ndarray) or state.dtype != self.dtype
                 or not state.flags.c_contiguous):
             raise TypeError(f"state must be a C-contiguous {self.dtype} array from init()")
@@ -169,7 +171,7 @@ class GeneratedController:
     def step_rows(self, state: np.ndarray, y: np.ndarray, r: np.ndarray, out: np.ndarray,
                   status: np.ndarray) -> None:
         """Low-level batch step on packed rows (no checks beyond the C binding's): state
-        (N, 9) in place, y (N, 4) = (p, ψ, ω), r (N, 8) = (p_d, ṗ_d, p̈_d, p⃛_d), out (N, 2),
+        (N, 10) in place, y (N, 4) = (p, ψ, ω), r (N, 8) = (p_d, ṗ_d, p̈_d, p⃛_d), out (N, 2),
         status (N,) as reals."""
         self._c.step_batch(state, y, r, out, status)
 

@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import parameter_values, symbol_values
 from ..design import Design
-from ..layout import LAW_INPUTS, OBSERVER, PLANT, REFERENCE
+from ..layout import LAW_INPUTS, ESTIMATE, PLANT, REFERENCE
 from ..symbolic.model import extended_observer_rhs, field_symbols, plant_rhs, symbols
 from .controller import controller_for
 from .scenario import disturbance, draw_disturbance, initial_state
@@ -27,7 +27,7 @@ def _field(values_key: tuple):
     """d/dt of (plant state, observer state) as a compiled function of (state, T, τ, f)."""
     x, values = symbols(), dict(values_key)
     field = plant_rhs(x) | extended_observer_rhs(x)
-    order = field_symbols(PLANT) + field_symbols(OBSERVER)
+    order = field_symbols(PLANT) + field_symbols(ESTIMATE)
     trig = {x.c: sp.cos(x.psi), x.s: sp.sin(x.psi)}
     rates = [field[s].subs(trig).subs(values) for s in order]
     args = [*order, x.T, x.tau, *x.f_v, x.f_w]
@@ -75,8 +75,8 @@ def _law_columns() -> list[tuple[str, int | slice]]:
     the measured fields are read from the true plant."""
     columns: list[tuple[str, int | slice]] = []
     for struct, field in LAW_INPUTS:
-        source = {"measurement": PLANT, "observer": OBSERVER, "reference": REFERENCE}[struct.name]
-        start = source.offset(field.name) + (PLANT.size if source is OBSERVER else 0)
+        source = {"measurement": PLANT, "observer": ESTIMATE, "reference": REFERENCE}[struct.name]
+        start = source.offset(field.name) + (PLANT.size if source is ESTIMATE else 0)
         where = start if field.width == 1 else slice(start, start + field.width)
         columns.append(("reference" if source is REFERENCE else "plant", where))
     return columns
@@ -84,8 +84,8 @@ def _law_columns() -> list[tuple[str, int | slice]]:
 
 def _first_estimate(x0: np.ndarray) -> np.ndarray:
     """The continuous observer's start: estimates of measured fields at the true values."""
-    estimate = np.zeros(OBSERVER.size)
-    for field in OBSERVER.fields:
+    estimate = np.zeros(ESTIMATE.size)
+    for field in ESTIMATE.fields:
         if field.measured is not None:
-            estimate[OBSERVER.slice(field.name)] = x0[PLANT.slice(field.measured)]
+            estimate[ESTIMATE.slice(field.name)] = x0[PLANT.slice(field.measured)]
     return estimate

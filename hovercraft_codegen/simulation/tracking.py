@@ -10,7 +10,7 @@ from functools import cache
 import numpy as np
 
 from ..design import Design
-from ..layout import OBSERVER, PLANT, REFERENCE
+from ..layout import ESTIMATE, PLANT, REFERENCE
 
 __all__ = ["ERRORS", "ERROR_GAINS", "error_gains", "error_norms", "tracking_function",
            "steady_window", "predicted_neighbourhood"]
@@ -49,11 +49,11 @@ def tracking_function():
     from ..emit.casadi_bridge import to_casadi
 
     args, exprs = _error_expressions()
-    x, estimate = ca.SX.sym("x", PLANT.size), ca.SX.sym("xhat", OBSERVER.size)
+    x, estimate = ca.SX.sym("x", PLANT.size), ca.SX.sym("xhat", ESTIMATE.size)
     r = ca.SX.sym("r", REFERENCE.offset("pd3"))  # p_d, ṗ_d, p̈_d
     gains = ca.SX.sym("gains", len(ERROR_GAINS))
     p, psi, omega = x[PLANT.slice("p")], x[PLANT.offset("psi")], x[PLANT.offset("omega")]
-    v_hat, fv_hat = estimate[OBSERVER.slice("v_hat")], estimate[OBSERVER.slice("fv_hat")]
+    v_hat, fv_hat = estimate[ESTIMATE.slice("v_hat")], estimate[ESTIMATE.slice("fv_hat")]
     values = [p[0], p[1], ca.cos(psi), ca.sin(psi), omega, v_hat[0], v_hat[1], fv_hat[0],
               fv_hat[1], *ca.vertsplit(r), *ca.vertsplit(gains)]
     env = dict(zip(args, values))
@@ -74,7 +74,7 @@ def error_norms(gains: np.ndarray, state: np.ndarray, estimate: np.ndarray,
     gains (4,) or (N, 4) for the runs along the last leading dimension."""
     p, v = state[..., PLANT.slice("p")], state[..., PLANT.slice("v")]
     psi, omega = state[..., PLANT.offset("psi")], state[..., PLANT.offset("omega")]
-    v_hat, fv_hat = estimate[..., OBSERVER.slice("v_hat")], estimate[..., OBSERVER.slice("fv_hat")]
+    v_hat, fv_hat = estimate[..., ESTIMATE.slice("v_hat")], estimate[..., ESTIMATE.slice("fv_hat")]
     pd = ref[..., :REFERENCE.offset("pd3")]  # p_d, ṗ_d, p̈_d
     with np.errstate(invalid="ignore"):  # a lost flight's ±∞ heading: NaN errors, not a warning
         cos_psi, sin_psi = np.cos(psi), np.sin(psi)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..layout import OBSERVER
+from ..layout import ESTIMATE
 from .derived import derived
 from .model import extended_observer_rhs, field_symbols, symbols
 
@@ -28,10 +28,10 @@ class LinearObserverForm:
 
 def state_symbols() -> list[sp.Symbol]:
     """The observer state in the C layout's order."""
-    return field_symbols(OBSERVER)
+    return field_symbols(ESTIMATE)
 
 
-OBSERVER_STATE = OBSERVER.element_names()
+OBSERVER_STATE = ESTIMATE.element_names()
 
 
 @derived

@@ -53,7 +53,7 @@ typedef API(status) status_t;
 
 #define N_MEASUREMENT 4
 #define N_REFERENCE 8
-#define N_OBSERVER 9
+#define N_OBSERVER 9 /* the estimates; `missed` follows them */
 
 static long checks = 0;
 static long failures = 0;
@@ -157,12 +157,38 @@ static void test_init(void) {
 
 /* ---- many steps with random finite inputs ---------------------------------------- */
 
+/* What the estimate predicts of the measurement (the coasting step's law reads this). */
+static measurement predicted(const observer *obs) {
+    measurement y;
+    y.p[0] = obs->p_hat[0];
+    y.p[1] = obs->p_hat[1];
+    y.psi = obs->psi_hat;
+    y.omega = obs->omega_hat;
+    return y;
+}
+
+/* Whether the gate refuses y: |p - p_hat| > INNOVATION_GATE while missed < MAX_COAST. */
+static int gate_refuses(const measurement *y, const observer *obs) {
+    const double dx = (double)y->p[0] - (double)obs->p_hat[0];
+    const double dy = (double)y->p[1] - (double)obs->p_hat[1];
+    return FLAG(INNOVATION_GATE) > 0 && obs->missed < FLAG(MAX_COAST) &&
+           hypot(dx, dy) > (double)FLAG(INNOVATION_GATE) * (1 + 1e-6);
+}
+
 static void check_step(const measurement *y, const observer *before, const reference *ref,
                        const observer *after, const command *cmd, status_t status) {
+    const int coasting = (status & FLAG(COASTING)) != 0;
+    const measurement seen = coasting ? predicted(before) : *y;
+    const status_t link = coasting ? FLAG(COASTING) | FLAG(GATED) : 0;
     command raw;
-    API(control_law)(y, before, ref, &raw);
-    CHECK((status & ~(FLAG(THRUST_SATURATED) | FLAG(TORQUE_SATURATED))) == 0, "status %d",
+    API(control_law)(&seen, before, ref, &raw);
+    CHECK((status & ~(FLAG(THRUST_SATURATED) | FLAG(TORQUE_SATURATED))) == link, "status %d",
           status);
+    if (gate_refuses(y, before)) {
+        CHECK(coasting, "a measurement beyond the gate was accepted: status %d", status);
+    }
+    CHECK(after->missed == (coasting ? before->missed + 1 : 0), "missed %g after %g",
+          (double)after->missed, (double)before->missed);
     CHECK(finite_all(cmd, 2) && finite_all(after, N_OBSERVER), "non-finite result");
     CHECK(cmd->thrust >= FLAG(THRUST_MIN) && cmd->thrust <= FLAG(THRUST_MAX), "thrust %g",
           (double)cmd->thrust);
@@ -250,6 +276,47 @@ static void expect_rejected(const observer *obs_in, const measurement *y, const 
           (double)value);
 }
 
+/* A missing measurement (NULL, or a non-finite field) coasts: the same as NULL. */
+static void expect_missing(const observer *obs_in, const measurement *y, const reference *ref,
+                           size_t k, real value) {
+    observer obs = *obs_in, without = *obs_in;
+    command cmd, cmd_without;
+    status_t status = API(step)(&obs, y, ref, &cmd);
+    status_t expected = API(step)(&without, NULL, ref, &cmd_without);
+    CHECK(status == expected && (status & FLAG(COASTING)) && !(status & FLAG(GATED)),
+          "measurement[%zu] = %g: status %d, with NULL %d", k, (double)value, status, expected);
+    CHECK(memcmp(&obs, &without, sizeof obs) == 0 && memcmp(&cmd, &cmd_without, sizeof cmd) == 0,
+          "measurement[%zu] = %g: not the step without a measurement", k, (double)value);
+    CHECK(obs.missed == obs_in->missed + 1, "measurement[%zu]: missed %g", k, (double)obs.missed);
+}
+
+/* MAX_COAST ticks without a measurement coast, the next gives the safe command (observer
+ * untouched); a returning measurement is accepted whatever its innovation. */
+static void test_coast_then_safe(void) {
+    measurement y = {{0.3, -0.1}, 0.2, 0.0}, far = {{5.0, 5.0}, 0.2, 0.0};
+    reference ref;
+    observer obs, snapshot;
+    command cmd;
+    status_t status = 0;
+    long k;
+    API(reference_at)((real)0.5, &ref, NULL);
+    API(init)(&obs, &y);
+    for (k = 0; k < (long)FLAG(MAX_COAST); ++k) {
+        status = API(step)(&obs, NULL, &ref, &cmd);
+        CHECK(status & FLAG(COASTING), "tick %ld without a measurement: status %d", k, status);
+    }
+    snapshot = obs;
+    status = API(step)(&obs, NULL, &ref, &cmd);
+    CHECK(status == FLAG(SAFE), "after MAX_COAST ticks: status %d", status);
+    CHECK(cmd.thrust == clip((real)0, FLAG(THRUST_MIN), FLAG(THRUST_MAX)) && cmd.torque == 0,
+          "safe command %g %g", (double)cmd.thrust, (double)cmd.torque);
+    CHECK(memcmp(&obs, &snapshot, sizeof obs) == 0, "the safe tick changed the observer");
+    status = API(step)(&obs, &far, &ref, &cmd);
+    CHECK(!(status & (FLAG(COASTING) | FLAG(GATED) | FLAG(SAFE))) && obs.missed == 0,
+          "a measurement after MAX_COAST missing ticks: status %d, missed %g", status,
+          (double)obs.missed);
+}
+
 static void test_non_finite(void) {
     const real values[3] = {(real)NAN, (real)INFINITY, (real)-INFINITY};
     uint64_t rng = 12345;
@@ -265,7 +332,7 @@ static void test_non_finite(void) {
         for (k = 0; k < N_MEASUREMENT; ++k) {
             measurement bad = y;
             *field(&bad, k) = values[v];
-            expect_rejected(&obs, &bad, &ref, "measurement", k, values[v]);
+            expect_missing(&obs, &bad, &ref, k, values[v]);
         }
         for (k = 0; k < N_REFERENCE; ++k) {
             reference bad = ref;
@@ -322,7 +389,7 @@ static void test_batches(void) {
         CHECK(memcmp(copy, expected_obs, sizeof copy) == 0, "step_batch observers");
         CHECK(memcmp(cmd_copy, expected_cmd, sizeof cmd_copy) == 0, "step_batch commands");
         CHECK(memcmp(status, expected_status, sizeof status) == 0, "step_batch status");
-        CHECK(status[5] == FLAG(INVALID_INPUT), "invalid row status %d", status[5]);
+        CHECK(status[5] & FLAG(COASTING), "row without a measurement: status %d", status[5]);
         memcpy(copy, obs, sizeof obs);
         API(step_batch)(BATCH, copy, y, ref, cmd_copy, NULL); /* status may be NULL */
         CHECK(memcmp(copy, expected_obs, sizeof copy) == 0, "step_batch without status");
@@ -471,6 +538,7 @@ int main(int argc, char **argv) {
     test_init();
     test_random_steps(steps);
     test_non_finite();
+    test_coast_then_safe();
     test_batches();
     test_reentrancy();
     test_reference();

@@ -32,11 +32,21 @@ static void safe_command({{ prefix }}_command *command) {
 }
 
 {{ prefix }}_status {{ prefix }}_init({{ prefix }}_observer *observer, const {{ prefix }}_measurement *y) {
-    if (!measurement_finite(y)) {
+    if (y == NULL || !measurement_finite(y)) {
         memset(observer, 0, sizeof *observer);
         return {{ PREFIX }}_INVALID_INPUT;
     }
-{{ macros.kernel_call(prefix, calls.init) }}    return {{ PREFIX }}_OK;
+{{ macros.kernel_call(prefix, calls.init) }}    observer->missed = {{ macros.literal(0, single) }};
+    return {{ PREFIX }}_OK;
+}
+
+/* The gate: a measured position farther than INNOVATION_GATE from the estimate is refused,
+ * unless MAX_COAST ticks have gone without a measurement (then any is accepted, so that
+ * a real jump, which the gate refuses, is taken after MAX_COAST ticks of coasting). */
+static int refused(const {{ prefix }}_observer *observer, const {{ prefix }}_measurement *y) {
+    const real dx = y->p[0] - observer->p_hat[0], dy = y->p[1] - observer->p_hat[1];
+    return {{ PREFIX }}_INNOVATION_GATE > 0 && observer->missed < {{ PREFIX }}_MAX_COAST &&
+           dx * dx + dy * dy > {{ PREFIX }}_INNOVATION_GATE * {{ PREFIX }}_INNOVATION_GATE;
 }
 
 {{ prefix }}_status {{ prefix }}_step({{ prefix }}_observer *observer, const {{ prefix }}_measurement *y,
@@ -44,13 +54,27 @@ static void safe_command({{ prefix }}_command *command) {
     real u[{{ layout.command.size }}], applied[{{ layout.command.size }}];
     {{ prefix }}_observer next_estimate, *next = &next_estimate;
     {{ prefix }}_status status = {{ PREFIX }}_OK;
+    int measured = y != NULL && measurement_finite(y);
 {% if unchecked %}
     if (!({{ macros.finite_test(unchecked) }})) {
         safe_command(command);
         return {{ PREFIX }}_INVALID_INPUT;
     }
 {% endif %}
-{{ macros.kernel_call(prefix, calls.step) }}    /* Any input not tested above reaches u or next through operations that carry NaN and
+    if (measured && refused(observer, y)) {
+        measured = 0;
+        status |= {{ PREFIX }}_GATED;
+    }
+    if (measured) {
+{{ macros.kernel_call(prefix, calls.step)|indent(4, true) }}        next->missed = {{ macros.literal(0, single) }};
+    } else if (observer->missed < {{ PREFIX }}_MAX_COAST) {
+{{ macros.kernel_call(prefix, calls.coast)|indent(4, true) }}        next->missed = observer->missed + {{ macros.literal(1, single) }};
+        status |= {{ PREFIX }}_COASTING;
+    } else {
+        safe_command(command);
+        return status | {{ PREFIX }}_SAFE;
+    }
+    /* Any input not tested above reaches u or next through operations that carry NaN and
      * infinities (shown at generation), so a non-finite input is caught here, before the
      * state is written. */
     if (!(isfinite(u[0]) && isfinite(u[1]) && observer_finite(next))) {

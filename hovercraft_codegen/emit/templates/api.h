@@ -45,14 +45,24 @@ typedef int {{ prefix }}_status;
 #define {{ PREFIX }}_THRUST_MIN {{ macros.literal(limits.thrust_min, single) }}
 #define {{ PREFIX }}_THRUST_MAX {{ macros.literal(limits.thrust_max, single) }}
 #define {{ PREFIX }}_TORQUE_MAX {{ macros.literal(limits.torque_max, single) }}
+#define {{ PREFIX }}_MAX_COAST {{ macros.literal(max_coast, single) }}  /* ticks of coasting before SAFE */
+#define {{ PREFIX }}_INNOVATION_GATE {{ macros.literal(gate, single) }}  /* m; 0: no gate */
 
 /** Observer state from a first measurement: p_hat = p, psi_hat = psi, omega_hat = omega,
- *  zero velocity and disturbance estimates. INVALID_INPUT (state zeroed) if y is not finite. */
+ *  zero velocity and disturbance estimates, missed = 0. INVALID_INPUT (state zeroed) if y
+ *  is NULL or not finite. */
 {{ prefix }}_status {{ prefix }}_init({{ prefix }}_observer *observer, const {{ prefix }}_measurement *y);
 
 /** One tick: the command from the current estimate and measurement (saturated to the
  *  limits), then the observer update for the next tick with the command actually applied.
- *  On non-finite input: command = {clip(0), 0}, observer untouched, INVALID_INPUT. */
+ *  A missing measurement (y NULL, or any of its reals not finite) or one the gate refuses
+ *  (GATED: |p - p_hat| > INNOVATION_GATE while missed < MAX_COAST) is coasted through for
+ *  MAX_COAST ticks in a row (COASTING: the command from the observer's prediction, which
+ *  advances with the model and the applied command, uncorrected); after that the safe
+ *  command {clip(0), 0}, observer untouched, SAFE, until a measurement returns. The gate is
+ *  lifted once MAX_COAST ticks have passed without a measurement, so a real jump of the
+ *  position is accepted then. On a non-finite reference or state: the safe command,
+ *  observer untouched, INVALID_INPUT. */
 {{ prefix }}_status {{ prefix }}_step({{ prefix }}_observer *observer, const {{ prefix }}_measurement *y,
                         const {{ prefix }}_reference *ref, {{ prefix }}_command *command);
 
