@@ -628,6 +628,10 @@ def _check_link(design: Design) -> None:
         raise DesignError(f"{design.source}: [loop] innovation_gate = {loop.innovation_gate:g} "
                           "needs max_coast of at least 1 (a gated measurement is a missing one)")
     for s in design.scenarios:
+        if s.loss > s.loss_burst / (1 + s.loss_burst):
+            raise DesignError(f"{design.source}: [scenario.{s.name}] loss = {s.loss:g}: with "
+                              f"loss_burst = {s.loss_burst:g} at most {s.loss_burst / (1 + s.loss_burst):.6g}"
+                              " (gaps between bursts of at least one tick)")
         if s.jitter >= loop.period:
             raise DesignError(f"{design.source}: [scenario.{s.name}] jitter = {s.jitter:g}: must "
                               f"be below one period ({loop.period:g} s at {loop.rate_hz:g} Hz)")

@@ -65,19 +65,39 @@ def test_fly_refuses_mismatched_arrays(design, generated):
     scenario = design.scenario("experiment")
     draw = draw_disturbance(scenario, 1, np.random.default_rng(0))
     runs, ticks = 2, 5
-    arrays = [np.zeros((ticks + 1, runs, 6)), np.zeros((ticks + 1, runs, 9)),
+    arrays = [np.zeros((ticks + 1, runs, 6)), np.zeros((ticks + 1, runs, 10)),
               np.zeros((ticks, runs, 2)), np.zeros((ticks, runs)), np.zeros((ticks + 1, 8)),
               np.ones((runs, 2)), np.empty((runs, 0)), np.zeros((ticks, 1, 4))]
-    rest = (*disturbance_arguments(scenario, draw), design.loop.period, 0, True)
-    module.fly(*arrays, *rest, 0, ticks, 2)
-    with pytest.raises(ValueError, match="estimates holds 90 values, expected 108"):
-        module.fly(arrays[0], np.zeros((ticks, runs, 9)), *arrays[2:], *rest, 0, ticks, 1)
+    bias, amplitude, scale, phase, freq, kind, components = disturbance_arguments(scenario, draw)
+    link = [np.empty(0), np.empty(0), np.zeros((runs, 2))]  # on time, no lag
+    faults = (bias, amplitude, scale, phase, freq, *link)
+    rest = (kind, components, design.loop.period, 0, True)
+    module.fly(*arrays, *faults, *rest, 0, ticks, 2)
+    with pytest.raises(ValueError, match="estimates holds 100 values, expected 120"):
+        module.fly(arrays[0], np.zeros((ticks, runs, 10)), *arrays[2:], *faults, *rest, 0, ticks, 1)
     with pytest.raises(ValueError, match="noise"):
-        module.fly(*arrays[:7], np.zeros((ticks, 3, 4)), *rest, 0, ticks, 1)
+        module.fly(*arrays[:7], np.zeros((ticks, 3, 4)), *faults, *rest, 0, ticks, 1)
+    with pytest.raises(ValueError, match="late holds 3 values"):
+        module.fly(*arrays, *faults[:5], np.zeros(3), *link[1:], *rest, 0, ticks, 1)
     with pytest.raises(ValueError, match="ticks 0..9 of 5"):
-        module.fly(*arrays, *rest, 0, 9, 1)
+        module.fly(*arrays, *faults, *rest, 0, 9, 1)
     with pytest.raises(ValueError, match="threads out of range"):
-        module.fly(*arrays, *rest, 0, ticks, 0)
+        module.fly(*arrays, *faults, *rest, 0, ticks, 0)
     with pytest.raises(TypeError, match="reference must be a contiguous float64 array"):
-        module.fly(*arrays[:4], np.zeros((ticks + 1, 8), np.float32), *arrays[5:], *rest, 0,
-                   ticks, 1)
+        module.fly(*arrays[:4], np.zeros((ticks + 1, 8), np.float32), *arrays[5:], *faults,
+                   *rest, 0, ticks, 1)
+
+
+@pytest.mark.parametrize("runs", [1, 4])
+def test_link_and_actuator_faults_fly_alike_in_c_and_python(design, generated, runs):
+    """Lost packets, outliers, marker swaps, jitter and actuator lag: the same flight in
+    both loops (the faults go through the noise, the jitter and the lag through each loop)."""
+    ctrl, loop = generated
+    rough = design.scenario("radio").__class__(
+        **{**design.scenario("radio").__dict__, "name": "rough", "heading_flip": 0.01,
+           "jitter": 0.004, "actuator_lag": (0.05, 0.02)})
+    python = run(design, rough, ctrl, 20.0, runs, 3)
+    c = run(design, rough, ctrl, 20.0, runs, 3, loop=loop)
+    assert _largest_difference(python, c) <= TOLERANCE
+    assert np.array_equal(python.status, c.status)
+    assert python.summary["coasting_fraction"] > 0.05 and python.summary["gated_fraction"] > 0

@@ -56,6 +56,7 @@ _DOCS = {
     "fv_hat_y": ("m/s2", "estimated disturbance f_v y"),
     "psi_hat": ("rad", "estimated heading"), "omega_hat": ("rad/s", "estimated yaw rate"),
     "fomega_hat": ("rad/s2", "estimated disturbance f_omega"),
+    "missed": (None, "consecutive ticks without an accepted measurement"),
     "pd_x": ("m", "reference position x at the FMU's time"),
     "pd_y": ("m", "reference position y at the FMU's time"),
 }

@@ -21,10 +21,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..design import Scenario
-from ..layout import COMMAND, LAYOUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE
+from ..layout import COMMAND, ESTIMATE, LAYOUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE
 from ..paths import cache_root
 from ..runtime.build import BUILD, compile_shared, load_extension
 from .controller import generator_fingerprint
+from .faults import RATES
 from .scenario import DisturbanceDraw
 
 if TYPE_CHECKING:
@@ -77,11 +78,11 @@ def generated_loop(folder: Path, prefix: str = "hovercraft") -> LoopController:
 
 def _config(substeps: int, params: int) -> str:
     """flight_config.h: the sizes and indices of the loop, from the layout table."""
-    sizes = {"plant": PLANT, "observer": OBSERVER, "measurement": MEASUREMENT,
+    sizes = {"plant": PLANT, "observer": OBSERVER, "estimate": ESTIMATE, "measurement": MEASUREMENT,
              "reference": REFERENCE, "command": COMMAND}
     return template("flight_config.h").render(
         substeps=substeps, params=params, sizes=[(n, s.size) for n, s in sizes.items()],
-        measured=LAYOUT.measured, heading=MEASUREMENT.offset("psi"))
+        measured=LAYOUT.measured, heading=MEASUREMENT.offset("psi"), rates=RATES)
 
 
 def _sources(controller: LoopController, substeps: int, period: float) -> dict[str, str]:

@@ -27,10 +27,12 @@ from ..design import (
     ticks_problem,
 )
 from ..errors import gathered_warnings
-from ..layout import COMMAND, INVALID_INPUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE, SATURATED
+from ..layout import (COASTING, COMMAND, GATED, INVALID_INPUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE,
+                      SAFE, SATURATED)
 from ..outputs import strict_values
 from .controller import controller_for, generated_for
 from .flight import LoopController, disturbance_arguments, generated_loop, load_flight
+from .faults import RATES, LinkFaults, lag_factors, lagged
 from .scenario import DisturbanceDraw, disturbance, draw_disturbance, initial_state
 from .tracking import ERRORS, error_gains, error_norms, predicted_neighbourhood, steady_window
 from .verdict import flight_verdicts
@@ -109,16 +111,23 @@ class _Flight:
     estimates: np.ndarray  # (K+1, N, 9)
     commands: np.ndarray   # (K, N, 2)
     statuses: np.ndarray   # (K, N)
+    actuators: np.ndarray  # (N, 2) what the lagging actuators give, carried from tick to tick
 
     @classmethod
     def empty(cls, ticks: int, runs: int) -> "_Flight":
         return cls(np.empty((ticks + 1, runs, PLANT.size)), np.empty((ticks + 1, runs, OBSERVER.size)),
-                   np.empty((ticks, runs, COMMAND.size)), np.empty((ticks, runs)))
+                   np.empty((ticks, runs, COMMAND.size)), np.empty((ticks, runs)),
+                   np.zeros((runs, COMMAND.size)))
 
 
-def _measure(state: np.ndarray, noise: np.ndarray, y: np.ndarray, wrap_heading: bool) -> None:
-    """y ← (p, ψ, ω) of the state plus noise; ψ reported in [-π, π) like a heading sensor."""
+def _measure(state: np.ndarray, noise: np.ndarray, y: np.ndarray, wrap_heading: bool,
+             late: np.ndarray | None = None) -> None:
+    """y ← (p, ψ, ω) of the state (sampled `late` s late, to first order) plus noise; ψ
+    reported in [-π, π) like a heading sensor."""
     np.take(state, MEASURED, axis=1, out=y)
+    if late is not None:
+        for i, rate in RATES:
+            y[:, i] += state[:, rate] * late
     y += noise
     if wrap_heading:
         heading = y[:, MEASUREMENT.offset("psi")]
@@ -129,13 +138,16 @@ def _measure(state: np.ndarray, noise: np.ndarray, y: np.ndarray, wrap_heading: 
 
 
 def _fly(ctrl: BatchController, plant, flight: _Flight, ticks: range, r: np.ndarray,
-         theta: np.ndarray, d: np.ndarray, noise: np.ndarray, delay: int,
-         wrap_heading: bool) -> None:
-    """Advance every vehicle over `ticks`: measure, one controller tick, the plant held."""
+         theta: np.ndarray, d: np.ndarray, noise: tuple[np.ndarray, np.ndarray | None],
+         delay: int, wrap_heading: bool, lag: np.ndarray | None) -> None:
+    """Advance every vehicle over `ticks`: measure, one controller tick, the plant held
+    (with the actuators' lag, if any)."""
     runs = flight.states.shape[1]
     y, r_rows = np.empty((runs, MEASUREMENT.size)), np.empty((runs, REFERENCE.size))
+    values, late = noise
     for j, k in enumerate(ticks):
-        _measure(flight.states[max(k - delay, 0)], noise[j], y, wrap_heading)
+        _measure(flight.states[max(k - delay, 0)], values[j], y, wrap_heading,
+                 None if late is None else late[j])
         if runs == 1:
             r_rows = r[k:k + 1]
         else:
@@ -143,7 +155,8 @@ def _fly(ctrl: BatchController, plant, flight: _Flight, ticks: range, r: np.ndar
         flight.estimates[k + 1] = flight.estimates[k]
         ctrl.step_rows(flight.estimates[k + 1], y, r_rows, flight.commands[k], flight.statuses[k])
         flight.states[k + 1] = flight.states[k]
-        plant.step(flight.states[k + 1], flight.commands[k], theta, np.ascontiguousarray(d[:, j]))
+        applied = flight.commands[k] if lag is None else lagged(flight.actuators, flight.commands[k], lag)
+        plant.step(flight.states[k + 1], applied, theta, np.ascontiguousarray(d[:, j]))
 
 
 @dataclass(frozen=True)
@@ -161,9 +174,14 @@ class _Setup:
     sigma: np.ndarray       # (4,)
     noise_runs: int         # 1 (every run alike) or N
     rng: np.random.Generator
+    faults: LinkFaults | None = None  # the link's, drawn into the noise
+    lag: np.ndarray | None = None     # the actuators' (lag_factors)
 
-    def noise(self, ticks: int) -> np.ndarray:
-        return self.rng.standard_normal((ticks, self.noise_runs, MEASUREMENT.size)) * self.sigma
+    def noise(self, ticks: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """The next `ticks` ticks' measurement noise (ticks, runs, 4), the link's faults
+        written in, and the sample-time offsets (ticks, runs) or None."""
+        noise = self.rng.standard_normal((ticks, self.noise_runs, MEASUREMENT.size)) * self.sigma
+        return noise, (None if self.faults is None else self.faults.apply(noise))
 
 
 def _fly_python(ctrl: BatchController, setup: _Setup, flight: _Flight, wrap_heading: bool,
@@ -184,7 +202,7 @@ def _fly_python(ctrl: BatchController, setup: _Setup, flight: _Flight, wrap_head
         d = np.broadcast_to(disturbance(scenario, times[: draw.scale.shape[0]], draw),
                             (runs, stop - start, frac.size, 3)).reshape(runs, stop - start, -1)
         _fly(ctrl, plant, flight, range(start, stop), setup.r, setup.theta, d,
-             setup.noise(stop - start), scenario.delay, wrap_heading)
+             setup.noise(stop - start), scenario.delay, wrap_heading, setup.lag)
         if bar is not None:
             bar.update(stop - start)
 
@@ -199,11 +217,14 @@ def _fly_c(loop: LoopController, setup: _Setup, flight: _Flight, wrap_heading: b
         setup.scenario, setup.draw)
     chunk = max(1, ROW_BUDGET // (runs * MEASUREMENT.size))
     threads = _threads(runs)
+    lag = np.empty(0) if setup.lag is None else setup.lag
     for start in range(0, ticks, chunk):
         stop = min(ticks, start + chunk)
+        noise, late = setup.noise(stop - start)
         module.fly(flight.states, flight.estimates, flight.commands, flight.statuses, setup.r,
-                   setup.theta, params, setup.noise(stop - start), bias, amplitude, scale,
-                   phase, freq, kind, components, float(setup.time[1]), setup.scenario.delay,
+                   setup.theta, params, noise, bias, amplitude, scale,
+                   phase, freq, np.empty(0) if late is None else late, lag, flight.actuators,
+                   kind, components, float(setup.time[1]), setup.scenario.delay,
                    wrap_heading, start, stop, threads)
         if bar is not None:
             bar.update(stop - start)
@@ -245,8 +266,11 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
     randomize = runs > 1 if randomize is None else randomize
     draw = draw_disturbance(scenario, runs if randomize else 1, rng)
     sigma = np.array([scenario.noise_p, scenario.noise_p, scenario.noise_psi, scenario.noise_omega])
+    noise_runs = runs if randomize else 1
     setup = _Setup(design, scenario, time, reference, np.ascontiguousarray(reference[:, :REFERENCE.size]),
-                   theta, draw, sigma, runs if randomize else 1, rng)
+                   theta, draw, sigma, noise_runs, rng,
+                   LinkFaults(scenario, noise_runs, seed) if scenario.link_faults else None,
+                   lag_factors(scenario, h))
     flight = _Flight.empty(ticks, runs)
     flight.states[0] = x = initial_state(scenario, reference[0, :2], runs, rng if randomize else None)
     flight.estimates[0] = ctrl.init(*(x[:, PLANT.slice(f.name)] if f.width > 1 else
@@ -303,6 +327,8 @@ def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
         "saturated_fraction": float(np.mean(flags & SATURATED != 0)),
         "steady_saturated_fraction": float(np.median(saturated)),
         "invalid_fraction": float(np.mean(flags & INVALID_INPUT != 0)),
+        **{f"{name.lower()}_fraction": float(np.mean(flags & bit != 0))
+           for name, bit in (("COASTING", COASTING), ("GATED", GATED), ("SAFE", SAFE))},
         "finite": bool(finite.all()),
         "max_z1_steady": float(np.median(max_z1)),
         "z1_neighbourhood_predicted": predicted_neighbourhood(design),

@@ -31,7 +31,7 @@ from ..analysis.values import certificate_values
 from ..design import SEED, Design, DesignError, check_argument, integer, shown
 from ..emit.casadi_output import emit_casadi
 from ..emit.kernels import init_function, tuning_parameters, tuning_step
-from ..layout import COMMAND, LAYOUT, Variant
+from ..layout import COMMAND, ESTIMATE, LAYOUT, OBSERVER, Variant
 from ..simulation.flight import LoopController
 from ..simulation.flight import template as flight_template
 from ..simulation.sim import run
@@ -111,14 +111,18 @@ class CandidateBatch:
         return tuple(out[:, 2 * k:2 * k + 2] for k in range(5))
 
     def init(self, p, psi, omega) -> np.ndarray:
+        """The observer rows of the generated C: the estimates, then no missed tick."""
         y = np.column_stack([p, psi, omega])
-        return np.array(self._init.map(len(y))(y.T)).T
+        state = np.zeros((len(y), OBSERVER.size))
+        state[:, :ESTIMATE.size] = np.array(self._init.map(len(y))(y.T)).T
+        return state
 
     def step_rows(self, state, y, r, out, status) -> None:
+        """The candidates' step on every tick's measurement (the tuning flies no link faults)."""
         step = _mapped_step(self._design, self.params.shape[0])
-        u, applied, nxt = step(y.T, state.T, r.T, ca.DM(self.params.T))
+        u, applied, nxt = step(y.T, state[:, :ESTIMATE.size].T, r.T, ca.DM(self.params.T))
         u, applied = np.array(u).T, np.array(applied).T
-        state[:] = np.array(nxt).T
+        state[:, :ESTIMATE.size] = np.array(nxt).T
         out[:] = applied
         clipped = u != applied
         status[:] = sum(clipped[:, COMMAND.offset(flag.saturates)] * flag.bit

@@ -1,6 +1,6 @@
 /* The closed loop of a simulation, whole flights in C: for each run, tick by tick, the
- * measurement (delayed plant state plus noise, heading wrapped into [-pi, pi)), one
- * controller step, the scenario's disturbance at the integrator's stage times and the
+ * measurement (delayed plant state plus noise and the link's faults, heading wrapped into
+ * [-pi, pi)), one controller step, the actuators' lag, the scenario's disturbance at the integrator's stage times and the
  * plant's RK4 over the period with the command held. One call flies a batch of runs over
  * a range of ticks; nothing returns to Python in between.
  *
@@ -17,6 +17,7 @@
 #include "plant_kernels.h"
 
 static const int measured[FLIGHT_MEASUREMENT] = FLIGHT_MEASURED;
+static const int rates[FLIGHT_RATE_COUNT][2] = FLIGHT_RATES; /* (measured real, its rate) */
 
 /* numpy's remainder(a, b) for b > 0: fmod, moved into [0, b), +0 for an exact multiple. */
 static double remainder_positive(double a, double b) {
@@ -31,10 +32,21 @@ static double remainder_positive(double a, double b) {
     return mod;
 }
 
-static void measure(const double *state, const double *noise, int wrap, double *y) {
+/* y: the measured reals of the state, sampled `late` s late to first order (late NULL:
+ * on time), plus the noise (which holds the link's faults: NaN for a lost packet). */
+static void measure(const double *state, const double *noise, const double *late, int wrap,
+                    double *y) {
     int i;
     for (i = 0; i < FLIGHT_MEASUREMENT; ++i) {
-        y[i] = state[measured[i]] + noise[i];
+        y[i] = state[measured[i]];
+    }
+    if (late != NULL) {
+        for (i = 0; i < FLIGHT_RATE_COUNT; ++i) {
+            y[rates[i][0]] += state[rates[i][1]] * *late;
+        }
+    }
+    for (i = 0; i < FLIGHT_MEASUREMENT; ++i) {
+        y[i] += noise[i];
     }
     if (wrap) {
         double heading = y[FLIGHT_HEADING] + M_PI;
@@ -95,6 +107,19 @@ static void disturbance_at(const flight_disturbance *dist, size_t draw, size_t k
     }
 }
 
+/* The actuators moved towards the command by lag[c] (1: the command itself, to the bit). */
+static const double *lagged(const double *lag, double *actuators, const double *command) {
+    int c;
+    if (lag == NULL) {
+        return command;
+    }
+    for (c = 0; c < FLIGHT_COMMAND; ++c) {
+        actuators[c] = lag[c] == 1.0 ? command[c]
+                                     : actuators[c] + lag[c] * (command[c] - actuators[c]);
+    }
+    return actuators;
+}
+
 static void plant_step_held(const double *x, const double *u, const double *theta,
                             const double *d, double *next) {
     const double *arg[4];
@@ -120,13 +145,14 @@ static void fly_run(const flight_batch *b, size_t i, size_t start, size_t stop,
         for (k = start; k < stop; ++k) {
             const size_t row = k * n + i;
             const size_t seen = (k > b->delay ? k - b->delay : 0) * n + i;
-            const double *noise = b->noise + ((k - start) * b->noise_runs +
-                                              (b->noise_runs == 1 ? 0 : i)) * FLIGHT_MEASUREMENT;
+            const size_t sample = (k - start) * b->noise_runs + (b->noise_runs == 1 ? 0 : i);
+            const double *noise = b->noise + sample * FLIGHT_MEASUREMENT;
+            const double *late = b->late != NULL ? b->late + sample : NULL;
             double y[FLIGHT_MEASUREMENT], own[3 * FLIGHT_STAGES];
             const double *d = own;
             double *estimate = b->estimates + (row + n) * FLIGHT_OBSERVER;
             double *command = b->commands + row * FLIGHT_COMMAND;
-            measure(b->states + seen * FLIGHT_PLANT, noise, b->wrap_heading, y);
+            measure(b->states + seen * FLIGHT_PLANT, noise, late, b->wrap_heading, y);
             memcpy(estimate, estimate - n * FLIGHT_OBSERVER, FLIGHT_OBSERVER * sizeof(double));
             b->statuses[row] = (double)flight_controller_step(params, estimate, y,
                                                               b->reference + k * FLIGHT_REFERENCE,
@@ -136,7 +162,8 @@ static void fly_run(const flight_batch *b, size_t i, size_t start, size_t stop,
             } else {
                 disturbance_at(&b->disturbance, draw, k, b->period, own);
             }
-            plant_step_held(b->states + row * FLIGHT_PLANT, command, theta, d,
+            plant_step_held(b->states + row * FLIGHT_PLANT,
+                            lagged(b->lag, b->actuators + i * FLIGHT_COMMAND, command), theta, d,
                             b->states + (row + n) * FLIGHT_PLANT);
         }
     }

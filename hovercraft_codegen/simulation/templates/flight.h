@@ -41,6 +41,9 @@ typedef struct {
     const double *params;     /* [runs][FLIGHT_PARAMS]: the controller's, if any */
     const double *noise;      /* [stop - start][noise_runs][MEASUREMENT], added to y */
     size_t noise_runs;        /* 1 (the same noise for every run) or runs */
+    const double *late;       /* [stop - start][noise_runs] s each sample is late, or NULL */
+    const double *lag;        /* [COMMAND] the actuators' step fraction (1: none), or NULL */
+    double *actuators;        /* [runs][COMMAND] what the lagging actuators give */
     flight_disturbance disturbance;
 } flight_batch;
 

@@ -6,3 +6,5 @@
 {% endfor %}
 #define FLIGHT_MEASURED { {{- measured|join(", ") -}} }
 #define FLIGHT_HEADING {{ heading }}
+#define FLIGHT_RATE_COUNT {{ rates|length }}
+#define FLIGHT_RATES { {%- for i, rate in rates %}{ {{- i }}, {{ rate -}} }{{ ", " if not loop.last }}{% endfor -%} }
