@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from bench_import import import_rows
+from bench_link import link_rows
 from bench_sim import simulation_rows
 from bench_verify import verify_rows
 from bench_wrapper import wrapper_rows
@@ -240,7 +241,8 @@ SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
                                                  "wrapper, as users call it": user_wrapper_rows,
                                                  "simulation and tuning": simulation_rows,
                                                  "import": import_rows,
-                                                 "verify": verify_rows}
+                                                 "verify": verify_rows,
+                                                 "radio link": lambda: link_rows(c_timings)}
 
 
 # --- output -----------------------------------------------------------------------------

@@ -1,7 +1,7 @@
 /*
  * Time the generated controller in C: hovercraft_step (one tick: law, saturation,
  * observer update), hovercraft_control_law alone, hovercraft_init and
- * hovercraft_reference_at, with clock_gettime(CLOCK_MONOTONIC): the floors of the wrapper.
+ * hovercraft_reference_at, the step with 3 ticks in 8 coasting (once the API coasts), with clock_gettime(CLOCK_MONOTONIC): the floors of the wrapper.
  *
  *   gcc -std=c99 -O2 -Igenerated benchmarks/c/bench_step.c generated/hovercraft.c -lm \
  *       -o bench_step && ./bench_step [steps] [repeats]
@@ -79,6 +79,26 @@ static double time_step(long steps) {
     return (now_ns() - start) / (double)steps;
 }
 
+#ifdef HOVERCRAFT_COASTING
+/* The step on a lossy link: 3 ticks in 8 without a measurement (NULL), coasting. */
+static double time_step_lossy(long steps) {
+    API(observer) obs;
+    API(command) cmd;
+    double start, acc = 0;
+    long i;
+    API(init)(&obs, &ys[0]);
+    start = now_ns();
+    for (i = 0; i < steps; ++i) {
+        int k = (int)(i & (TICKS - 1));
+        int status = API(step)(&obs, (i & 7) < 3 ? NULL : &ys[k], &refs[k], &cmd);
+        acc += (double)cmd.thrust + (double)cmd.torque + status;
+    }
+    acc += (double)obs.psi_hat;
+    sink = acc;
+    return (now_ns() - start) / (double)steps;
+}
+#endif
+
 static double time_control_law(long steps) {
     API(observer) obs;
     API(command) cmd;
@@ -145,6 +165,9 @@ int main(int argc, char **argv) {
     }
     prepare();
     report("step", time_step, steps, repeats);
+#ifdef HOVERCRAFT_COASTING
+    report("step_lossy", time_step_lossy, steps, repeats);
+#endif
     report("control_law", time_control_law, steps, repeats);
     report("init", time_init, steps, repeats);
     report("reference_at", time_reference, steps, repeats);
