@@ -62,7 +62,8 @@ static void prepare(void) {
     }
 }
 
-static double time_step(long steps) {
+/* `lost` of every 8 ticks without a measurement (NULL): the step coasts through them. */
+static double time_ticks(long steps, long lost) {
     API(observer) obs;
     API(command) cmd;
     double start, acc = 0;
@@ -71,7 +72,7 @@ static double time_step(long steps) {
     start = now_ns();
     for (i = 0; i < steps; ++i) {
         int k = (int)(i & (TICKS - 1));
-        int status = API(step)(&obs, &ys[k], &refs[k], &cmd);
+        int status = API(step)(&obs, (i & 7) < lost ? NULL : &ys[k], &refs[k], &cmd);
         acc += (double)cmd.thrust + (double)cmd.torque + status;
     }
     acc += (double)obs.psi_hat;
@@ -79,24 +80,10 @@ static double time_step(long steps) {
     return (now_ns() - start) / (double)steps;
 }
 
+static double time_step(long steps) { return time_ticks(steps, 0); }
+
 #ifdef HOVERCRAFT_COASTING
-/* The step on a lossy link: 3 ticks in 8 without a measurement (NULL), coasting. */
-static double time_step_lossy(long steps) {
-    API(observer) obs;
-    API(command) cmd;
-    double start, acc = 0;
-    long i;
-    API(init)(&obs, &ys[0]);
-    start = now_ns();
-    for (i = 0; i < steps; ++i) {
-        int k = (int)(i & (TICKS - 1));
-        int status = API(step)(&obs, (i & 7) < 3 ? NULL : &ys[k], &refs[k], &cmd);
-        acc += (double)cmd.thrust + (double)cmd.torque + status;
-    }
-    acc += (double)obs.psi_hat;
-    sink = acc;
-    return (now_ns() - start) / (double)steps;
-}
+static double time_step_lossy(long steps) { return time_ticks(steps, 3); }
 #endif
 
 static double time_control_law(long steps) {
