@@ -9,6 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hovercraft_codegen.reports.simulation import (  # noqa: E402
+    _link_marks,
     _envelope,
     _reference_markers,
     _Spans,
@@ -58,3 +59,17 @@ def test_a_flight_writes_the_command_figure(design, tmp_path):
     names = write_outputs(result, design, tmp_path)
     assert "fig8_commands.png" in names and (tmp_path / "fig8_commands.png").stat().st_size > 0
     assert "![fig8_commands.png]" in (tmp_path / "report.md").read_text()
+
+
+def test_lost_gated_and_safe_ticks_are_marked_apart():
+    """A lost tick (COASTING alone), a gated one (COASTING | GATED), a safe one: three
+    sets of marks, each at its own ticks, labelled with its share of the ticks."""
+    fig, ax = plt.subplots()
+    t = np.arange(8.0)
+    status = np.array([0, 8, 8 | 16, 0, 32, 8 | 1, 0, 0])
+    _link_marks(ax, t, status)
+    marks = {c.get_label(): sorted(s[0][0] for s in c.get_segments()) for c in ax.collections}
+    assert marks == {"lost, coasting (25.0 % of the ticks)": [1.0, 5.0],
+                     "gated (12.5 % of the ticks)": [2.0],
+                     "safe command (12.5 % of the ticks)": [4.0]}
+    plt.close(fig)

@@ -17,7 +17,7 @@ from typing import BinaryIO
 import numpy as np
 
 from ..design import Design
-from ..layout import COMMAND, LAYOUT, OBSERVER, PLANT, REFERENCE
+from ..layout import COASTING, COMMAND, GATED, LAYOUT, OBSERVER, PLANT, REFERENCE, SAFE
 from ..outputs import output_folder, strict_json
 from ..simulation.sim import SimulationResult
 from ..simulation.tracking import ERRORS
@@ -253,11 +253,28 @@ def _square(ax, points: np.ndarray, half: float) -> None:
         ax.set_aspect("equal", adjustable="datalim")
 
 
+# Ticks without an accepted measurement, marked along the bottom of the tracking error:
+# (what, colour, height in axes fraction, flags set, flags clear).
+LINK_MARKS = (("lost, coasting", "0.45", 0.06, COASTING, GATED), ("gated", "C1", 0.12, GATED, 0),
+              ("safe command", "C3", 0.18, SAFE, 0))
+
+
+def _link_marks(ax, t: np.ndarray, status: np.ndarray) -> None:
+    """A short line at the bottom of `ax` at each tick (times t) whose measurement was lost
+    or gated, or whose command was the safe one."""
+    for label, colour, height, flags, clear in LINK_MARKS:
+        hit = (status & flags != 0) & (status & clear == 0)
+        if hit.any():
+            ax.vlines(t[hit], 0, height, transform=ax.get_xaxis_transform(), color=colour,
+                      lw=0.7, label=f"{label} ({100 * hit.mean():.1f} % of the ticks)")
+
+
 def _error_figure(result: SimulationResult, design: Design, out: Path) -> str:
     plt = _pyplot()
     spans = _Spans.of(result.time)
     fig, axes = _grid(plt, 3, spans, "Tracking errors (Fig. 5)")
     bound = result.summary["z1_neighbourhood_predicted"]
+    status = result.status.astype(int)
 
     def draw(column, t, mask, envelope):
         for ax, name, colour in zip(column, ERRORS[:3], COLOURS):
@@ -265,6 +282,7 @@ def _error_figure(result: SimulationResult, design: Design, out: Path) -> str:
             ax.set_ylabel(LABELS[name])
             ax.grid(alpha=0.3)
         column[0].axhline(bound, color="k", ls=":", lw=1, label=f"‖δ‖/k1 = {bound:.3f} m")
+        _link_marks(column[0], result.time[:-1][mask[:-1]], status[mask[:-1]])
         column[0].legend(fontsize=7, loc="upper right")
 
     _each_span(spans, axes, draw)
@@ -381,6 +399,15 @@ def _table(summary: dict, design: Design) -> list[str]:
     return lines
 
 
+def _link_line(s: dict) -> list[str]:
+    """What the link did, for a flight that missed measurements (none for one that did not)."""
+    if not (s["coasting_fraction"] or s["safe_fraction"]):
+        return []
+    return [f"Link: coasting on {100 * s['coasting_fraction']:.2f} % of the ticks (measurement "
+            f"lost or gated), gated on {100 * s['gated_fraction']:.2f} %, the safe command on "
+            f"{100 * s['safe_fraction']:.2f} % (Fig. 5 marks them).", ""]
+
+
 def _report(result: SimulationResult, design: Design, figures: list[str]) -> str:
     s = result.summary
     lines = [f"# Simulation: scenario `{s['scenario']}`", "",
@@ -395,6 +422,7 @@ def _report(result: SimulationResult, design: Design, figures: list[str]) -> str
              f"saturated on {100 * s['saturated_fraction']:.2f} % of the ticks "
              f"({100 * s['steady_saturated_fraction']:.2f} % in steady state); "
              f"all values finite: {s['finite']}.", "",
+             *_link_line(s),
              f"Verdict: **{s['verdict']}**" + (f" ({100 * s['failed_fraction']:.1f} % of the runs "
                                                 "fail)" if s["runs"] > 1 else "")
              + "".join(f"; {r}" for r in s["reasons"]) + ".", ""]
