@@ -1,4 +1,4 @@
-"""Command line: `hovercraft-codegen verify|generate|simulate|compare|tune|pil|fmu`.
+"""Command line: `hovercraft-codegen verify|generate|simulate|replay|compare|tune|pil|fmu`.
 
 Exit codes: 0 every condition holds (the flight passes), 1 a condition or verdict fails,
 2 unusable input (a design value, an argument, an output path, a missing tool; one line
@@ -86,6 +86,9 @@ def _simulate(args: argparse.Namespace) -> int:
     from .simulation.sim import estimate, simulate
 
     design = _design(args, reference=False)
+    if args.csv and args.runs > 1:
+        raise UsageError(f"--csv writes the time series of one flight; --runs {args.runs} keeps "
+                         "the error norms per run only")
     names = [s.name for s in design.scenarios] if args.scenario == "all" else [args.scenario]
     for name in names:
         design.scenario(name)  # an unknown name fails before anything runs
@@ -101,7 +104,8 @@ def _simulate(args: argparse.Namespace) -> int:
             with Progress(f"simulate {name}", cost.ticks, "ticks") as progress:
                 result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
                                   seed=args.seed, progress=progress if long_flight else False)
-            written = write_outputs(result, design, staging / name if len(names) > 1 else staging)
+            written = write_outputs(result, design, staging / name if len(names) > 1 else staging,
+                                    csv=args.csv)
             s = result.summary
             print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady "
                   f"state from {s['steady_from_s']:g} s: RMSE ‖z1‖ {s['rmse_z1']:.4f} m, ‖z2‖ "
@@ -118,6 +122,23 @@ def _simulate(args: argparse.Namespace) -> int:
             table = write_scenario_table(results, design, staging)
             print(f"wrote {Path(args.out) / table.name}")
     return EXIT_PASS if all(r.summary["verdict"] == "pass" for r in results) else EXIT_FAIL
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from .reports.replay import replay_summary, write_replay
+    from .simulation.controller import controller_for
+    from .simulation.replay import read_log, replay
+
+    design = _design(args)
+    log = read_log(args.log, design.loop.rate_hz)  # a bad row: exit 2 before anything is built
+    result = replay(log, controller_for(design))
+    written = write_replay(result, design, Path(args.out), force=args.force)
+    s = replay_summary(result)
+    print(f"replay {args.log}: {s['ticks']} ticks; missing {100 * s['missing_fraction']:.2f} %, "
+          f"coasting {100 * s['coasting_fraction']:.2f} %, gated {100 * s['gated_fraction']:.2f} "
+          f"%, safe command {100 * s['safe_fraction']:.2f} % of the ticks")
+    print(f"wrote {', '.join(written)} to {args.out}")
+    return EXIT_PASS
 
 
 def _verdict_text(summary: dict) -> str:
@@ -235,6 +256,8 @@ examples:
   hovercraft-codegen generate --out generated        C and the Python binding (make generate)
   hovercraft-codegen simulate --scenario all         400 s flights of every scenario, figures in out/
   hovercraft-codegen simulate --scenario experiment --runs 1000 --duration 60
+  hovercraft-codegen simulate --scenario radio --csv --out out/radio
+  hovercraft-codegen replay out/radio/timeseries.csv --out out/replay   a log through the C
   hovercraft-codegen compare --duration 60           observer discretisations against continuous time
   hovercraft-codegen tune --budget 200 --out tuned.toml
   hovercraft-codegen pil --duration 60               the Cortex-M4F build flown on QEMU
@@ -286,7 +309,7 @@ def _debug_flag(parser: argparse.ArgumentParser, default: object) -> None:
 
 def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argparse.ArgumentParser:
     parser = _Parser(prog="hovercraft-codegen", formatter_class=_Formatter, epilog=EXAMPLES,
-                     description="Verify, generate, simulate, compare, tune, fly on the target "
+                     description="Verify, generate, simulate, replay, compare, tune, fly on the target "
                                  "and export the observer-based backstepping controller of a "
                                  "hovercraft.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -321,6 +344,16 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
                           help="replace the folder even if it holds files simulate did not write")
     simulate.add_argument("--progress", action="store_true",
                           help="report progress on any flight (default: only on long ones)")
+    simulate.add_argument("--csv", action="store_true",
+                          help="also write the time series as timeseries.csv (a log replay reads)")
+    replay = _command(sub, "replay", "a logged flight through the generated controller",
+                      commands["replay"], design=False)
+    replay.add_argument("log", metavar="LOG.csv",
+                        help="columns t, p_x, p_y, psi, omega, a row per tick (empty or NaN: missing)")
+    replay.add_argument("design", nargs="?", help=f"design file (default: {DESIGN_FILE})")
+    replay.add_argument("--out", default="out/replay", metavar="DIR", help="output folder")
+    replay.add_argument("--force", action="store_true",
+                        help="replace the folder even if it holds files replay did not write")
     compare = _command(sub, "compare", "what sampling costs: discretisations vs continuous time",
                        commands["compare"])
     compare.add_argument("--duration", type=_positive_float, default=200.0, metavar="S",
@@ -356,7 +389,8 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "verify": _verify, "generate": _generate, "simulate": _simulate, "compare": _compare,
+    "verify": _verify, "generate": _generate, "simulate": _simulate, "replay": _replay,
+    "compare": _compare,
     "tune": _tune, "pil": _pil, "fmu": _fmu}
 
 

@@ -69,7 +69,7 @@ def test_fly_refuses_mismatched_arrays(design, generated):
               np.zeros((ticks, runs, 2)), np.zeros((ticks, runs)), np.zeros((ticks + 1, 8)),
               np.ones((runs, 2)), np.empty((runs, 0)), np.zeros((ticks, 1, 4))]
     bias, amplitude, scale, phase, freq, kind, components = disturbance_arguments(scenario, draw)
-    link = [np.empty(0), np.empty(0), np.zeros((runs, 2))]  # on time, no lag
+    link = [np.empty(0), np.empty(0), np.zeros((runs, 2)), np.empty(0)]  # on time, no lag, unrecorded
     faults = (bias, amplitude, scale, phase, freq, *link)
     rest = (kind, components, design.loop.period, 0, True)
     module.fly(*arrays, *faults, *rest, 0, ticks, 2)
@@ -100,4 +100,7 @@ def test_link_and_actuator_faults_fly_alike_in_c_and_python(design, generated, r
     c = run(design, rough, ctrl, 20.0, runs, 3, loop=loop)
     assert _largest_difference(python, c) <= TOLERANCE
     assert np.array_equal(python.status, c.status)
+    if runs == 1:  # the controller's input is recorded for a single run
+        assert np.array_equal(python.measurement, c.measurement, equal_nan=True)
+        assert np.isnan(c.measurement).any(axis=1).mean() > 0.05
     assert python.summary["coasting_fraction"] > 0.05 and python.summary["gated_fraction"] > 0

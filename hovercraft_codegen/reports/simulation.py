@@ -17,8 +17,9 @@ from typing import BinaryIO
 import numpy as np
 
 from ..design import Design
-from ..layout import COASTING, COMMAND, GATED, LAYOUT, OBSERVER, PLANT, REFERENCE, SAFE
+from ..layout import COASTING, COMMAND, GATED, LAYOUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE, SAFE
 from ..outputs import output_folder, strict_json
+from ..simulation.replay import log_text
 from ..simulation.sim import SimulationResult
 from ..simulation.tracking import ERRORS
 from ..symbolic import paper_data as paper
@@ -450,11 +451,32 @@ def _drawable(result: SimulationResult) -> SimulationResult:
         disturbance=finite(result.disturbance))
 
 
+def series_csv(result: SimulationResult) -> str:
+    """A single run's flight as a log `replay` reads: a first row at t = -1/rate holding the
+    measurement that started the observer (the true initial state), then one row per tick
+    with the controller's input (empty where lost), the command, the status, the true state
+    and ‖z1‖ at the tick."""
+    period = float(result.time[1] - result.time[0])
+    time = np.concatenate([[-period], result.time[:-1]])
+    measured = np.vstack([result.state[:1, PLANT.indices(MEASUREMENT.names)], result.measurement])
+    pad = lambda a: np.concatenate([[np.nan], a])  # noqa: E731  (nothing commanded yet)
+    states = np.vstack([result.state[:1], result.state[:-1]])
+    extra = {"T": pad(result.command[:, COMMAND.offset("thrust")]),
+             "tau": pad(result.command[:, COMMAND.offset("torque")]),
+             "status": pad(result.status),
+             **{f"true_{n}": states[:, i] for i, n in enumerate(PLANT.element_names())},
+             "z1": np.concatenate([result.errors["z1"][:1], result.errors["z1"][:-1]])}
+    return log_text(time, measured, extra, whole=("status",))
+
+
 def write_outputs(result: SimulationResult, design: Design, out: Path, *,
-                  force: bool = False) -> list[str]:
+                  force: bool = False, csv: bool = False) -> list[str]:
     """Replace the folder `out` with everything for `result` (atomically: a failure leaves
-    the previous folder as it was); returns the file names."""
+    the previous folder as it was); returns the file names. csv: also the time series as
+    timeseries.csv (`series_csv`, a single run only)."""
     with output_folder(out, force=force) as staging:
+        if csv:
+            (staging / "timeseries.csv").write_text(series_csv(result), encoding="utf-8")
         series = {"time": result.time, **{f"err_{k}": v for k, v in result.errors.items()}}
         if result.state is not None:
             series |= {"state": result.state, "estimate": result.estimate,
@@ -466,7 +488,8 @@ def write_outputs(result: SimulationResult, design: Design, out: Path, *,
         summary = {k: v for k, v in result.summary.items() if not k.endswith("_runs")}
         (staging / "summary.json").write_text(strict_json(summary), encoding="utf-8")
         (staging / "report.md").write_text(_report(result, design, figures), encoding="utf-8")
-    return ["timeseries.npz", "summary.json", "report.md", *figures]
+    return ["timeseries.npz", *(["timeseries.csv"] if csv else []), "summary.json", "report.md",
+            *figures]
 
 
 def write_scenario_table(results: list[SimulationResult], design: Design, out: Path) -> Path:

@@ -58,8 +58,9 @@ MEMORY_LIMIT = _memory_limit()
 # Memory of a flight, measured with tracemalloc (peak, 45 Hz, experiment scenario) and
 # rounded up: the disturbance chunks (ROW_BUDGET values and their temporaries), per tick
 # the reference and the recorded series of one run, per vehicle and tick the state 6,
-# estimate 9, command 2, status 1, the four error norms and their temporaries.
-FIXED_BYTES, BYTES_PER_TICK, BYTES_PER_VEHICLE_TICK = 128 * 2**20, 512, 320
+# estimate 10, command 2, status 1, the four error norms and their temporaries (and for a
+# single run the measurement 4, in the per-tick bytes).
+FIXED_BYTES, BYTES_PER_TICK, BYTES_PER_VEHICLE_TICK = 128 * 2**20, 544, 328
 # Roughly, on a 2-core VM: the loop's overhead per tick, and per vehicle and RK4 substep.
 SECONDS_PER_TICK, SECONDS_PER_SUBSTEP = 20e-6, 0.5e-6
 
@@ -77,6 +78,7 @@ class SimulationResult:
     status: np.ndarray | None = None      # (K,) or (K, N)
     reference: np.ndarray | None = None   # (K+1, 10)
     disturbance: np.ndarray | None = None  # (K+1, 3) at the ticks
+    measurement: np.ndarray | None = None  # (K, 4) the controller's input (NaN: lost)
 
 
 # --- the loop ----------------------------------------------------------------
@@ -112,12 +114,14 @@ class _Flight:
     commands: np.ndarray   # (K, N, 2)
     statuses: np.ndarray   # (K, N)
     actuators: np.ndarray  # (N, 2) what the lagging actuators give, carried from tick to tick
+    measured: np.ndarray   # (K, 1, 4) the controller's input of a single run, or empty
 
     @classmethod
     def empty(cls, ticks: int, runs: int) -> "_Flight":
         return cls(np.empty((ticks + 1, runs, PLANT.size)), np.empty((ticks + 1, runs, OBSERVER.size)),
                    np.empty((ticks, runs, COMMAND.size)), np.empty((ticks, runs)),
-                   np.zeros((runs, COMMAND.size)))
+                   np.zeros((runs, COMMAND.size)),
+                   np.empty((ticks if runs == 1 else 0, runs, MEASUREMENT.size)))
 
 
 def _measure(state: np.ndarray, noise: np.ndarray, y: np.ndarray, wrap_heading: bool,
@@ -148,6 +152,8 @@ def _fly(ctrl: BatchController, plant, flight: _Flight, ticks: range, r: np.ndar
     for j, k in enumerate(ticks):
         _measure(flight.states[max(k - delay, 0)], values[j], y, wrap_heading,
                  None if late is None else late[j])
+        if flight.measured.size:
+            flight.measured[k] = y
         if runs == 1:
             r_rows = r[k:k + 1]
         else:
@@ -224,7 +230,7 @@ def _fly_c(loop: LoopController, setup: _Setup, flight: _Flight, wrap_heading: b
         module.fly(flight.states, flight.estimates, flight.commands, flight.statuses, setup.r,
                    setup.theta, params, noise, bias, amplitude, scale,
                    phase, freq, np.empty(0) if late is None else late, lag, flight.actuators,
-                   kind, components, float(setup.time[1]), setup.scenario.delay,
+                   flight.measured, kind, components, float(setup.time[1]), setup.scenario.delay,
                    wrap_heading, start, stop, threads)
         if bar is not None:
             bar.update(stop - start)
@@ -294,7 +300,7 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
     return SimulationResult(time, {k: one(v) for k, v in errors.items()}, summary,
                             one(flight.states), one(flight.estimates), one(flight.commands),
                             one(flight.statuses), reference,
-                            disturbance(scenario, time[None, :], draw)[0])
+                            disturbance(scenario, time[None, :], draw)[0], one(flight.measured))
 
 
 def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,

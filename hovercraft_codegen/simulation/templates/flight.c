@@ -153,6 +153,9 @@ static void fly_run(const flight_batch *b, size_t i, size_t start, size_t stop,
             double *estimate = b->estimates + (row + n) * FLIGHT_OBSERVER;
             double *command = b->commands + row * FLIGHT_COMMAND;
             measure(b->states + seen * FLIGHT_PLANT, noise, late, b->wrap_heading, y);
+            if (b->measured != NULL) {
+                memcpy(b->measured + row * FLIGHT_MEASUREMENT, y, sizeof y);
+            }
             memcpy(estimate, estimate - n * FLIGHT_OBSERVER, FLIGHT_OBSERVER * sizeof(double));
             b->statuses[row] = (double)flight_controller_step(params, estimate, y,
                                                               b->reference + k * FLIGHT_REFERENCE,

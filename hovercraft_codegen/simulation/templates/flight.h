@@ -44,6 +44,7 @@ typedef struct {
     const double *late;       /* [stop - start][noise_runs] s each sample is late, or NULL */
     const double *lag;        /* [COMMAND] the actuators' step fraction (1: none), or NULL */
     double *actuators;        /* [runs][COMMAND] what the lagging actuators give */
+    double *measured;         /* [K][runs][MEASUREMENT] the controller's input, or NULL */
     flight_disturbance disturbance;
 } flight_batch;
 

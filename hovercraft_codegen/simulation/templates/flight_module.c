@@ -29,11 +29,11 @@ static int open_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t *count, int w
     return 0;
 }
 
-#define ARRAYS 16
+#define ARRAYS 17
 static const char *const names[ARRAYS] = {
     "states", "estimates", "commands", "statuses", "reference", "theta", "params", "noise",
-    "bias", "amplitude", "scale", "phase", "freq", "late", "lag", "actuators"};
-static const int writable[ARRAYS] = {1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1};
+    "bias", "amplitude", "scale", "phase", "freq", "late", "lag", "actuators", "measured"};
+static const int writable[ARRAYS] = {1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1};
 
 /* The expected size of every array, from the run count, the tick count and the others. */
 static int check_sizes(const Py_ssize_t *size, Py_ssize_t runs, Py_ssize_t ticks,
@@ -67,17 +67,19 @@ static int check_sizes(const Py_ssize_t *size, Py_ssize_t runs, Py_ssize_t ticks
         return -1;
     }
     if ((size[13] != 0 && size[13] != span * *noise_runs) ||
-        (size[14] != 0 && size[14] != FLIGHT_COMMAND) || size[15] != runs * FLIGHT_COMMAND) {
+        (size[14] != 0 && size[14] != FLIGHT_COMMAND) || size[15] != runs * FLIGHT_COMMAND ||
+        (size[16] != 0 && size[16] != ticks * runs * FLIGHT_MEASUREMENT)) {
         PyErr_Format(PyExc_ValueError, "fly: late holds %zd values (0 or %zd), lag %zd (0 or %d), "
-                     "actuators %zd (%zd)", size[13], span * *noise_runs, size[14],
-                     FLIGHT_COMMAND, size[15], runs * FLIGHT_COMMAND);
+                     "actuators %zd (%zd), measured %zd (0 or %zd)", size[13],
+                     span * *noise_runs, size[14], FLIGHT_COMMAND, size[15],
+                     runs * FLIGHT_COMMAND, size[16], ticks * runs * FLIGHT_MEASUREMENT);
         return -1;
     }
     return 0;
 }
 
 /* fly(states, estimates, commands, statuses, reference, theta, params, noise, bias,
- *     amplitude, scale, phase, freq, late, lag, actuators, kind, components, period, delay, wrap, start, stop,
+ *     amplitude, scale, phase, freq, late, lag, actuators, measured, kind, components, period, delay, wrap, start, stop,
  *     threads) */
 static PyObject *py_fly(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     Py_buffer views[ARRAYS];
@@ -151,6 +153,7 @@ static PyObject *py_fly(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         b.late = size[13] > 0 ? views[13].buf : NULL;
         b.lag = size[14] > 0 ? views[14].buf : NULL;
         b.actuators = views[15].buf;
+        b.measured = size[16] > 0 ? views[16].buf : NULL;
         Py_BEGIN_ALLOW_THREADS
         failed = flight_fly(&b, (size_t)start, (size_t)stop) != 0;
         Py_END_ALLOW_THREADS
