@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hovercraft_codegen.verification import flights
-from hovercraft_codegen.verification.flights import CORE, MEASURED, fly, parameters
+from hovercraft_codegen.verification.flights import CORE, LINK, MEASURED, fly, parameters
 from hovercraft_codegen.verification.loops import loop_functions
 from hovercraft_codegen.verification.sampled import (
     _nominal_start,
@@ -59,13 +59,17 @@ def functions(design):
     return {f.name(): f for f in loop_functions(design.simulation.substeps)}
 
 
+# The link's state per tick: measured, coasting twice, safe, measured, coasting.
+LINKS = [LINK[k] for k in ("measured", "coasting", "coasting", "safe", "measured", "coasting")]
+
+
 @pytest.mark.parametrize("delay", [0, 2])
 @pytest.mark.parametrize("kind", ["product", "tangent"])
 def test_the_compiled_sampled_loop_is_the_casadi_loop(design, functions, delay, kind):
     h = design.loop.period
     params = parameters(design, h, sampled_observer(design, design.loop.rate_hz), 1.3, 0.7)
     state = _nominal_start(design, delay).s + 0.01  # off the reference: every term at work
-    reference = _reference(design)(np.arange(TICKS) * h)
+    reference = np.column_stack([_reference(design)(np.arange(TICKS) * h), LINKS])
     k = 4 if kind == "tangent" else len(state)
     frame = np.linalg.qr(np.random.default_rng(3).standard_normal((len(state), k)))[0]
     expected = _vm_flight(functions, "sampled", state, reference, params, frame,
@@ -153,3 +157,20 @@ def test_an_unwritable_cache_builds_in_a_temporary_folder(design, tmp_path, monk
         assert any("loop cache not written" in str(w.message) for w in caught)
     finally:
         flights.compiled.cache_clear()
+
+
+def test_the_sampled_loop_coasts_and_holds_like_the_generated_step(design, functions):
+    """Coasting: the tick ignores the measurement (∂/∂y = 0); safe: the estimate held and
+    the safe command {clip(0), 0} applied (the thrust output is the command)."""
+    h = design.loop.period
+    params = parameters(design, h, sampled_observer(design, design.loop.rate_hz))
+    core = _nominal_start(design, 0).s + 0.01
+    r = _reference(design)(np.zeros(1))[0]
+    y = core[list(MEASURED)] + 0.05
+    tick = functions["sampled_jacobian"]
+    measured = [np.array(v) for v in tick(core, y, [*r, LINK["measured"]], params)]
+    coasting = [np.array(v) for v in tick(core, y, [*r, LINK["coasting"]], params)]
+    safe = [np.array(v) for v in tick(core, y, [*r, LINK["safe"]], params)]
+    assert np.abs(measured[3]).max() > 0.1 and np.abs(coasting[3]).max() == 0.0
+    assert np.array_equal(safe[0].ravel()[6:], core[6:]) and np.abs(safe[3]).max() == 0.0
+    assert list(safe[1].ravel()[1:]) == [0.0, 0.0]  # T = clip(0) = 0 here, τ = 0

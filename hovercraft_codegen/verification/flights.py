@@ -36,7 +36,7 @@ from ..runtime.build import BUILD, compile_shared, load_extension
 from ..symbolic.derived import code_key
 
 __all__ = ["CORE", "MEASURED", "OBSERVER_INPUTS", "OUTPUTS", "CONSTANTS", "Offsets", "PARAMETERS",
-           "LOOPS", "parameters", "fly", "prepare", "compiled"]
+           "LOOPS", "LINK", "parameters", "fly", "prepare", "compiled"]
 
 CORE = 15                 # plant x (6), estimate x̂ (9)
 MEASURED = (0, 1, 4, 5)   # p_x, p_y, ψ, ω of the plant state
@@ -44,7 +44,10 @@ OBSERVER_INPUTS = 3       # w = (T R u1 / m, τ / J)
 OUTPUTS = 3               # ‖z1‖, T, τ (unsaturated)
 CONSTANTS = ("m", "J", "k1", "k2", "k3", "delta_1", "delta_2", "sigma_v", "sigma_omega",
              "zeta_v", "zeta_omega")  # the law's and the observer's parameters, by symbol name
-LOOPS = {"sampled": (0, 8), "continuous": (1, 24)}  # index, reals of r per tick
+LOOPS = {"sampled": (0, 9), "continuous": (1, 24)}  # index, reals of r per tick
+# The sampled loop's last real of r: the link's state at the tick, as the generated step
+# takes it (a measurement, none for up to max_coast ticks, none for longer).
+LINK = {"measured": 0.0, "coasting": 1.0, "safe": 2.0}
 MODES = {"tick": 0, "product": 1, "tangent": 2}
 MODULE = "_loops"
 # the extensions' flags at -O1: a third of -O2's compile time for these straight-line
@@ -90,9 +93,12 @@ def fly(substeps: int, loop: str, state: np.ndarray, reference: np.ndarray, para
     """n ticks of `loop` from state (core, then the delayed measurements, oldest first),
     reference (n × reals per tick): the state after them, the outputs (n × 3), the frame
     (state size × k, for kind "product" and "tangent") after them and, for "tangent", the
-    log stretches (n × k)."""
-    index, _ = LOOPS[loop]
+    log stretches (n × k). A sampled reference without the link's column is measured on
+    every tick."""
+    index, width = LOOPS[loop]
     ticks = reference.shape[0]
+    if loop == "sampled" and reference.shape[1] == width - 1:
+        reference = np.hstack([reference, np.full((ticks, 1), LINK["measured"])])
     state = np.array(state, dtype=float)
     core, shift = state[:CORE].copy(), state[CORE:].copy()
     out = np.empty((ticks, OUTPUTS))

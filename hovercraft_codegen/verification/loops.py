@@ -8,7 +8,8 @@ inertia ratios, every parameter of the law and the limits are the input `params`
 (`flights.PARAMETERS`), and the reference at the tick is the input r. `flights` compiles
 these Functions to C once per version of the code and flies them.
 
-Each loop is two Functions of (core state, measurement y, reference r, params):
+Each loop is two Functions of (core state, measurement y, reference r, params) (the sampled
+loop's r ends with the link's state at the tick, `flights.LINK`: measured, coasting or safe):
 tick → (core⁺, outputs: ‖z1‖, T, τ), and tick_jacobian → (core⁺, outputs, ∂core⁺/∂core,
 ∂core⁺/∂y), with `measure`: core → (y, ∂y/∂core), the heading sensor's y = (p, ψ in
 [-π, π), ω). The measurement delay's shift register lives in the flight loop.
@@ -21,11 +22,11 @@ from functools import cache
 import casadi as ca
 
 from ..emit.casadi_bridge import to_casadi
-from ..emit.kernels import ObserverMatrices, step_graph, wrap_angle
+from ..emit.kernels import ObserverMatrices, predicted_measurement, step_graph, wrap_angle
 from ..simulation.plant import rk4
 from ..symbolic.model import observer_rhs, plant_rhs, symbols
 from ..symbolic.observer_form import state_symbols
-from .flights import CONSTANTS, CORE, MEASURED, OBSERVER_INPUTS, PARAMETERS, Offsets
+from .flights import CONSTANTS, CORE, LINK, LOOPS, MEASURED, OBSERVER_INPUTS, PARAMETERS, Offsets
 
 __all__ = ["loop_functions"]
 
@@ -59,6 +60,18 @@ def _law(p: _Params, y: ca.SX, xhat: ca.SX, r: ca.SX) -> tuple[ca.SX, ca.SX, ca.
     return step_graph(ObserverMatrices(p.Phi, p.Gamma), p.L, y, xhat, r, p.constants, p.limits)
 
 
+def _linked_law(p: _Params, y: ca.SX, xhat: ca.SX, r: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The generated step's paths by the link's state r[8] (LINK): measured, the law; coasting,
+    the law on the predicted measurement (its innovation, so the correction, zero); safe,
+    the safe command {clip(0), 0} and the estimate held."""
+    coasting, safe = r[8] >= LINK["coasting"], r[8] >= LINK["safe"]
+    command, applied, xhat_next = _law(p, ca.if_else(coasting, predicted_measurement(xhat), y),
+                                       xhat, r[:8])
+    still = ca.vertcat(ca.fmin(ca.fmax(0, p.limits[0]), p.limits[1]), 0)
+    return (ca.if_else(safe, still, command), ca.if_else(safe, still, applied),
+            ca.if_else(safe, xhat, xhat_next))
+
+
 def _with_jacobian(name: str, inputs: list[ca.SX], outputs: list[ca.SX], of: ca.SX,
                    wrt: ca.SX) -> tuple[ca.Function, ca.Function]:
     """name: inputs → outputs, and name_jacobian: inputs → (outputs, ∂of/∂wrt dense)."""
@@ -71,9 +84,9 @@ def _sampled_parts(substeps: int) -> tuple[ca.Function, ...]:
     """The law (core, y, r, params) → (command, applied, x̂⁺) and one RK4 substep of the
     plant (x, u, params) → x after h / substeps (the simulator's, with the command held),
     each with its Jacobian: ∂(applied, x̂⁺)/∂(core, y), ∂x/∂(x, u)."""
-    core, y, r, params = _symbols(8)
+    core, y, r, params = _symbols(LOOPS["sampled"][1])
     p = _Params(params)
-    command, applied, xhat_next = _law(p, y, core[6:], r)
+    command, applied, xhat_next = _linked_law(p, y, core[6:], r)
     law = _with_jacobian("law", [core, y, r, params], [command, applied, xhat_next],
                          ca.vertcat(applied, xhat_next), ca.vertcat(core, y))
     x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 2)
@@ -92,10 +105,10 @@ def _arguments(reference_width: int) -> list[ca.MX]:
 
 
 def _sampled(substeps: int) -> list[ca.Function]:
-    """The loop that flies: core = (plant x (6), estimate x̂ (9)), r = (p_d … p⃛_d) at the
-    tick; its Jacobians by the chain rule through the law's and the plant's substeps."""
+    """The loop that flies: core = (plant x (6), estimate x̂ (9)), r = (p_d … p⃛_d, link) at
+    the tick; its Jacobians by the chain rule through the law's and the plant's substeps."""
     law, law_jacobian, substep, substep_jacobian = _sampled_parts(substeps)
-    core, y, r, params = arguments = _arguments(8)
+    core, y, r, params = arguments = _arguments(LOOPS["sampled"][1])
     command, applied, xhat_next = law(*arguments)
     x = core[:6]
     for _ in range(substeps):

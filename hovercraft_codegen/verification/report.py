@@ -16,6 +16,7 @@ from ..symbolic.backstepping import lyapunov_analysis
 from ..symbolic.certificate import NORMS
 from .claims import paper_findings
 from .demand import Demand, reference_demand
+from .link import loss_margin, with_loss_line
 from .sampled import certify_sampled, limits_entry, prepare_sampled, render_sampled, sampled_entry
 
 __all__ = ["Check", "Certificate", "certify", "verify", "render_table"]
@@ -120,6 +121,7 @@ def verify(design: Design, eps: float | None = None) -> dict:
         demand = reference_demand(design)
         flying = certify_sampled(design)
         sampled, limits = sampled_entry(flying), limits_entry(design, flying)
+        sampled["loss_margin_samples"] = loss_margin(design) if flying.stable else None
     checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
     lost = sampled["exponent_per_s"] is None  # no steady flight to measure: the reason says why
     checks += [Check("sampled.stable", sampled["reason"] if lost else
@@ -173,7 +175,8 @@ def render_table(report: dict) -> str:
     else:
         lines += ["  no certificate: Theorem 3 gives no bound for these gains"]
     lines += [f"  Theorem 3's certificate assumes {THEOREM3_ASSUMES}; the loop that flies is "
-              "certified below", "", *render_sampled(report["sampled"], report["limits"])]
+              "certified below", "",
+              *with_loss_line(render_sampled(report["sampled"], report["limits"]), report["sampled"])]
     lines += ["", "the paper's claims:"]
     for f in report["findings"]:
         lines += [f"  [{'holds' if f['holds'] else 'DOES NOT HOLD'}] {f['claim']}",
