@@ -67,7 +67,8 @@ def test_validates(fmu):
     assert description.coSimulation is not None
     assert float(description.defaultExperiment.stepSize) == pytest.approx(1 / 45, rel=1e-15)
     causality = {v.name: v.causality for v in description.modelVariables}
-    assert [n for n, c in causality.items() if c == "input"] == ["p_x", "p_y", "psi", "omega"]
+    assert [n for n, c in causality.items() if c == "input"] == ["p_x", "p_y", "psi", "omega",
+                                                                  "valid"]
     assert [n for n, c in causality.items() if c == "output"] == ["T", "tau", "status"]
 
 
@@ -107,6 +108,31 @@ def test_non_finite_input_gives_the_safe_command_and_a_wrong_step_is_refused(fmu
     assert slave.getInteger([vr["status"]])[0] & INVALID_INPUT == 0
     with pytest.raises(FMICallException):
         slave.doStep(1 / 45, 2 / 45)
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_valid_0_steps_without_the_measurement_like_the_wrapper(design, fmu, tmp_path):
+    """valid = 0: the controller coasts (the wrapper's step on a NaN measurement); before
+    any estimate, the safe command and nothing committed."""
+    slave, vr = _instance(fmu, tmp_path)
+    y = [0.4, -0.3, 0.2, 0.1]
+    slave.setReal([vr[n] for n in INPUTS], y)
+    slave.setInteger([vr["valid"]], [0])
+    assert slave.getInteger([vr["status"]]) == [INVALID_INPUT]  # no estimate to coast on
+    slave.doStep(0.0, design.loop.period)
+    slave.setInteger([vr["valid"]], [1])
+    slave.doStep(design.loop.period, design.loop.period)  # the observer starts here
+    slave.setInteger([vr["valid"]], [0])
+    ctrl = controller_for(design)
+    state = ctrl.init(*MEASUREMENT.split(np.array(y)))
+    ctrl.step(state, *MEASUREMENT.split(np.array(y)), *ctrl.reference(design.loop.period)[:4])
+    T, tau, status = ctrl.step(state, [np.nan, np.nan], np.nan, np.nan,
+                               *ctrl.reference(2 * design.loop.period)[:4])
+    assert slave.getInteger([vr["status"]]) == [status] and status & ctrl.COASTING
+    assert slave.getReal([vr["T"], vr["tau"]]) == [T, tau]
+    with pytest.raises(FMICallException):
+        slave.setInteger([vr["valid"]], [2])
     slave.terminate()
     slave.freeInstance()
 

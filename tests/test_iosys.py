@@ -37,7 +37,8 @@ def test_signals_are_named(design):
     assert plant.input_labels == ["T", "tau", "f_v_x", "f_v_y", "f_omega"]
     assert plant.output_labels == list(MEASUREMENT)
     assert plant.state_labels == ["p_x", "p_y", "v_x", "v_y", "psi", "omega"]
-    assert ctrl.output_labels == list(COMMAND) and ctrl.nstates == 9
+    assert ctrl.output_labels == list(COMMAND) and ctrl.nstates == 10
+    assert ctrl.state_labels[-1] == "missed"  # the observer struct's count of missed ticks
     assert reference_system(design).noutputs == 8
 
 
@@ -80,3 +81,14 @@ def test_readme_example_runs(capsys, monkeypatch):
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
     exec(compile(code, "README.md", "exec"), {})
     assert capsys.readouterr().out.startswith("|T| at most ")
+
+
+def test_a_nan_measurement_coasts_in_the_system_as_in_the_step(design):
+    ctrl, system = controller_for(design), controller_system(design)
+    x = ctrl.init([0.9, 0.1], 3.0, 0.2)
+    u = np.concatenate([[np.nan] * 4, *ctrl.reference(1.5)[:4]])
+    state = x.copy()
+    T, tau, status = ctrl.step(state, [np.nan, np.nan], np.nan, np.nan, *ctrl.reference(1.5)[:4])
+    assert status & ctrl.COASTING and state[-1] == 1
+    assert np.array_equal(system.dynamics(0.0, x, u), state)
+    assert np.array_equal(system.output(0.0, x, u), [T, tau])

@@ -74,6 +74,8 @@ ESTIMATES = _reals(OBSERVER)
 REFERENCE_SHOWN = _reals(replace(REFERENCE, fields=(REFERENCE.field("pd"),)))  # p_d only
 VARIABLES = (
     *(Variable(name, "Real", "input", *_DOCS[name]) for name, _ in INPUTS),
+    Variable("valid", "Integer", "input", None, "1: the measurement arrived; 0: it is missing "
+             "(the controller coasts on its prediction, then gives the safe command)"),
     *(Variable(name, "Real", "output", *_DOCS[name]) for name, _ in OUTPUTS),
     *(Variable(name, "Real", "local", *_DOCS[name]) for name, _ in ESTIMATES + REFERENCE_SHOWN),
     Variable("status", "Integer", "output", None, ", ".join(f"{f.bit}: {f.doc}" for f in LAYOUT.flags)),
@@ -149,13 +151,14 @@ def model_description(design: Design, guid: str) -> str:
     for v in VARIABLES:
         attributes = {"name": v.name, "valueReference": str(refs[v.name]),
                       "description": v.description, "causality": v.causality,
-                      "variability": "continuous" if v.causality == "input" else "discrete"}
+                      "variability": "continuous" if v.causality == "input" and v.type == "Real"
+                      else "discrete"}
         if v.causality != "input":
             attributes["initial"] = "calculated"
         element = ElementTree.SubElement(variables, "ScalarVariable", attributes)
         typed = {"unit": v.unit} if v.unit else {}
         if v.causality == "input":
-            typed["start"] = "0.0"
+            typed["start"] = "0.0" if v.type == "Real" else "1"
         ElementTree.SubElement(element, v.type, typed)
     structure = ElementTree.SubElement(root, "ModelStructure")
     index = {v.name: str(i + 1) for i, v in enumerate(VARIABLES)}

@@ -94,8 +94,9 @@ def sampled_plant_system(design: Design, *, wrap_heading: bool = True,
 
 def controller_system(design: Design, generated: Path | None = None, *,
                       name: str = "controller") -> control.NonlinearIOSystem:
-    """The generated C controller at dt = 1/rate. State: the observer; inputs: the
-    measurement and the reference (p_d to p_d'''); outputs: the applied T, τ.
+    """The generated C controller at dt = 1/rate. State: the observer (the estimates and the
+    count of missed ticks); inputs: the measurement (NaN: missing, the step coasts, then
+    gives the safe command) and the reference (p_d to p_d'''); outputs: the applied T, τ.
 
     `hovercraft_step` computes the saturated command from the current estimate and then
     updates the observer with that command; the output calls it on a copy of the state and

@@ -4,8 +4,12 @@
  * Outputs depend directly on the inputs: after the inputs (p, psi, omega) at t_k are set, T, tau
  * and status are the saturated command hovercraft_step issues from the current estimate, and
  * fmi2DoStep(t_k, 1/rate) commits the observer update made with that command. The observer is
- * initialised (hovercraft_init) from the first measurement of the first step. The outputs keep
- * the last command until new inputs are set. The communication step is 1/rate, nothing else.
+ * initialised (hovercraft_init) from the first measurement of the first step. The integer
+ * input `valid` (1 at start) says whether the measurement arrived: 0 steps without one (the
+ * controller coasts, then gives the safe command), as does a non-finite measurement; before
+ * the observer holds an estimate, such a step gives the safe command and commits nothing.
+ * The outputs keep the last command until new inputs are set. The communication step is
+ * 1/rate, nothing else.
  */
 #include <math.h>
 #include <stddef.h>
@@ -29,6 +33,8 @@ typedef struct {
     unsigned long tick;             /* time = start_time + tick * PERIOD */
     int initialised;                /* the observer holds an estimate */
     int dirty;                      /* inputs set since the command was computed */
+    int estimating;                 /* `next` holds an estimate to commit */
+    fmi2Integer valid;              /* the measurement arrived (input) */
     hovercraft_measurement y;
     hovercraft_observer observer;   /* the estimate at the current tick */
     hovercraft_observer next;       /* after the update with the issued command */
@@ -57,15 +63,22 @@ static fmi2Status fail(Instance *fmu, const char *message) {
 
 static double now(const State *s) { return s->start_time + (double)s->tick * PERIOD; }
 
-/* The command from the current estimate and inputs, and the update it leads to. */
+/* The command from the current estimate and inputs, and the update it leads to; without
+ * an estimate yet and no measurement to start one, the safe command {clip(0), 0}. */
 static void issue(State *s) {
     hovercraft_reference ref;
+    const hovercraft_measurement *y = s->valid ? &s->y : NULL;
     hovercraft_reference_at(now(s), &ref, NULL);
     s->next = s->observer;
-    if (!s->initialised && hovercraft_init(&s->next, &s->y) != HOVERCRAFT_OK) {
-        memset(&s->next, 0, sizeof s->next);  /* step refuses the same non-finite input */
+    s->estimating = s->initialised || (y != NULL && hovercraft_init(&s->next, y) == HOVERCRAFT_OK);
+    if (s->estimating) {
+        s->status = hovercraft_step(&s->next, y, &ref, &s->command);
+    } else {
+        s->command.thrust = 0.0 < HOVERCRAFT_THRUST_MIN ? HOVERCRAFT_THRUST_MIN
+                            : (0.0 > HOVERCRAFT_THRUST_MAX ? HOVERCRAFT_THRUST_MAX : 0.0);
+        s->command.torque = 0.0;
+        s->status = HOVERCRAFT_INVALID_INPUT;
     }
-    s->status = hovercraft_step(&s->next, &s->y, &ref, &s->command);
     s->dirty = 0;
 }
 
@@ -73,6 +86,7 @@ static void fresh(State *s) {
     memset(s, 0, sizeof *s);
     s->phase = INSTANTIATED;
     s->dirty = 1;
+    s->valid = 1;
 }
 
 /* --- common functions ------------------------------------------------------- */
@@ -220,6 +234,10 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     Instance *fmu = (Instance *)c;
     size_t i;
     for (i = 0; i < nvr; i++) {
+        if (vr[i] == VR_VALID) {
+            value[i] = fmu->s.valid;
+            continue;
+        }
         if (vr[i] != VR_STATUS) return fail(fmu, "fmi2GetInteger: unknown value reference");
         if (fmu->s.dirty) issue(&fmu->s);
         value[i] = fmu->s.status;
@@ -229,9 +247,16 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) {
-    (void)vr;
-    (void)value;
-    return nvr == 0 ? fmi2OK : fail((Instance *)c, "fmi2SetInteger: no integer can be set");
+    Instance *fmu = (Instance *)c;
+    size_t i;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != VR_VALID || (value[i] != 0 && value[i] != 1)) {
+            return fail(fmu, "fmi2SetInteger: only valid can be set, to 0 or 1");
+        }
+        fmu->s.valid = value[i];
+    }
+    fmu->s.dirty = 1;
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -355,7 +380,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         return fail(fmu, "fmi2DoStep: currentCommunicationPoint is not the FMU's time");
     }
     if (s->dirty) issue(s);
-    if (s->initialised || !(s->status & HOVERCRAFT_INVALID_INPUT)) {
+    if (s->estimating) {
         s->observer = s->next;
         s->initialised = 1;
     }
