@@ -32,7 +32,8 @@ def needs_qemu(test):
 
 def test_protocol_header_matches_the_host_frames():
     p = protocol()
-    assert p["VERSION"] == 1 and p["STEP_BYTES"] == 20 and p["COMMAND_BYTES"] == 56
+    assert p["VERSION"] == 2 and p["STEP_BYTES"] == 20 and p["COMMAND_BYTES"] == 60
+    assert p["OBSERVER_BYTES"] == 4 + 4 * 10  # status, then the observer struct with `missed`
 
 
 @pytest.mark.parametrize("name, expected", [
@@ -114,6 +115,15 @@ def test_cost_is_counted_on_the_core(flight):
     assert 0 < c["period_share_max"] < 0.01
     assert 32 <= s["stack_bytes"] < 1024 and s["soft_double_calls"] == []
     assert s["text_bytes"] > s["controller_code_bytes"] > 2000
+
+
+@needs_qemu
+def test_the_coasting_path_is_counted_on_the_core(design):
+    """Over the radio link the target coasts: its step's instructions on that path are
+    counted apart, and fewer than with a measurement (no correction to compute)."""
+    paths = fly(design, scenario="radio", duration=4.0).summary["instructions_per_step_by_path"]
+    assert paths["coasting"] is not None and paths["safe"] is None
+    assert 50 < paths["coasting"]["mean"] < paths["measured"]["mean"] < 5000
 
 
 @needs_qemu

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..design import Design, DesignError
+from ..layout import COASTING, SAFE
 from ..simulation.controller import controller_for, generated_for
 from ..simulation.sim import SimulationResult, run
 from .cost import TraceCost, parse_trace
@@ -51,8 +52,19 @@ class PilResult:
     summary: dict
 
 
-def _stats(values: np.ndarray) -> dict[str, float]:
+def _stats(values: np.ndarray) -> dict[str, float] | None:
+    if values.size == 0:
+        return None
     return {"min": float(values.min()), "mean": float(values.mean()), "max": float(values.max())}
+
+
+def _by_path(step: np.ndarray, status: np.ndarray) -> dict[str, dict[str, float] | None]:
+    """Instructions per step on each of its paths: a measurement taken, coasting without
+    one, the safe command (None for a path the flight did not take)."""
+    flags = status.astype(int)
+    coasting, safe = flags & COASTING != 0, flags & SAFE != 0
+    return {"measured": _stats(step[~coasting & ~safe]), "coasting": _stats(step[coasting]),
+            "safe": _stats(step[safe])}
 
 
 def _differences(target: SimulationResult, host: SimulationResult) -> dict:
@@ -155,6 +167,7 @@ def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
                "ticks": int(len(step)), "rate_hz": 1 / host.period,
                **_differences(target, host_result),
                "instructions_per_step": _stats(step),
+               "instructions_per_step_by_path": _by_path(step, target.status),
                "instructions_per_reference": _stats(reference),
                "trace_agreement_instructions": agreement,
                "cycles": _cycles(trace, host.period),

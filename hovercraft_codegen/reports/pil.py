@@ -27,6 +27,8 @@ def render_table(summary: dict) -> str:
     rows = [
         ("instructions per `hovercraft_f32_step` (min / mean / max)",
          f"{i_step['min']:.0f} / {i_step['mean']:.0f} / {i_step['max']:.0f}"),
+        *((f"  of which {path} (min / mean / max)", f"{v['min']:.0f} / {v['mean']:.0f} / {v['max']:.0f}")
+          for path, v in summary["instructions_per_step_by_path"].items() if v is not None),
         ("instructions per `hovercraft_f32_reference_at` (min / mean / max)",
          f"{i_ref['min']:.0f} / {i_ref['mean']:.0f} / {i_ref['max']:.0f}"),
         ("cycles per tick, reference + step, zero wait states (min / mean / max)",

@@ -115,6 +115,7 @@ INLINE void put_observer(uint8_t *at, const hovercraft_f32_observer *x) {
     memcpy(at + 24, &x->psi_hat, 4);
     memcpy(at + 28, &x->omega_hat, 4);
     memcpy(at + 32, &x->fomega_hat, 4);
+    memcpy(at + 36, &x->missed, 4);
 }
 
 /* Paint from the bottom of the stack up to `top` word by word (no library call). */
@@ -174,8 +175,8 @@ int main(void) {
             memcpy(out + 4, &command.thrust, 4);
             memcpy(out + 8, &command.torque, 4);
             put_observer(out + 12, &observer);
-            put_u32(out + 48, counts_between(before, middle));
-            put_u32(out + 52, counts_between(middle, after));
+            put_u32(out + 52, counts_between(before, middle));
+            put_u32(out + 56, counts_between(middle, after));
             send(PIL_OP_COMMAND, out, PIL_COMMAND_BYTES);
             ++ticks;
         } else if (opcode == PIL_OP_END) {

@@ -6,7 +6,7 @@
 #include <stdint.h>
 
 /* Link protocol over UART0, little-endian, one opcode byte then a fixed-size payload. */
-#define PIL_VERSION 1
+#define PIL_VERSION 2
 #define PIL_OP_HELLO 0x48     /* target: version, startup checks, calibration, stack size */
 #define PIL_OP_INIT 0x49      /* host: the measurement struct (float32) */
 #define PIL_OP_STEP 0x53      /* host: tick index (uint32), then the measurement */
@@ -20,8 +20,8 @@
 #define PIL_HELLO_BYTES 20
 #define PIL_INIT_BYTES 16
 #define PIL_STEP_BYTES 20
-#define PIL_OBSERVER_BYTES 40
-#define PIL_COMMAND_BYTES 56
+#define PIL_OBSERVER_BYTES 44
+#define PIL_COMMAND_BYTES 60
 #define PIL_REPORT_BYTES 8
 #define PIL_FAULT_BYTES 8
 #define PIL_ERROR_BYTES 4
