@@ -15,6 +15,7 @@ time-invariant with neutral directions, and boundedness alone is measured.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,6 +34,7 @@ from .sampled import (
 __all__ = ["link_states", "tolerates", "loss_margin", "MAX_BURST_FRACTION", "with_loss_line"]
 
 MAX_BURST_FRACTION = 0.5  # of a window: the longest burst searched
+BURST_WINDOWS = 4         # windows flown with the burst, from the steady flight, the last measured
 
 
 def link_states(ticks: int, burst: int, max_coast: int) -> np.ndarray:
@@ -61,22 +63,52 @@ def _window(design: Design) -> tuple[float, int, int]:
     return window, ticks, settle
 
 
-def tolerates(design: Design, burst: int) -> bool:
-    """Whether the loop that flies keeps its steady flight with a burst of `burst` missing
-    measurements at the start of every window (see the module's docstring)."""
-    h, (window, ticks, settle) = design.loop.period, _window(design)
+@dataclass(frozen=True)
+class _Steady:
+    """The nominal flight settled without loss: its state at the start of window `window`."""
+
+    s: np.ndarray
+    window: int
+
+
+def _windows(design: Design, s: np.ndarray, first: int, count: int, burst: int,
+             product: bool) -> tuple[bool, np.ndarray, np.ndarray | None]:
+    """Fly windows first .. first + count - 1 with a burst of `burst` at each start: whether
+    the flight stayed finite within the divergence bound, the state after, and (product) the
+    product of the tick Jacobians over the last window."""
+    h, (_, ticks, _) = design.loop.period, _window(design)
     params = parameters(design, h, sampled_observer(design, design.loop.rate_hz))
     trajectory, bound = reference_trajectory(design), divergence_bound(design)
-    states, s = link_states(ticks, burst, design.loop.max_coast), _start(design)
-    for w in range(settle + 1):
+    states, frame = link_states(ticks, burst, design.loop.max_coast), None
+    for w in range(first, first + count):
         times = (w * ticks + np.arange(ticks)) * h
         reference = np.column_stack([trajectory.evaluate(times)[:, :8], states])
-        last = w == settle
-        kind, frame = ("product", np.eye(len(s))) if last else ("tick", None)
-        s, out, product, _ = fly(design.simulation.substeps, "sampled", s, reference, params,
-                                 kind, frame)
+        last = product and w == first + count - 1
+        s, out, frame, _ = fly(design.simulation.substeps, "sampled", s, reference, params,
+                               "product" if last else "tick", np.eye(len(s)) if last else None)
         if not (np.all(np.isfinite(out)) and out[:, 0].max() <= bound):
-            return False
+            return False, s, None
+    return True, s, frame
+
+
+def _steady(design: Design) -> _Steady | None:
+    """The nominal flight after as many windows as its steady state takes, or None when it
+    is lost on the way."""
+    _, _, settle = _window(design)
+    kept, s, _ = _windows(design, _start(design), 0, settle, 0, False)
+    return _Steady(s, settle) if kept else None
+
+
+def tolerates(design: Design, burst: int, steady: _Steady | None = None) -> bool:
+    """Whether the loop that flies keeps its steady flight (from `steady`, by default the
+    nominal flight settled) with a burst of `burst` missing measurements at the start of each
+    of BURST_WINDOWS windows (see the module's docstring)."""
+    steady = _steady(design) if steady is None else steady
+    if steady is None:
+        return False
+    kept, _, product = _windows(design, steady.s, steady.window, BURST_WINDOWS, burst, True)
+    if not kept:
+        return False
     if constant_from(design) is not None:
         return True
     return bool(np.all(np.isfinite(product)) and np.abs(np.linalg.eigvals(product)).max() < 1)
@@ -87,16 +119,16 @@ def loss_margin(design: Design) -> int | None:
     MAX_BURST_FRACTION of a window: doubling, then bisection, taking the loss to be
     tolerated less as the burst grows), or None when even no loss is not tolerated."""
     _, ticks, _ = _window(design)
-    top = max(1, int(MAX_BURST_FRACTION * ticks))
-    if not tolerates(design, 0):
+    top, steady = max(1, int(MAX_BURST_FRACTION * ticks)), _steady(design)
+    if steady is None or not tolerates(design, 0, steady):
         return None
     good, bad = 0, None
     while bad is None and good < top:
         trial = min(max(1, 2 * good), top)
-        good, bad = (trial, None) if tolerates(design, trial) else (good, trial)
+        good, bad = (trial, None) if tolerates(design, trial, steady) else (good, trial)
     while bad is not None and bad - good > 1:
         middle = (good + bad) // 2
-        good, bad = (middle, bad) if tolerates(design, middle) else (good, middle)
+        good, bad = (middle, bad) if tolerates(design, middle, steady) else (good, middle)
     return good
 
 
