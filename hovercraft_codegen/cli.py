@@ -349,7 +349,8 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     replay = _command(sub, "replay", "a logged flight through the generated controller",
                       commands["replay"], design=False)
     replay.add_argument("log", metavar="LOG.csv",
-                        help="columns t, p_x, p_y, psi, omega, a row per tick (empty or NaN: missing)")
+                        help="the flight log: columns t, p_x, p_y, psi, omega, a row per tick "
+                             "(empty or NaN: missing); required, no default")
     replay.add_argument("design", nargs="?", help=f"design file (default: {DESIGN_FILE})")
     replay.add_argument("--out", default="out/replay", metavar="DIR", help="output folder")
     replay.add_argument("--force", action="store_true",

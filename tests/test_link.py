@@ -102,3 +102,49 @@ def test_a_batch_row_without_a_measurement_coasts_alone(ctrl):
                              *(np.tile(v, (3, 1)) for v in REF.values()))
     assert [bool(s & ctrl.COASTING) for s in status] == [False, True, False]
     assert list(state[:, MISSED]) == [0, 1, 0]
+
+
+def _with_radio(design, **keys):
+    from hovercraft_codegen.design import design_data, parse_design
+
+    data = design_data(design)
+    data["scenario"]["radio"] |= keys
+    return parse_design(data, "radio.toml")
+
+
+def test_a_gate_needs_coasting(design):
+    from hovercraft_codegen.design import DesignError
+
+    assert design.replace(loop={"max_coast": 1}).loop.innovation_gate == 0.15
+    with pytest.raises(DesignError, match=r"innovation_gate = 0.15 needs max_coast of at least 1"):
+        design.replace(loop={"max_coast": 0})
+
+
+@pytest.mark.parametrize("keys, allowed", [
+    ({"loss": 0.75, "loss_burst": 3.0}, True),     # at most 3 / (1 + 3)
+    ({"loss": 0.751, "loss_burst": 3.0}, False),
+    ({"jitter": 0.0222}, True),                     # below 1/45 s
+    ({"jitter": 1 / 45}, False),
+])
+def test_loss_and_jitter_just_inside_and_just_outside(design, keys, allowed):
+    from hovercraft_codegen.design import DesignError
+
+    if allowed:
+        assert _with_radio(design, **keys).scenario("radio").loss >= 0
+    else:
+        with pytest.raises(DesignError, match=r"\[scenario.radio\] (loss|jitter) = "):
+            _with_radio(design, **keys)
+
+
+def test_the_gilbert_elliott_chain_loses_what_it_is_asked_in_bursts_of_its_length(design):
+    """Independent of the draws: the lost share and the mean run length of 2·10⁵ ticks
+    (about 6700 bursts: a standard error of 0.0016 on the share, 1 % on the length)."""
+    from hovercraft_codegen.simulation.faults import LinkFaults
+
+    scenario = _with_radio(design, outliers=0.0).scenario("radio")
+    noise = np.zeros((200_000, 1, 4))
+    LinkFaults(scenario, 1, 5).apply(noise)
+    lost = np.isnan(noise[:, 0, 0])
+    starts = np.count_nonzero(lost[1:] & ~lost[:-1]) + lost[0]
+    assert lost.mean() == pytest.approx(0.1, abs=0.006)
+    assert lost.sum() / starts == pytest.approx(3.0, rel=0.04)
