@@ -193,9 +193,8 @@ class Scenario:
 
     @property
     def link_faults(self) -> bool:
-        """Whether the scenario loses, corrupts or jitters measurements or lags the actuators."""
-        return bool(self.loss or self.outliers or self.heading_flip or self.jitter
-                    or any(self.actuator_lag))
+        """Whether the link loses, corrupts or jitters the scenario's measurements."""
+        return bool(self.loss or self.outliers or self.heading_flip or self.jitter)
 
 
 NOMINAL = Scenario()

@@ -37,3 +37,17 @@ def test_the_report_line_sits_with_the_loop_before_the_limits():
     got = with_loss_line(lines, sampled)
     assert got[2].startswith("  measurement loss margin: a burst of 60 missing samples (1333 ms)")
     assert got[-1] == "limits: ..." and with_loss_line(lines, {"loss_margin_samples": None}) == lines
+
+
+def test_verify_reports_the_loss_margin_beside_the_delay_margin(capsys, margin):
+    import json
+
+    from hovercraft_codegen.cli import main
+
+    assert main(["verify", "--json"]) == 1  # Theorem 3 fails; the loop that flies holds
+    sampled = json.loads(capsys.readouterr().out)["sampled"]
+    assert sampled["loss_margin_samples"] == margin and sampled["delay_margin_samples"] >= 1
+    main(["verify"])
+    text = capsys.readouterr().out
+    assert f"measurement loss margin: a burst of {margin} missing samples" in text
+    assert text.index("delay margin") < text.index("loss margin") < text.index("limits:")
