@@ -189,7 +189,7 @@ class Scenario:
     outlier_m: float = 0.0                # m, its size (a random direction)
     heading_flip: float = 0.0             # probability per tick of a marker swap, psi + pi
     actuator_lag: tuple[float, float] = (0.0, 0.0)  # s, first-order time constants of T, tau
-    jitter: float = 0.0                   # s, uniform spread of the sample time around 1/rate
+    jitter: float = 0.0                   # s, the sample taken δ off its tick, δ uniform in ±jitter/2
 
     @property
     def link_faults(self) -> bool:
