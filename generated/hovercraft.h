@@ -122,7 +122,8 @@ void hovercraft_reference_at_time(const hovercraft_time *t, hovercraft_reference
 /** The same at t (s), as {0, t}: as precise as t itself. */
 void hovercraft_reference_at(hovercraft_real t, hovercraft_reference *ref, hovercraft_real pd4[2]);
 
-/** The same over arrays of n independent vehicles (status may be NULL). */
+/** The same over arrays of n independent vehicles (status may be NULL; y may not: a
+ *  vehicle without a measurement this tick has a NaN in its row). */
 void hovercraft_step_batch(size_t n, hovercraft_observer *observer, const hovercraft_measurement *y,
                         const hovercraft_reference *ref, hovercraft_command *command,
                         hovercraft_status *status);

@@ -122,7 +122,8 @@ void hovercraft_f32_reference_at_time(const hovercraft_f32_time *t, hovercraft_f
 /** The same at t (s), as {0, t}: as precise as t itself. */
 void hovercraft_f32_reference_at(hovercraft_f32_real t, hovercraft_f32_reference *ref, hovercraft_f32_real pd4[2]);
 
-/** The same over arrays of n independent vehicles (status may be NULL). */
+/** The same over arrays of n independent vehicles (status may be NULL; y may not: a
+ *  vehicle without a measurement this tick has a NaN in its row). */
 void hovercraft_f32_step_batch(size_t n, hovercraft_f32_observer *observer, const hovercraft_f32_measurement *y,
                         const hovercraft_f32_reference *ref, hovercraft_f32_command *command,
                         hovercraft_f32_status *status);

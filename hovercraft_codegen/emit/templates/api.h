@@ -96,7 +96,8 @@ void {{ prefix }}_reference_at_time(const {{ prefix }}_time *t, {{ prefix }}_ref
 /** The same at t (s), as {0, t}: as precise as t itself. */
 void {{ prefix }}_reference_at({{ prefix }}_real t, {{ prefix }}_reference *ref, {{ prefix }}_real pd4[2]);
 
-/** The same over arrays of n independent vehicles (status may be NULL). */
+/** The same over arrays of n independent vehicles (status may be NULL; y may not: a
+ *  vehicle without a measurement this tick has a NaN in its row). */
 void {{ prefix }}_step_batch(size_t n, {{ prefix }}_observer *observer, const {{ prefix }}_measurement *y,
                         const {{ prefix }}_reference *ref, {{ prefix }}_command *command,
                         {{ prefix }}_status *status);
