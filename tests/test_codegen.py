@@ -68,8 +68,16 @@ def previous_output(parent: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def rendered(design) -> dict[str, str]:
-    return render(design)
+def verification(design) -> dict:
+    """What `generate` records of the design in its manifest: what `verify` found."""
+    from hovercraft_codegen.verification.report import release_record, verify
+
+    return release_record(verify(design))
+
+
+@pytest.fixture(scope="module")
+def rendered(design, verification) -> dict[str, str]:
+    return render(design, verification=verification)
 
 
 @pytest.fixture(scope="module")
@@ -133,8 +141,8 @@ def test_golden_comparison_catches_edits(rendered, tmp_path, generated_dir, edit
     assert len(golden_differences(copy, rendered)) == 1
 
 
-def test_render_uses_the_design_file(rendered, design_path):
-    assert rendered == render(load_design(design_path))
+def test_render_uses_the_design_file(rendered, design_path, verification):
+    assert rendered == render(load_design(design_path), verification=verification)
 
 
 # --- (b) determinism across processes --------------------------------------------
@@ -190,9 +198,9 @@ def test_cli_refuses_with_exit_code_2_and_one_line(cli_runs):
     assert leftovers(cli_runs["root"], "out") == []
 
 
-def test_generate_replaces_the_folder(design, rendered, tmp_path):
+def test_generate_replaces_the_folder(design, rendered, verification, tmp_path):
     previous = previous_output(tmp_path)
-    result = generate(design, previous)
+    result = generate(design, previous, verification=verification)
     assert result.directory == previous.resolve()
     assert sorted(p.name for p in previous.iterdir()) == sorted(rendered)  # old.c is gone
     assert all((previous / n).read_text(encoding="utf-8") == t for n, t in rendered.items())
