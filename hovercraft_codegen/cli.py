@@ -1,4 +1,4 @@
-"""Command line: `hovercraft-codegen verify|generate|simulate|replay|compare|tune|pil|fmu`.
+"""Command line: `hovercraft-codegen init|verify|generate|simulate|replay|compare|tune|pil|fmu`.
 
 Exit codes: 0 every condition holds (the flight passes), 1 a condition or verdict fails,
 2 unusable input (a design value, an argument, an output path, a missing tool; one line
@@ -11,10 +11,11 @@ import argparse
 import sys
 import traceback
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 
 from ._version import __version__
-from .design import Design, load_design
+from .design import REFERENCE_KINDS, Design, load_design
 from .errors import HovercraftError, OutputError, VerdictError, gathered_warnings
 from .paths import DESIGN_FILE, default_design
 from .tuning import MIN_BUDGET
@@ -44,8 +45,10 @@ def _design(args: argparse.Namespace, reference: bool = True) -> Design:
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse exits 2 as well; keep one line
-        self.exit(2, f"{self.prog}: error: {message}\n")
+    def error(self, message: str) -> None:
+        """argparse's usage errors in the tool's own form: one line, the command named."""
+        command = self.prog.removeprefix(PROG).strip()
+        self.exit(2, f"{PROG}: {command + ': ' if command else ''}{message}\n")
 
 
 def _load(path: str, reference: bool = True):
@@ -60,10 +63,17 @@ def _load(path: str, reference: bool = True):
 
 
 def _verify(args: argparse.Namespace) -> int:
+    from .verification.scenario_flights import start_flights
+
+    design = _design(args, reference=False)
+    if args.flights != "none":
+        _generated_once(design)
+    flying = start_flights(design, args.flights)  # in C while SymPy loads and the checks run
+
     from .outputs import strict_json
     from .verification.report import render_table, verify
 
-    report = verify(_design(args), eps=args.eps, flights=args.flights)
+    report = verify(design, eps=args.eps, flights=args.flights, flying=flying)
     print(strict_json(report) if args.json else render_table(report), end="" if args.json else "\n")
     return EXIT_PASS if report["passed"] else EXIT_FAIL
 
@@ -99,7 +109,6 @@ def _simulate(args: argparse.Namespace) -> int:
     from .outputs import output_folder
     from .reports.progress import Progress
     from .reports.simulation import write_outputs, write_scenario_table
-    from .simulation.controller import generated_for
     from .simulation.sim import estimate, simulate
 
     design = _design(args, reference=False)
@@ -112,15 +121,16 @@ def _simulate(args: argparse.Namespace) -> int:
     cost = estimate(design, duration=args.duration, runs=args.runs, seed=args.seed)
     # the controller first: generating it builds the reference (a cached one was generated,
     # so its reference built, from exactly this design), before any flight starts
-    generated_for(design)
+    _generated_once(design)
     duration = args.duration or design.simulation.duration
     long_flight = args.progress or args.runs * duration > LONG_FLIGHT_S
     results = []
     with output_folder(args.out, force=args.force) as staging:
         for name in names:
-            with Progress(f"simulate {name}", cost.ticks, "ticks") as progress:
+            with (Progress(f"simulate {name}", cost.ticks, "ticks") if long_flight
+                  else nullcontext(False)) as progress:
                 result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
-                                  seed=args.seed, progress=progress if long_flight else False)
+                                  seed=args.seed, progress=progress)
             written = write_outputs(result, design, staging / name if len(names) > 1 else staging,
                                     csv=args.csv)
             s = result.summary
@@ -148,6 +158,7 @@ def _replay(args: argparse.Namespace) -> int:
 
     design = _design(args)
     log = read_log(args.log, design.loop.rate_hz)  # a bad row: exit 2 before anything is built
+    _generated_once(design)
     result = replay(log, controller_for(design))
     written = write_replay(result, design, Path(args.out), force=args.force)
     s = replay_summary(result)
@@ -156,6 +167,24 @@ def _replay(args: argparse.Namespace) -> int:
           f"%, safe command {100 * s['safe_fraction']:.2f} % of the ticks")
     print(f"wrote {', '.join(written)} to {args.out}")
     return EXIT_PASS
+
+
+def _generated_once(design: Design) -> None:
+    """The design's generated controller, saying so on stderr when it must be generated and
+    built first (seconds, once per design)."""
+    import time
+
+    from .simulation.controller import generated_at_hand, generated_for
+
+    if generated_at_hand(design) is not None:
+        return
+    from .analysis.trajectory import reference_trajectory
+
+    reference_trajectory(design)  # a reference that cannot be built is refused first
+    start = time.perf_counter()
+    _say("generating and building this design's controller (once per design)")
+    generated_for(design)
+    _say(f"built in {time.perf_counter() - start:.1f} s")
 
 
 def _verdict_text(summary: dict) -> str:
@@ -243,6 +272,20 @@ def _fmu(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+def _init(args: argparse.Namespace) -> int:
+    from .starter import write_starter
+
+    try:
+        path = write_starter(args.file, args.reference, force=args.force)
+    except OutputError as error:
+        if error.forcible:
+            raise UsageError(f"{error}; --force replaces it") from None
+        raise
+    print(f"wrote {path}: a complete design, reference of kind {args.reference}; check it "
+          f"with `{PROG} verify {path}`")
+    return EXIT_PASS
+
+
 def _positive_float(text: str) -> float:
     value = float(text)
     if not (value > 0 and value != float("inf")):
@@ -270,6 +313,7 @@ _positive_int = _at_least(1)
 
 EXAMPLES = """\
 examples:
+  hovercraft-codegen init my_design.toml             a complete design file to start from
   hovercraft-codegen verify                          the paper's claims and the design's conditions
   hovercraft-codegen verify --json > report.json     the same, machine-readable
   hovercraft-codegen generate --out generated        C and the Python binding (make generate)
@@ -349,6 +393,12 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     _debug_flag(parser, False)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
                                 title="commands", metavar="COMMAND")
+    init = _command(sub, "init", "write a complete, commented design file to start from",
+                    commands["init"], design=False)
+    init.add_argument("file", metavar="FILE", help="the design file to write (required, no default)")
+    init.add_argument("--reference", choices=REFERENCE_KINDS, default="ellipse",
+                      help="the reference's kind")
+    init.add_argument("--force", action="store_true", help="replace the file if it exists")
     verify = _command(sub, "verify", "check the paper's claims and a design's conditions",
                       commands["verify"])
     verify.add_argument("--eps", type=float,
@@ -426,8 +476,8 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "verify": _verify, "generate": _generate, "simulate": _simulate, "replay": _replay,
-    "compare": _compare,
+    "init": _init, "verify": _verify, "generate": _generate, "simulate": _simulate,
+    "replay": _replay, "compare": _compare,
     "tune": _tune, "pil": _pil, "fmu": _fmu}
 
 
