@@ -42,6 +42,8 @@ fomega_dot = 0.0           # rad/s^3, bound on |d f_omega / dt|
 [loop]
 rate_hz = 45.0             # Hz, the control loop (the paper's radio link)
 discretisation = "exact"   # the sampled observer: "exact" (zero-order hold) or "euler"
+max_coast = 22             # ticks coasting on the prediction without a measurement, then the safe command
+innovation_gate = 0.15     # m: a measured position this far from the estimate is refused (0: no gate)
 
 [limits]                   # actuator limits; the command is clipped to them
 thrust_min = -2.0          # N (default: no limit)
@@ -133,6 +135,13 @@ v0 = [0.0, 0.0]            # m/s, initial velocity
 omega0 = 0.0               # rad/s, initial yaw rate
 mass = 0.5                 # kg, of the true plant (default: [vehicle] mass)
 inertia = 0.008            # kg m^2, of the true plant (default: [vehicle] inertia)
+loss = 0.0                 # probability that a measurement is lost on the radio link
+loss_burst = 1.0           # ticks, mean length of a burst of losses (Gilbert-Elliott)
+outliers = 0.0             # probability per tick of a position outlier
+outlier_m = 0.0            # m, the outliers' size
+heading_flip = 0.0         # probability per tick of a marker swap, psi + pi
+actuator_lag = [0.0, 0.0]  # s, first-order time constants of T and tau
+jitter = 0.0               # s, width of the sample time's spread about its tick
 """
 
 SHORT_FLIGHTS = {"expression", "lissajous", "waypoints"}  # 60 s is enough to see them settle

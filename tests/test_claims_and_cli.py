@@ -100,7 +100,7 @@ def test_cli_passes_a_certified_design_that_flies(tmp_path, design_text, capsys)
     assert main(["verify", str(path), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["conditions"]["feasible"] and data["conditions"]["ultimate_bound"] > 0
-    assert all(f["verdict"] == "pass" for f in data["flights"].values()) and len(data["flights"]) == 6
+    assert all(f["verdict"] == "pass" for f in data["flights"].values()) and len(data["flights"]) == 7
 
 
 def test_cli_fails_a_certified_design_whose_flights_are_lost(tmp_path, design_text, capsys):

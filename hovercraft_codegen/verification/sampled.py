@@ -21,7 +21,7 @@ import numpy as np
 from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
-from ..layout import MEASUREMENT, OBSERVER, PLANT
+from ..layout import ESTIMATE, MEASUREMENT, PLANT
 from ..simulation.scenario import initial_state
 from ..simulation.verdict import divergence_bound
 from ..symbolic.reference import PiecewiseTrajectory, common_period
@@ -133,7 +133,7 @@ def _on_reference_start(design: Design, delay: int) -> _Start:
     x = _pushed(design, reference_start(design))
     now = _measured(x)
     xhat = _first_estimate(now)
-    xhat[OBSERVER.slice("v_hat")] = x[PLANT.slice("v")]
+    xhat[ESTIMATE.slice("v_hat")] = x[PLANT.slice("v")]
     return _Start(np.concatenate([x, xhat, np.tile(now, delay)]), 0.0)
 
 
@@ -161,10 +161,10 @@ def _measured(x: np.ndarray) -> np.ndarray:
 def _first_estimate(y: np.ndarray) -> np.ndarray:
     """The estimate the generated init makes of a first measurement y (p, ψ, ω): each
     estimated field that is measured starts there, the rest (velocity, forces) at zero."""
-    xhat = np.zeros(OBSERVER.size)
-    for field in OBSERVER.fields:
+    xhat = np.zeros(ESTIMATE.size)
+    for field in ESTIMATE.fields:
         if field.measured is not None:
-            xhat[OBSERVER.slice(field.name)] = y[MEASUREMENT.slice(field.measured)]
+            xhat[ESTIMATE.slice(field.name)] = y[MEASUREMENT.slice(field.measured)]
     return xhat
 
 

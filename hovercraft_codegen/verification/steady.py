@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..layout import OBSERVER, PLANT
+from ..layout import ESTIMATE, PLANT
 from .flights import CORE, MEASURED, fly
 from .shooting import LapMap, Orbit, lap_difference, periodic_flight
 
@@ -298,7 +298,7 @@ def _real_basis(values: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 def headings(size: int) -> list[int]:
     """The angles of a loop's state: the plant's ψ, the estimate's ψ̂ and each delayed ψ."""
     heading = MEASURED.index(PLANT.offset("psi"))
-    estimate = [PLANT.size + i for i in OBSERVER.indices([f.name for f in OBSERVER.fields
+    estimate = [PLANT.size + i for i in ESTIMATE.indices([f.name for f in ESTIMATE.fields
                                                          if f.angle])]
     return [PLANT.offset("psi"), *estimate, *range(CORE + heading, size, len(MEASURED))]
 
