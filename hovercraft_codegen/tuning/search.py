@@ -245,8 +245,11 @@ def guard_verdicts(design: Design, rows: list[Design],
                    observers: list[DiscreteObserver]) -> list[dict[str, str]]:
     """The verdict of every candidate in each scenario of the design that is not a tuning
     scenario, flown once (the design's seed) for SIM_DURATION, all candidates in one batch:
-    `verify` flies every scenario, so a winner must keep them all."""
-    others = [s.name for s in design.scenarios if s.name not in design.tuning.scenarios]
+    `verify` flies every scenario, so a winner must keep them all. A scenario whose link
+    loses or corrupts measurements is left to the winner's re-check: the tuning step has no
+    coasting path (the generated step's, which `verify` flies)."""
+    others = [s.name for s in design.scenarios
+              if s.name not in design.tuning.scenarios and not s.link_faults]
     verdicts: list[dict[str, str]] = [{} for _ in rows]
     if not others:
         return verdicts
