@@ -276,7 +276,7 @@ def test_the_certificate_agrees_with_long_flights_of_30_eligible_tuned_designs(d
     from hovercraft_codegen.tuning.search import CandidateBatch, candidate_design, evaluate, screened
 
     free = ["k1", "k2", "k3", "sigma_v", "sigma_omega", "zeta_v", "zeta_omega"]
-    eligible = [c for c in evaluate(design, screened(design, free, 300, seed=21)) if c.screened][:30]
+    eligible = [c for c in evaluate(design, screened(design, free, 600, seed=21)) if c.screened][:30]
     assert len(eligible) == 30
     rows = [candidate_design(design, c.gains) for c in eligible]
     batch = CandidateBatch(design, np.array([tuning_parameters(d) for d in rows]))
