@@ -14,7 +14,7 @@ import os
 import threading
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cache
@@ -45,7 +45,7 @@ from ..emit.kernels import init_function, tuning_parameters, tuning_step
 from ..layout import COMMAND, ESTIMATE, LAYOUT, OBSERVER, Variant
 from ..simulation.flight import LoopController
 from ..simulation.flight import template as flight_template
-from ..simulation.sim import run
+from ..simulation.sim import SimulationResult, run
 from ..simulation.tracking import error_gains
 
 __all__ = ["LocalStart", "SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
@@ -253,16 +253,28 @@ def guard_verdicts(design: Design, rows: list[Design],
     verdicts: list[dict[str, str]] = [{} for _ in rows]
     if not others:
         return verdicts
-    params = np.array([tuning_parameters(d, o) for d, o in zip(rows, observers)])
-    gains = np.array([error_gains(d) for d in rows])
-    timing = design.replace(simulation={"steady_from": SIM_DURATION / 2})
+    fly = _batch(design, rows, observers, SIM_DURATION, SIM_DURATION / 2)
     for name in others:
-        ctrl = CandidateBatch(design, params)
-        res = run(timing, design.scenario(name), ctrl, SIM_DURATION, len(rows),
-                  design.simulation.seed, randomize=False, gains=gains, loop=ctrl.loop)
+        res = fly(design.scenario(name), design.simulation.seed)
         for out, verdict in zip(verdicts, res.summary["verdict_runs"]):
             out[name] = verdict
     return verdicts
+
+
+def _batch(design: Design, rows: list[Design], observers: list[DiscreteObserver],
+           duration: float, steady_from: float) -> Callable[[Scenario, int], SimulationResult]:
+    """(scenario, seed) ↦ the flight of every candidate in one batch of the C loop, for
+    `duration`, statistics from `steady_from`."""
+    params = np.array([tuning_parameters(d, o) for d, o in zip(rows, observers)])
+    gains = np.array([error_gains(d) for d in rows])
+    timing = design.replace(simulation={"steady_from": steady_from})
+
+    def fly(scenario: Scenario, seed: int) -> SimulationResult:
+        ctrl = CandidateBatch(design, params)
+        return run(timing, scenario, ctrl, duration, len(rows), seed, randomize=False,
+                   gains=gains, loop=ctrl.loop)
+
+    return fly
 
 
 def fly_candidates(design: Design, rows: list[Design], observers: list[DiscreteObserver], *,
@@ -271,18 +283,14 @@ def fly_candidates(design: Design, rows: list[Design], observers: list[DiscreteO
     """Fly every candidate design in each tuning scenario, all candidates in one batch of
     the C loop (a noisy scenario once per seed of `seeds`, by default [tuning] noise_seeds
     of them); statistics from steady_from (default: half the flight)."""
-    params = np.array([tuning_parameters(d, o) for d, o in zip(rows, observers)])
-    gains = np.array([error_gains(d) for d in rows])
     steady_from = duration / 2 if steady_from is None else steady_from
-    timing = design.replace(simulation={"steady_from": steady_from})
+    fly = _batch(design, rows, observers, duration, steady_from)
     steady = int(round(steady_from / design.loop.period))
     results: list[dict] = [{} for _ in rows]
     for name in design.tuning.scenarios:
         scenario, flights = design.scenario(name), []
         for seed in seeds or _seeds(design, design.scenario(name)):
-            ctrl = CandidateBatch(design, params)
-            res = run(timing, scenario, ctrl, duration, len(rows), seed, randomize=False,
-                      gains=gains, loop=ctrl.loop)
+            res = fly(scenario, seed)
             command = res.command.reshape(-1, len(rows), 2)
             flights.append([_flight_entry(res.summary, command, i, steady) for i in range(len(rows))])
         for i, out in enumerate(results):

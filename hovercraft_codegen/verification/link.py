@@ -26,8 +26,8 @@ from .flights import LINK, fly, parameters
 from .sampled import (
     WINDOW_S,
     constant_from,
+    on_reference_start,
     reference_period,
-    reference_start,
     sampled_observer,
 )
 
@@ -44,13 +44,6 @@ def link_states(ticks: int, burst: int, max_coast: int) -> np.ndarray:
     states[:burst] = LINK["coasting"]
     states[max_coast:burst] = LINK["safe"]
     return states
-
-
-def _start(design: Design) -> np.ndarray:
-    """The plant on the reference, the estimate exact (the nominal start, no delay)."""
-    x = reference_start(design)
-    heading = math.remainder(x[4], 2 * math.pi)
-    return np.array([*x, x[0], x[1], x[2], x[3], 0.0, 0.0, heading, x[5], 0.0])
 
 
 def _window(design: Design) -> tuple[float, int, int]:
@@ -95,7 +88,7 @@ def _steady(design: Design) -> _Steady | None:
     """The nominal flight after as many windows as its steady state takes, or None when it
     is lost on the way."""
     _, _, settle = _window(design)
-    kept, s, _ = _windows(design, _start(design), 0, settle, 0, False)
+    kept, s, _ = _windows(design, on_reference_start(design).s, 0, settle, 0, False)
     return _Steady(s, settle) if kept else None
 
 

@@ -40,7 +40,8 @@ from .steady import (
 
 __all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled", "nominal_outcome",
            "STABLE", "BOUNDED", "LOST", "headings",
-           "reference_period", "reference_start", "autonomous", "sampled_observer", "continuous_step",
+           "reference_period", "reference_start", "on_reference_start", "autonomous",
+           "sampled_observer", "continuous_step",
            "TOLERANCE", "WINDOW_S", "constant_from",
            "sampled_entry", "limits_entry", "render_sampled",
            "MAX_RATE_HZ", "RATIO_SPAN", "MAX_DELAY"]
@@ -125,7 +126,7 @@ def _nominal_start(design: Design, delay: int) -> _Start:
     return _Start(np.concatenate([x, _first_estimate(now), np.tile(now, delay)]), 0.0)
 
 
-def _on_reference_start(design: Design, delay: int) -> _Start:
+def on_reference_start(design: Design, delay: int = 0) -> _Start:
     """The plant on the reference, the estimate exact (f̂ = f = 0), the measurement history
     filled with the first measurement: where the margin searches start, so that a change
     (rate, delay, plant) is judged by the local dynamics of the steady flight rather than
@@ -170,7 +171,7 @@ def _first_estimate(y: np.ndarray) -> np.ndarray:
 
 def _nominal_flight(design: Design, loop: str, h: float, params: np.ndarray,
                     delay: int = 0, on_reference: bool = False) -> AnalysedFlight:
-    start = (_on_reference_start if on_reference else _nominal_start)(design, delay)
+    start = (on_reference_start if on_reference else _nominal_start)(design, delay)
     limits, period = design.limits, reference_period(design)
     return AnalysedFlight(loop, design.simulation.substeps, params, h, _reference(design), start.s,
                    start.t, (limits.thrust_min, limits.thrust_max, limits.torque_max),
@@ -217,7 +218,7 @@ class SampledCertificate:
 class _Searches:
     """Whether the nominal flight of the design with one thing changed (rate, delay, plant
     mass or inertia) keeps what the design's own flight has, flown from the reference
-    (`_on_reference_start`): local stability (`strict`: periodic flights by their
+    (`on_reference_start`): local stability (`strict`: periodic flights by their
     multipliers, the others by the window product's spectral radius), or, for a design
     whose own flight is bounded without settling, that it stays bounded (not lost)."""
 
