@@ -516,8 +516,8 @@ def _with_flag(error: HovercraftError, args: argparse.Namespace) -> str:
     if isinstance(error, OutputError):
         hint = "; --force replaces it anyway" if error.forcible and hasattr(args, "force") else ""
         return f"{flag} {message}{hint}"
-    if message.startswith(f"{parameter} = "):
-        return f"{flag} {message[len(parameter) + 3:]}"
+    if error.value is not None and error.problem is not None:
+        return f"{flag} {error.value}: {error.problem}"
     return f"{flag}: {message}"
 
 

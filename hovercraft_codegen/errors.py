@@ -18,12 +18,18 @@ __all__ = ["HovercraftError", "DesignError", "GenerationError", "BuildError", "O
 class HovercraftError(Exception):
     """Base of every error the library raises on purpose.
 
-    parameter: the argument of the library function the message is about, if any.
+    parameter: the argument of the library function the message is about, if any; for a
+    message of the form "parameter = value: problem", value (as the message quotes it),
+    problem ("must be …") and allowed (what the rule allows, when a rule refused it).
     """
 
-    def __init__(self, message: str, *, parameter: str | None = None):
+    def __init__(self, message: str, *, parameter: str | None = None, value: str | None = None,
+                 allowed: str | None = None, problem: str | None = None):
         super().__init__(message)
         self.parameter = parameter
+        self.value = value
+        self.allowed = allowed
+        self.problem = problem or (f"must be {allowed}" if allowed else None)
 
 
 class DesignError(HovercraftError, ValueError):

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .design import REFERENCE_KINDS, DesignError
+from .design import REFERENCE_KINDS, check_argument, one_of
 from .errors import OutputError
 from .outputs import output_files
 
@@ -149,9 +149,7 @@ SHORT_FLIGHTS = {"expression", "lissajous", "waypoints"}  # 60 s is enough to se
 
 def starter_design(kind: str = "ellipse", name: str = "design.toml") -> str:
     """The text of a complete, commented design file with a reference of `kind`."""
-    if kind not in REFERENCES:
-        raise DesignError(f"reference = {kind!r}: must be one of {', '.join(REFERENCE_KINDS)}",
-                          parameter="reference")
+    check_argument("reference", kind, one_of(*REFERENCE_KINDS))
     tail = TAIL
     if kind in SHORT_FLIGHTS:
         tail = tail.replace("duration = 400.0           # s of each flight",

@@ -108,3 +108,21 @@ def test_refused_booleans_are_spelled_as_the_file_spells_them():
 
     assert shown(True) == "true" and shown([True, False]) == "[true, false]"
     assert shown([1.5, "a"]) == "[1.5, 'a']"
+
+
+def test_keys_carry_the_papers_units_and_a_meaning():
+    """Units read from the paper's equations (z2 = Rᵀv̂ − Rᵀṗ_d + k1 Rᵀz1 − δ: k1 in 1/s and
+    δ a velocity), and a meaning for every key, the gains included."""
+    from hovercraft_codegen.design import key_rows
+
+    rows = {row.label: row for row in key_rows()}
+    expected = {"[controller] k1": "1/s", "[controller] delta": "m/s", "[vehicle] mass": "kg",
+                "[vehicle] inertia": "kg m²", "[observer] sigma_v": "1/s", "[observer] zeta_v": "",
+                "[disturbance_bounds] fv_dot": "m/s³", "[loop] rate_hz": "Hz",
+                "[limits] torque_max": "N m", "[scenario.NAME] fv": "m/s²",
+                "[scenario.NAME] delay": "samples"}
+    assert {label: rows[label].unit for label in expected} == expected
+    assert all(len(row.meaning) > 8 for row in rows.values())
+    assert rows["[loop] discretisation"].default == '"exact"'
+    assert rows["[vehicle] mass"].default == "required"
+    assert rows["[limits] thrust_max"].default == "unbounded"

@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from hovercraft_codegen.cli import main
-from hovercraft_codegen.design import SCENARIO_KEYS, SCHEMA
+from hovercraft_codegen.design import SECTIONS, keys
 from hovercraft_codegen.paths import DESIGN_FILE, checkout_root
 
 # capsys is function-scoped: each example reads and clears it, so sharing it is sound.
@@ -60,18 +60,19 @@ ODD_VALUES = [0, 0.0, -1, -1.0, 1e308, -1e308, 5e-324, -5e-324, math.nan, math.i
 
 def _check_of(path: tuple):
     """The validation rule of the key at `path` (None for an unknown key)."""
-    checks = SCENARIO_KEYS if path[0] == "scenario" else SCHEMA[path[0]][1]
-    return checks.get(path[2] if path[0] == "scenario" else path[1])
+    spec = keys(SECTIONS[path[0]]).get(path[2] if path[0] == "scenario" else path[1])
+    return None if spec is None else spec.rule
 
 
 def _edges(path: tuple) -> list:
     """Values at and just beyond the documented range of the key at `path`."""
     check = _check_of(path)
-    check = getattr(check, "element", check) if isinstance(path[-1], int) else check
-    if check is None or not hasattr(check, "bounds"):
+    if check is not None and isinstance(path[-1], int):
+        check = check.element or check
+    if check is None or check.bounds is None:
         return []
     low, high = check.bounds
-    if getattr(check, "integer", False):
+    if check.integer:
         return [low, high, low - 1, high + 1]
     beyond = [low - max(abs(low), 1.0) * 1e-9, high + max(abs(high), 1.0) * 1e-9]
     return [float(low), float(high), math.nextafter(low, math.inf), math.nextafter(high, -math.inf),

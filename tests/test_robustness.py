@@ -18,7 +18,7 @@ import pytest
 
 from hovercraft_codegen import cli
 from hovercraft_codegen.cli import main
-from hovercraft_codegen.design import DesignError, dump_design, ranges
+from hovercraft_codegen.design import DesignError, dump_design, key_rows, markdown_table, ranges
 from hovercraft_codegen.errors import BuildError, OutputError, VerdictError
 from hovercraft_codegen.outputs import RECORD, output_files, output_folder, strict_json
 
@@ -192,10 +192,13 @@ def test_make_verify_fails_for_unusable_input(root, design_path, tmp_path):
 
 
 def test_every_key_has_a_documented_range(root):
-    """The README's table of ranges is the schema's, key for key."""
+    """The README's table of keys is the one the sections' field metadata give, and every
+    key in it has a unit column and a meaning."""
     readme = (root / "README.md").read_text()
-    for key, allowed in ranges():
-        assert f"| `{key}` | {allowed} |" in readme, key
+    assert markdown_table() in readme
+    for row in key_rows():
+        assert row.meaning and row.allowed, row.label
+    assert len(key_rows()) == len(ranges()) == 79  # every key of the file: a new key changes this count on purpose
 
 
 def test_design_replace_validates_as_the_loader_does(design):

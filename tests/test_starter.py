@@ -7,7 +7,7 @@ import tomllib
 import pytest
 
 from hovercraft_codegen.cli import main
-from hovercraft_codegen.design import REFERENCE_SCHEMAS, SCHEMA, load_design
+from hovercraft_codegen.design import REFERENCES, SECTIONS, keys, load_design
 
 KINDS = ("ellipse", "point", "lissajous", "expression", "waypoints")
 
@@ -28,11 +28,11 @@ def test_every_key_is_written_out_with_a_comment(tmp_path, kind):
     path = tmp_path / "d.toml"
     assert main(["init", str(path), "--reference", kind]) == 0
     data = tomllib.loads(path.read_text())
-    for section, (_, keys, _) in SCHEMA.items():
+    for section, cls in SECTIONS.items():
         if section == "scenario":
-            assert set(data["scenario"]["experiment"]) == set(keys)
+            assert set(data["scenario"]["experiment"]) == set(keys(cls))
             continue
-        expected = set(REFERENCE_SCHEMAS[kind][1] if section == "reference" else keys)
+        expected = set(keys(REFERENCES[kind] if section == "reference" else cls))
         if section == "reference" and kind == "waypoints":  # times or speed: times in a comment
             expected -= {"times"}
             assert "(or times = [...], s, at each point)" in path.read_text()

@@ -403,7 +403,8 @@ def estimate(design: Design, *, duration: float | None = None, runs: int = 1,
     ticks = int(round(duration * design.loop.rate_hz))
     problem = ticks_problem(ticks, design.loop.rate_hz)
     if problem:
-        raise DesignError(f"duration = {duration:g}: {problem}", parameter="duration")
+        raise DesignError(f"duration = {duration:g}: {problem}", parameter="duration",
+                          value=f"{duration:g}", problem=problem)
     needed = FIXED_BYTES + (ticks + 1) * (BYTES_PER_TICK + runs * BYTES_PER_VEHICLE_TICK)
     if needed > MEMORY_LIMIT:
         raise DesignError(f"{runs} run(s) of {duration:g} s at {design.loop.rate_hz:g} Hz would "

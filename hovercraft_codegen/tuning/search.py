@@ -530,8 +530,9 @@ def check_search(*, budget: int, fix: tuple[str, ...], seed: int) -> None:
     """DesignError naming the first argument of `search` that is out of range."""
     unknown = [f for f in fix if f not in SEARCHED]
     if unknown:
-        raise DesignError(f"fix = {shown(','.join(unknown))}: not a searched gain; "
-                          f"choose from {', '.join(SEARCHED)}", parameter="fix")
+        problem = f"not a searched gain; choose from {', '.join(SEARCHED)}"
+        raise DesignError(f"fix = {shown(','.join(unknown))}: {problem}", parameter="fix",
+                          value=shown(','.join(unknown)), problem=problem)
     check_argument("budget", budget, BUDGET)
     check_argument("seed", seed, SEED)
 

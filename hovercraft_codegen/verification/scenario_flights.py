@@ -8,7 +8,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..design import Design, DesignError
+from ..design import Design, check_argument, one_of
 from ..simulation.controller import generated_at_hand
 from ..simulation.sim import simulate
 
@@ -40,9 +40,7 @@ class ScenarioFlight:
 
 def scenario_names(design: Design, flights: str) -> list[str]:
     """The scenarios `flights` names: none, the nominal one, or every scenario of the design."""
-    if flights not in FLIGHTS:
-        raise DesignError(f"flights = {flights!r}: must be one of {', '.join(FLIGHTS)}",
-                          parameter="flights")
+    check_argument("flights", flights, one_of(*FLIGHTS))
     if flights == "none":
         return []
     return ["nominal"] if flights == "nominal" else [s.name for s in design.scenarios]
