@@ -4,7 +4,7 @@ register, and carries a frame by the tick Jacobians when asked (their product, o
 tangent frame re-orthonormalised each tick).
 
 The loops depend on no design (period, observer matrices, plant ratios, the law's
-parameters and the limits are the `params` vector laid out by `Offsets`; the reference at
+parameters and the limits are the `params` vector laid out by `LOOP_PARAMETERS`; the reference at
 each tick is an input), so the extension is built once per version of the code and kept in
 the user's cache under a key computed without generating anything: a warm run imports
 neither CasADi nor the generator. A library that does not load is built again; a cache
@@ -19,7 +19,6 @@ import sysconfig
 import tempfile
 import warnings
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, fields
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -30,21 +29,38 @@ import numpy as np
 from ..analysis.discretise import DiscreteObserver
 from ..analysis.values import parameter_values
 from ..design import Design
-from ..layout import Variant
+from ..layout import ESTIMATE, MEASUREMENT, PLANT, REFERENCE, Field, Struct, Variant
 from ..paths import cache_root
 from ..runtime.build import BUILD, compile_shared, load_extension
 from ..symbolic.derived import code_key
 
-__all__ = ["CORE", "MEASURED", "OBSERVER_INPUTS", "OUTPUTS", "CONSTANTS", "Offsets", "PARAMETERS",
-           "LOOPS", "LINK", "parameters", "fly", "prepare", "compiled"]
+__all__ = ["LOOP_STATE", "LOOP_PARAMETERS", "LOOP_OUTPUTS", "CORE", "MEASURED", "OBSERVER_INPUTS",
+           "INNOVATIONS", "OUTPUTS", "CONSTANTS", "PARAMETERS", "LOOPS", "LINK", "parameters", "fly",
+           "prepare", "compiled"]
 
-CORE = 15                 # plant x (6), estimate x̂ (9)
-MEASURED = (0, 1, 4, 5)   # p_x, p_y, ψ, ω of the plant state
-OBSERVER_INPUTS = 3       # w = (T R u1 / m, τ / J)
-OUTPUTS = 3               # ‖z1‖, T, τ (unsaturated)
 CONSTANTS = ("m", "J", "k1", "k2", "k3", "delta_1", "delta_2", "sigma_v", "sigma_omega",
              "zeta_v", "zeta_omega")  # the law's and the observer's parameters, by symbol name
-LOOPS = {"sampled": (0, 9), "continuous": (1, 24)}  # index, reals of r per tick
+OBSERVER_INPUTS = 3       # w = (T R u1 / m, τ / J)
+INNOVATIONS = 3           # the observer's corrections: p_x, p_y, ψ
+_N = ESTIMATE.size
+LOOP_STATE = Struct(
+    "loop_state", "The analysed loop's core: the true plant, then the observer's estimates "
+    "(the delayed measurements follow it, oldest first).", PLANT.fields + ESTIMATE.fields)
+LOOP_PARAMETERS = Struct(
+    "loop_parameters", "The loop's `params`: the period (or RK4 step) h, the sampled observer's "
+    "Φ, Γ and L column-major, the true plant's mass and inertia as ratios to the design's, "
+    "CONSTANTS, then the limits (thrust_min, thrust_max, torque_max).",
+    (Field("h", 1, None), Field("Phi", _N * _N, None), Field("Gamma", _N * OBSERVER_INPUTS, None),
+     Field("L", _N * INNOVATIONS, None), Field("ratios", 2, None),
+     Field("constants", len(CONSTANTS), None), Field("limits", 3, None)))
+LOOP_OUTPUTS = Struct("loop_outputs", "Each tick's outputs: ‖z1‖ and the unsaturated command.",
+                      (Field("z1", 1, None), Field("thrust", 1, None), Field("torque", 1, None)))
+CORE = LOOP_STATE.size
+MEASURED = tuple(LOOP_STATE.indices(MEASUREMENT.names))  # p_x, p_y, ψ, ω in the core
+OUTPUTS = LOOP_OUTPUTS.size
+PARAMETERS = LOOP_PARAMETERS.size
+# index, reals of r per tick: the reference and the link's state; the reference at t, t + h/2, t + h
+LOOPS = {"sampled": (0, REFERENCE.size + 1), "continuous": (1, 3 * REFERENCE.size)}
 # The sampled loop's last real of r: the link's state at the tick, as the generated step
 # takes it (a measurement, none for up to max_coast ticks, none for longer).
 LINK = {"measured": 0.0, "coasting": 1.0, "safe": 2.0}
@@ -56,29 +72,12 @@ FLAGS = tuple("-O1" if flag == "-O2" else flag for flag in BUILD.extension)
 _VARIANT = Variant("loops", "double", "d")
 
 
-@dataclass(frozen=True)
-class Offsets:
-    """Where each field of `params` starts: the period (or RK4 step) h, Φ (9 × 9), Γ (9 × 3)
-    and L (9 × 3) column-major, the plant's mass and inertia ratios, CONSTANTS, then
-    (thrust_min, thrust_max, torque_max)."""
-
-    h: int = 0
-    Phi: int = 1
-    Gamma: int = 1 + 81
-    L: int = 1 + 81 + 9 * OBSERVER_INPUTS
-    ratios: int = 1 + 81 + 9 * OBSERVER_INPUTS + 27
-    constants: int = 1 + 81 + 9 * OBSERVER_INPUTS + 27 + 2
-    limits: int = 1 + 81 + 9 * OBSERVER_INPUTS + 27 + 2 + len(CONSTANTS)
-
-
-PARAMETERS = max(f.default for f in fields(Offsets)) + 3
-
-
 def parameters(design: Design, h: float, observer: DiscreteObserver | None = None,
                mass_ratio: float = 1.0, inertia_ratio: float = 1.0) -> np.ndarray:
     """The `params` of a design's loop: the sampled observer's matrices (none for the
     continuous loop), the true plant's mass and inertia as ratios to the design's."""
-    matrices = (np.zeros(81 + 9 * OBSERVER_INPUTS + 27) if observer is None else
+    matrices = (np.zeros(sum(LOOP_PARAMETERS.field(f).width for f in ("Phi", "Gamma", "L")))
+                if observer is None else
                 np.concatenate([observer.Phi.ravel("F"), observer.Gamma.ravel("F"),
                                 observer.L.ravel("F")]))
     values, limits = parameter_values(design), design.limits

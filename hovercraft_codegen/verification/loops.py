@@ -23,29 +23,43 @@ import casadi as ca
 
 from ..emit.casadi_bridge import to_casadi
 from ..emit.kernels import ObserverMatrices, predicted_measurement, step_graph, wrap_angle
+from ..layout import COMMAND, ESTIMATE, MEASUREMENT, PLANT, REFERENCE
 from ..simulation.plant import rk4
 from ..symbolic.model import observer_rhs, plant_rhs, symbols
 from ..symbolic.observer_form import state_symbols
-from .flights import CONSTANTS, CORE, LINK, LOOPS, MEASURED, OBSERVER_INPUTS, PARAMETERS, Offsets
+from .flights import (
+    CONSTANTS,
+    CORE,
+    INNOVATIONS,
+    LINK,
+    LOOP_PARAMETERS,
+    LOOP_STATE,
+    LOOPS,
+    MEASURED,
+    OBSERVER_INPUTS,
+    PARAMETERS,
+)
 
 __all__ = ["loop_functions"]
 
 
 class _Params:
-    """The fields of the symbolic `params` vector (see flights.Offsets)."""
+    """The fields of the symbolic `params` vector (see flights.LOOP_PARAMETERS)."""
 
     def __init__(self, params: ca.SX):
-        o = Offsets()
-        self.h = params[o.h]
-        self.Phi = ca.reshape(params[o.Phi:o.Gamma], 9, 9)
-        self.Gamma = ca.reshape(params[o.Gamma:o.L], 9, OBSERVER_INPUTS)
-        self.L = ca.reshape(params[o.L:o.ratios], 9, 3)
-        self.mass_ratio, self.inertia_ratio = params[o.ratios], params[o.ratios + 1]
+        field = lambda name: params[LOOP_PARAMETERS.slice(name)]  # noqa: E731
+        n = ESTIMATE.size
+        self.h = params[LOOP_PARAMETERS.offset("h")]
+        self.Phi = ca.reshape(field("Phi"), n, n)
+        self.Gamma = ca.reshape(field("Gamma"), n, OBSERVER_INPUTS)
+        self.L = ca.reshape(field("L"), n, INNOVATIONS)
+        self.mass_ratio, self.inertia_ratio = ca.vertsplit(field("ratios"))
         x = symbols()
         named = {s.name: s for s in (x.m, x.J, x.k1, x.k2, x.k3, *x.delta, x.sigma_v,
                                      x.sigma_w, x.zeta_v, x.zeta_w)}
-        self.constants = {named[name]: params[o.constants + i] for i, name in enumerate(CONSTANTS)}
-        self.limits = tuple(params[o.limits + i] for i in range(3))
+        self.constants = dict(zip((named[name] for name in CONSTANTS),
+                                  ca.vertsplit(field("constants"))))
+        self.limits = tuple(ca.vertsplit(field("limits")))
         self.theta = ca.vertcat(self.constants[x.m] * self.mass_ratio,
                                 self.constants[x.J] * self.inertia_ratio)
 
@@ -61,12 +75,13 @@ def _law(p: _Params, y: ca.SX, xhat: ca.SX, r: ca.SX) -> tuple[ca.SX, ca.SX, ca.
 
 
 def _linked_law(p: _Params, y: ca.SX, xhat: ca.SX, r: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """The generated step's paths by the link's state r[8] (LINK): measured, the law; coasting,
+    """The generated step's paths by the link's state after the reference (LINK): measured, the law; coasting,
     the law on the predicted measurement (its innovation, so the correction, zero); safe,
     the safe command {clip(0), 0} and the estimate held."""
-    coasting, safe = r[8] >= LINK["coasting"], r[8] >= LINK["safe"]
+    w = REFERENCE.size
+    coasting, safe = r[w] >= LINK["coasting"], r[w] >= LINK["safe"]
     command, applied, xhat_next = _law(p, ca.if_else(coasting, predicted_measurement(xhat), y),
-                                       xhat, r[:8])
+                                       xhat, r[:w])
     still = ca.vertcat(ca.fmin(ca.fmax(0, p.limits[0]), p.limits[1]), 0)
     return (ca.if_else(safe, still, command), ca.if_else(safe, still, applied),
             ca.if_else(safe, xhat, xhat_next))
@@ -86,17 +101,18 @@ def _sampled_parts(substeps: int) -> tuple[ca.Function, ...]:
     each with its Jacobian: ∂(applied, x̂⁺)/∂(core, y), ∂x/∂(x, u)."""
     core, y, r, params = _symbols(LOOPS["sampled"][1])
     p = _Params(params)
-    command, applied, xhat_next = _linked_law(p, y, core[6:], r)
+    command, applied, xhat_next = _linked_law(p, y, core[PLANT.size:], r)
     law = _with_jacobian("law", [core, y, r, params], [command, applied, xhat_next],
                          ca.vertcat(applied, xhat_next), ca.vertcat(core, y))
-    x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 2)
+    x, u = ca.SX.sym("x", PLANT.size), ca.SX.sym("u", COMMAND.size)
     x_next = rk4(x, u, p.theta, ca.DM.zeros(3 * 3), 1, p.h / substeps)
     plant = _with_jacobian("substep", [x, u, params], [x_next], x_next, ca.vertcat(x, u))
     return (*law, *plant)
 
 
 def _outputs(core: ca.MX, r: ca.MX, command: ca.MX) -> ca.MX:
-    return ca.vertcat(ca.norm_2(core[:2] - r[:2]), command)
+    p = LOOP_STATE.slice("p")
+    return ca.vertcat(ca.norm_2(core[p] - r[REFERENCE.slice("pd")]), command)
 
 
 def _arguments(reference_width: int) -> list[ca.MX]:
@@ -110,18 +126,19 @@ def _sampled(substeps: int) -> list[ca.Function]:
     law, law_jacobian, substep, substep_jacobian = _sampled_parts(substeps)
     core, y, r, params = arguments = _arguments(LOOPS["sampled"][1])
     command, applied, xhat_next = law(*arguments)
-    x = core[:6]
+    n, m = PLANT.size, COMMAND.size
+    x = core[:n]
     for _ in range(substeps):
         x = substep(x, applied, params)
     tick = ca.Function("sampled_tick", arguments,
                        [ca.vertcat(x, xhat_next), _outputs(core, r, command)])
     command, applied, xhat_next, d_law = law_jacobian(*arguments)
-    x, d_x = core[:6], ca.horzcat(ca.MX.eye(6), ca.MX.zeros(6, 2))  # ∂x/∂(x₀, u)
+    x, d_x = core[:n], ca.horzcat(ca.MX.eye(n), ca.MX.zeros(n, m))  # ∂x/∂(x₀, u)
     for _ in range(substeps):
         x, d_step = substep_jacobian(x, applied, params)
-        d_x = ca.mtimes(d_step, ca.vertcat(d_x, ca.horzcat(ca.MX.zeros(2, 6), ca.MX.eye(2))))
-    d_core = ca.vertcat(ca.horzcat(d_x[:, :6], ca.MX.zeros(6, CORE - 6 + len(MEASURED)))
-                        + ca.mtimes(d_x[:, 6:], d_law[:2, :]), d_law[2:, :])
+        d_x = ca.mtimes(d_step, ca.vertcat(d_x, ca.horzcat(ca.MX.zeros(m, n), ca.MX.eye(m))))
+    d_core = ca.vertcat(ca.horzcat(d_x[:, :n], ca.MX.zeros(n, CORE - n + len(MEASURED)))
+                        + ca.mtimes(d_x[:, n:], d_law[:m, :]), d_law[m:, :])
     jacobian = ca.Function("sampled_jacobian", arguments,
                            [ca.vertcat(x, xhat_next), _outputs(core, r, command),
                             ca.densify(d_core[:, :CORE]), ca.densify(d_core[:, CORE:])])
@@ -132,7 +149,7 @@ def _sampled(substeps: int) -> list[ca.Function]:
 def _field() -> tuple[ca.Function, ca.Function]:
     """d/dt (x, x̂) of the continuous-time loop and the unsaturated command, (s, r, params) →
     (rate, command), and with ∂rate/∂s."""
-    core, _, r, params = _symbols(8)
+    core, _, r, params = _symbols(REFERENCE.size)
     rate, command = _continuous_field(_Params(params), core, r)
     return _with_jacobian("field", [core, r, params], [rate, command], rate, core)
 
@@ -158,8 +175,9 @@ def _continuous() -> list[ca.Function]:
     h; r = the reference at t, t + h/2 and t + h; y is not used (the law reads the state).
     Its Jacobian by the chain rule through the four stages."""
     field, field_jacobian = _field()
-    core, y, r, params = arguments = _arguments(24)
-    h, at = params[Offsets().h], (r[:8], r[8:16], r[8:16], r[16:])
+    core, y, r, params = arguments = _arguments(LOOPS["continuous"][1])
+    w = REFERENCE.size
+    h, at = params[LOOP_PARAMETERS.offset("h")], (r[:w], r[w:2 * w], r[w:2 * w], r[2 * w:])
     scales = (h / 2, h / 2, h, None)
     state, rates, command = core, [], None
     for stage, (ref, scale) in enumerate(zip(at, scales)):
@@ -187,7 +205,7 @@ def _continuous() -> list[ca.Function]:
 
 def _measure() -> ca.Function:
     core = ca.SX.sym("core", CORE)
-    heading = MEASURED.index(4)
+    heading = MEASUREMENT.offset("psi")
     y = ca.vertcat(*(wrap_angle(core[i]) if k == heading else core[i]
                      for k, i in enumerate(MEASURED)))
     return ca.Function("measure", [core], [y, ca.densify(ca.jacobian(y, core))])

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..layout import ESTIMATE, PLANT
-from .flights import CORE, MEASURED, fly
+from ..layout import ESTIMATE, MEASUREMENT
+from .flights import CORE, LOOP_STATE, fly
 from .shooting import LapMap, Orbit, lap_difference, periodic_flight
 
 __all__ = ["AnalysedFlight", "Outcome", "classify_flight", "headings", "STABLE", "BOUNDED",
@@ -131,15 +131,23 @@ class AnalysedFlight:
 def _rotation(state: np.ndarray, centre: np.ndarray) -> np.ndarray:
     """d/dθ of the state turned by θ about the point `centre`: positions about it, velocities
     and the estimated force as vectors, headings by 1 (core, then the delayed measurements)."""
-    turn = lambda x, y: (-y, x)  # noqa: E731
     g = np.zeros_like(state)
-    px, py = state[0] - centre[0], state[1] - centre[1]
-    g[0:2], g[2:4], g[4] = turn(px, py), turn(*state[2:4]), 1.0
-    g[6:8] = turn(state[6] - centre[0], state[7] - centre[1])
-    g[8:10], g[10:12], g[12] = turn(*state[8:10]), turn(*state[10:12]), 1.0
-    for k in range(CORE, len(state), len(MEASURED)):
-        g[k:k + 2], g[k + 2] = turn(state[k] - centre[0], state[k + 1] - centre[1]), 1.0
+    parts = [(LOOP_STATE, 0)] + [(MEASUREMENT, k) for k in range(CORE, len(state), MEASUREMENT.size)]
+    for struct, start in parts:
+        for name in struct.names:
+            at = slice(start + struct.slice(name).start, start + struct.slice(name).stop)
+            if name in TURNED:
+                x, y = state[at] - (centre if TURNED[name] else 0.0)
+                g[at] = (-y, x)
+            elif name in HEADINGS:
+                g[at] = 1.0
     return g
+
+
+# What a turn about the reference's point moves: positions (about the point) and vectors,
+# by name in the loop's core and measurements; headings turn by the angle itself.
+TURNED = {"p": True, "p_hat": True, "v": False, "v_hat": False, "fv_hat": False}
+HEADINGS = ("psi", "psi_hat")
 
 
 STABLE, BOUNDED, UNSTABLE, LOST = "stable", "bounded", "unstable", "lost"
@@ -297,10 +305,8 @@ def _real_basis(values: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 def headings(size: int) -> list[int]:
     """The angles of a loop's state: the plant's ψ, the estimate's ψ̂ and each delayed ψ."""
-    heading = MEASURED.index(PLANT.offset("psi"))
-    estimate = [PLANT.size + i for i in ESTIMATE.indices([f.name for f in ESTIMATE.fields
-                                                         if f.angle])]
-    return [PLANT.offset("psi"), *estimate, *range(CORE + heading, size, len(MEASURED))]
+    angles = LOOP_STATE.indices(["psi", *(f.name for f in ESTIMATE.fields if f.angle)])
+    return [*angles, *range(CORE + MEASUREMENT.offset("psi"), size, MEASUREMENT.size)]
 
 
 def _describe(orbit: Orbit) -> str:
