@@ -220,8 +220,9 @@ def _tune(args: argparse.Namespace) -> int:
     from .outputs import output_files
     from .reports.progress import Progress
     from .reports.tuning import tuned_outputs, write_tuned
+    from .tuning.executor import cluster
     from .tuning.optimise import optimise
-    from .tuning.search import check_search, check_tuning, cluster
+    from .tuning.search import check_search, check_tuning
     from .tuning.select import select
 
     design = _tuning_design(args)

@@ -15,16 +15,15 @@ from hovercraft_codegen.emit.kernels import tuning_parameters
 from hovercraft_codegen.reports.tuning import no_winner
 from hovercraft_codegen.simulation.sim import run, simulate
 from hovercraft_codegen.simulation.tracking import error_gains
-from hovercraft_codegen.tuning import search as search_module
+from hovercraft_codegen.tuning import executor as executor_module
 from hovercraft_codegen.tuning import select as selection
+from hovercraft_codegen.tuning.executor import LocalStart, Serial, cluster
 from hovercraft_codegen.tuning.front import HV_REFERENCE, hypervolume, knee, pareto_front, ranked
 from hovercraft_codegen.tuning.optimise import optimise
 from hovercraft_codegen.tuning.search import (
     SEARCHED,
     Candidate,
     CandidateBatch,
-    LocalStart,
-    cluster,
     evaluate,
     screen_values,
     search,
@@ -115,7 +114,7 @@ def test_fixed_gains_are_held(design):
 @pytest.mark.slow
 def test_dask_local_cluster_gives_the_serial_result(design, monkeypatch):
     monkeypatch.setattr(LocalStart, "STARTUP_CPU", -1.0)  # started whatever was measured
-    monkeypatch.setattr(search_module, "CHUNK", 4)        # chunks small enough to share
+    monkeypatch.setattr(executor_module, "CHUNK", 4)        # chunks small enough to share
     serial = optimise(design, budget=BUDGET, seed=1)
     with cluster(workers=2) as client:
         assert client is not None
@@ -148,7 +147,7 @@ def test_without_the_extra_it_runs_serially(monkeypatch, capsys):
 
     monkeypatch.setattr(builtins, "__import__", no_distributed)
     with pytest.warns(UserWarning, match="not installed"), cluster(workers=2) as client:
-        assert client is None
+        assert isinstance(client, Serial) and client.executor == "serial"
 
 
 def test_nsga2_runs_without_warnings_and_an_unknown_strategy_is_refused(design):

@@ -75,7 +75,7 @@ GAIN = number(1e-3, 1e4, "1/s")         # k1, k2, k3
 SIGMA = number(1e-2, 1e4, "1/s")
 ZETA = number(1e-4, 9.0, open_high=True)  # Theorem 2: C(ζ) is Hurwitz iff 0 < ζ < 9
 RATE = number(0.1, 2000.0, "Hz")   # compare flies 2 kHz; verify's sampled-loop analysis
-                                    # grows with the rate (8 s at 2 kHz on 2 cores)
+                                    # grows with the rate
 LENGTH = number(-1e4, 1e4, "m")
 ANGLE = number(-1e3, 1e3, "rad")
 DURATION = number(0.0, 1e6, "s", open_low=True)  # and at least MIN_TICKS control periods

@@ -62,7 +62,8 @@ MEMORY_LIMIT = _memory_limit()
 # estimate 10, command 2, status 1, the four error norms and their temporaries (and for a
 # single run the measurement 4, in the per-tick bytes).
 FIXED_BYTES, BYTES_PER_TICK, BYTES_PER_VEHICLE_TICK = 128 * 2**20, 544, 328
-# Roughly, on a 2-core VM: the loop's overhead per tick, and per vehicle and RK4 substep.
+# The estimate's rough model of a flight's time: the loop's overhead per tick, and per vehicle
+# and RK4 substep.
 SECONDS_PER_TICK, SECONDS_PER_SUBSTEP = 20e-6, 0.5e-6
 
 

@@ -23,15 +23,14 @@ import warnings
 
 from ..design import Design, check_argument, one_of
 from . import STRATEGIES
+from .executor import Executor, Serial
 from .search import (
     SEARCHED,
     Candidate,
-    LocalStart,
     TuneResult,
     check_search,
     current_gains,
     evaluate_all,
-    executed,
     screened,
     search,
 )
@@ -104,7 +103,7 @@ def _ask(design: Design, study, free: list[str], n: int) -> tuple[list, list[dic
 
 
 def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] = (),
-             seed: int = 0, strategy: str = "tpe", client=None,
+             seed: int = 0, strategy: str = "tpe", client: Executor | None = None,
              progress=lambda n: None) -> TuneResult:
     """The candidates of a search of `budget` evaluations (default: [tuning] budget)."""
     budget = design.tuning.budget if budget is None else budget
@@ -113,11 +112,11 @@ def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] 
         return search(design, budget=budget, fix=fix, seed=seed, client=client, progress=progress)
     check_search(budget=budget, fix=fix, seed=seed)
     free = [g for g in SEARCHED if g not in fix]
-    if isinstance(client, LocalStart):
-        client.budget = budget
+    client = client or Serial()
+    client.budget = budget
     if not free:
         return TuneResult(evaluate_all(design, [current_gains(design)], client, progress), free,
-                          *executed(client))
+                          client.executor, client.note)
     study, candidates = _study(design, strategy, free, seed), []
     while len(candidates) < budget:
         trials, points = _ask(design, study, free, min(BATCH, budget - len(candidates)))
@@ -127,4 +126,4 @@ def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] 
                 trial.set_constraint(name, value)
             study.tell(trial, searched(c))
         candidates += batch
-    return TuneResult(candidates, free, *executed(client))
+    return TuneResult(candidates, free, client.executor, client.note)

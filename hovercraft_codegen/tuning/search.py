@@ -10,12 +10,7 @@ on a Dask cluster when the `distributed` extra is installed, else serially.
 from __future__ import annotations
 
 import math
-import os
-import threading
-import time
-import warnings
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -37,7 +32,6 @@ from ..design import (
     Scenario,
     Tuning,
     check_argument,
-    integer,
     shown,
 )
 from ..emit.casadi_output import emit_casadi
@@ -47,17 +41,17 @@ from ..simulation.flight import LoopController
 from ..simulation.flight import template as flight_template
 from ..simulation.sim import SimulationResult, run
 from ..simulation.tracking import error_gains
+from .executor import Executor, Serial, chunks
 
-__all__ = ["LocalStart", "SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
-           "candidate_design", "TuneResult", "cluster", "check_search", "fly_candidates",
-           "screened", "executed", "evaluate_all", "check_tuning"]
+__all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
+           "candidate_design", "TuneResult", "check_search", "fly_candidates", "screened",
+           "evaluate_all", "check_tuning"]
 
 SEARCHED = TUNED_GAINS
 BOUNDS = {name: Tuning().box(name) for name in SEARCHED}  # the default searched box
 SECTION = {"k1": "controller", "k2": "controller", "k3": "controller", "sigma_v": "observer",
            "sigma_omega": "observer", "zeta_v": "observer", "zeta_omega": "observer"}
 SIM_DURATION = 40.0  # s per scenario in the loop
-WORKERS = integer(0, 256)  # local Dask worker processes
 
 
 def candidate_design(design: Design, gains: dict[str, float]) -> Design:
@@ -377,153 +371,10 @@ class TuneResult:
     note: str | None = None  # why a local cluster was not used, for the user
 
 
-CHUNK = 25  # candidates per task, whatever evaluates them: ~0.5 s of certificates and
-# flights, ≫ a task's overhead. Fixed, so that every executor flies the same batches: a
-# flight's last bits depend on the batch it is flown in, and the sampler sees them.
-
-
-def _chunks(items: list, size: int | None = None) -> list[list]:
-    size = size or CHUNK
-    return [items[i:i + size] for i in range(0, len(items), size)]
-
-
-def evaluate_all(design: Design, points: list[dict[str, float]], client,
-                  progress) -> list[Candidate]:
-    if isinstance(client, LocalStart):
-        return client.share(design, _chunks(points), progress)
-    chunks = _chunks(points)
-    if client is None:
-        out = []
-        for chunk in chunks:
-            out += evaluate(design, chunk)
-            progress(len(chunk))
-        return out
-    from distributed import as_completed
-
-    futures = {client.submit(evaluate, design, chunk, pure=False): i
-               for i, chunk in enumerate(chunks)}
-    results: dict[int, list[Candidate]] = {}
-    for future in as_completed(futures):
-        results[futures[future]] = future.result()
-        progress(len(results[futures[future]]))
-    return [c for i in sorted(results) for c in results[i]]
-
-
-class LocalStart:
-    """A local Dask cluster that starts in a background thread while the search goes on in
-    this process (the certificate screen, the first chunks): this process is one more
-    worker, the cluster takes chunks only once it is up, and the chunks it still holds at
-    the end are also evaluated here, whichever finishes first counts (evaluate is
-    deterministic, so the result is the serial one). The cluster can then only add
-    throughput; what it took is counted and reported."""
-
-    STARTUP_CPU = 3.0  # s of CPU per worker: a process, its imports, the tuning step's build
-    # (measured on the 2-core VM); it competes with this process for the cores
-
-    def __init__(self, workers: int, Client, LocalCluster):
-        self.workers, self.on_cluster, self.in_process = workers, 0, 0
-        self._client = self._cluster = self.error = self._thread = None
-        self._classes, self.budget, self.decision = (Client, LocalCluster), None, None
-        self._seconds = self._cpu = 0.0
-        self._candidates = 0
-
-    def _start(self) -> None:
-        Client, LocalCluster = self._classes
-
-        def start() -> None:
-            try:
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=None)
-                self._client = Client(self._cluster)
-            except Exception as error:  # noqa: BLE001 - the search goes on in process
-                self.error = error
-
-        self._thread = threading.Thread(target=start, name="dask-local-start", daemon=True)
-        self._thread.start()
-
-    def _decide(self) -> None:
-        """Start the cluster only if the work measured here so far says it pays: the spare
-        cores (neither this process's threads, measured as CPU per wall second, nor the
-        machine's other load) times the remaining work against the workers' start-up."""
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-        per_candidate = self._seconds / max(1, self._candidates)
-        remaining = per_candidate * max(0, (self.budget or 0) - self._candidates)
-        used = self._cpu / max(self._seconds, 1e-9)
-        others = max(0.0, os.getloadavg()[0] - used) if hasattr(os, "getloadavg") else 0.0
-        spare = max(0.0, min(cores, self.workers + used) - used - others)
-        gain = remaining * spare / (used + spare)
-        cost = self.STARTUP_CPU * self.workers / cores
-        self.decision = (f"measured {per_candidate * 1e3:.1f} ms per candidate using "
-                         f"{used:.2f} cores of {cores} (other load {others:.2f}): the cluster "
-                         f"would save ~{gain:.1f} s of the ~{remaining:.1f} s left against "
-                         f"~{cost:.1f} s to start its workers")
-        if gain > cost:
-            self._start()
-
-    def _here(self, design: Design, chunk: list) -> list[Candidate]:
-        wall, cpu = time.perf_counter(), time.process_time()
-        out = evaluate(design, chunk)
-        self._seconds += time.perf_counter() - wall
-        self._cpu += time.process_time() - cpu
-        self._candidates += len(chunk)
-        if self.decision is None:
-            self._decide()
-        return out
-
-    def ready(self):
-        return None if self._thread is None or self._thread.is_alive() else self._client
-
-    def share(self, design: Design, chunks: list[list], progress) -> list[Candidate]:
-        results: dict[int, list[Candidate]] = {}
-        queue, pending = list(range(len(chunks))), {}
-
-        def done(i: int, candidates: list[Candidate], here: bool) -> None:
-            if i not in results:
-                results[i] = candidates
-                progress(len(candidates))
-                if here:
-                    self.in_process += 1
-                else:
-                    self.on_cluster += 1
-
-        while len(results) < len(chunks):
-            client = self.ready()
-            if client is not None:
-                for future in [f for f in pending if f.done()]:
-                    i = pending.pop(future)
-                    if future.status == "finished":
-                        done(i, future.result(), here=False)
-                    elif i not in results:  # failed or lost there: done here
-                        queue.insert(0, i)
-                while len(pending) < self.workers and len(queue) > 1:  # the next stays here
-                    i = queue.pop()
-                    pending[client.submit(evaluate, design, chunks[i], pure=False)] = i
-            if queue:
-                i = queue.pop(0)
-            else:  # only the cluster's chunks are left: the oldest, here as well
-                i = min((i for i in pending.values() if i not in results), default=None)
-                if i is None:
-                    continue
-            done(i, self._here(design, chunks[i]), here=True)
-        for future in pending:
-            future.cancel()
-        return [c for i in sorted(results) for c in results[i]]
-
-    @property
-    def executor(self) -> str:
-        chunks = self.on_cluster + self.in_process
-        if self._thread is None:
-            return "serial: the local cluster was not started, see above"
-        return (f"dask local cluster ({self.workers} workers) beside this process: "
-                f"{self.on_cluster} of {chunks} chunks on the cluster")
-
-    def close(self) -> None:
-        if self._thread is not None:
-            self._thread.join()
-        if self._client is not None:
-            self._client.close()
-        if self._cluster is not None:
-            self._cluster.close()
+def evaluate_all(design: Design, points: list[dict[str, float]], executor: Executor,
+                 progress: Callable[[int], object]) -> list[Candidate]:
+    """Every point's candidate, in order, in the executor's chunks."""
+    return executor.run(evaluate, design, chunks(points), progress)
 
 
 def check_search(*, budget: int, fix: tuple[str, ...], seed: int) -> None:
@@ -548,14 +399,14 @@ def check_tuning(design: Design) -> None:
 
 
 def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed: int = 0,
-           client=None, progress=lambda n: None) -> TuneResult:
+           client: Executor | None = None, progress=lambda n: None) -> TuneResult:
     """The hand-written search (`tune --strategy refine`), deterministic for a seed: a
     screened Latin hypercube, then two rounds of log-normal refinement around the eligible
     candidates of smallest certified bound."""
     check_search(budget=budget, fix=fix, seed=seed)
     free = [g for g in SEARCHED if g not in fix]
-    if isinstance(client, LocalStart):
-        client.budget = budget
+    client = client or Serial()
+    client.budget = budget
     if not free:
         candidates = evaluate_all(design, [current_gains(design)], client, progress)
     else:
@@ -569,45 +420,4 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
         points = (_perturb(design, best, free, n, seed + 1 + round_, spread) if best else
                   screened(design, free, n, seed + 1 + round_))  # nothing yet: explore anew
         candidates += evaluate_all(design, points, client, progress)
-    return TuneResult(candidates, free, *executed(client))
-
-
-def executed(client) -> tuple[str, str | None]:
-    """Where the candidates were evaluated, and why a local cluster was not used."""
-    executor = ("serial" if client is None else client.executor
-                if isinstance(client, LocalStart) else f"dask {client.scheduler.address}")
-    note = None
-    if isinstance(client, LocalStart) and client.on_cluster == 0:
-        why = (f"not started: {client.decision}" if client.ready() is None and not client.error
-               else f"it failed: {client.error}" if client.error else
-               "it was not up before the work was done here")
-        note = (f"the local cluster was not used ({why}); the candidates were evaluated "
-                "serially in this process")
-    return executor, note
-
-
-@contextmanager
-def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
-    """A Dask client to `scheduler` if given, else a local cluster of `workers` processes
-    starting beside the search (`LocalStart`); None (serial) for workers = 0 or without the
-    `distributed` extra."""
-    check_argument("workers", workers, WORKERS)
-    if scheduler is None and workers == 0:  # serial: distributed is not even imported
-        yield None
-        return
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:
-        warnings.warn("the optional 'distributed' extra is not installed (pip install "
-                      "'hovercraft_codegen[distributed]'); evaluating serially", stacklevel=3)
-        yield None
-        return
-    if scheduler is not None:
-        with Client(scheduler, timeout="10s") as client:
-            yield client
-        return
-    starting = LocalStart(workers, Client, LocalCluster)
-    try:
-        yield starting
-    finally:
-        starting.close()
+    return TuneResult(candidates, free, client.executor, client.note)
