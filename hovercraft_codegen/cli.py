@@ -108,7 +108,7 @@ def _generate(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from .outputs import output_folder
     from .reports.progress import Progress
-    from .reports.simulation import write_outputs, write_scenario_table
+    from .reports.simulation import summary_line, write_outputs, write_scenario_table
     from .simulation.sim import estimate, simulate
 
     design = _design(args, reference=False)
@@ -133,14 +133,8 @@ def _simulate(args: argparse.Namespace) -> int:
                                   seed=args.seed, progress=progress)
             written = write_outputs(result, design, staging / name if len(names) > 1 else staging,
                                     csv=args.csv)
-            s = result.summary
-            print(f"scenario {s['scenario']}: {s['runs']} run(s) of {s['duration_s']:g} s; steady "
-                  f"state from {s['steady_from_s']:g} s: RMSE ‖z1‖ {s['rmse_z1']:.4f} m, ‖z2‖ "
-                  f"{s['rmse_z2']:.4f} m/s, |z3| {s['rmse_z3']:.4f} rad/s, ‖ṽ‖ "
-                  f"{s['rmse_vtilde']:.4f} m/s; saturated "
-                  f"{100 * s['steady_saturated_fraction']:.2f} % of the steady ticks; "
-                  + _verdict_text(s))
-            for line in s["warnings"]:
+            print(summary_line(result.summary))
+            for line in result.summary.warnings:
                 print(f"  numerical warning: {line}")
             where = Path(args.out) / name if len(names) > 1 else Path(args.out)
             print(f"wrote {', '.join(written)} to {where}")
@@ -148,7 +142,7 @@ def _simulate(args: argparse.Namespace) -> int:
         if len(names) > 1:
             table = write_scenario_table(results, design, staging)
             print(f"wrote {Path(args.out) / table.name}")
-    return EXIT_PASS if all(r.summary["verdict"] == "pass" for r in results) else EXIT_FAIL
+    return EXIT_PASS if all(r.summary.passed for r in results) else EXIT_FAIL
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -185,15 +179,6 @@ def _generated_once(design: Design) -> None:
     _say("generating and building this design's controller (once per design)")
     generated_for(design)
     _say(f"built in {time.perf_counter() - start:.1f} s")
-
-
-def _verdict_text(summary: dict) -> str:
-    """pass, or FAIL and why (for a Monte Carlo, the fraction of runs that fail)."""
-    if summary["verdict"] == "pass":
-        return "pass"
-    runs = (f" ({100 * summary['failed_fraction']:.1f} % of {summary['runs']} runs)"
-            if summary["runs"] > 1 else "")
-    return f"FAIL{runs}: " + "; ".join(summary["reasons"])
 
 
 def _compare(args: argparse.Namespace) -> int:

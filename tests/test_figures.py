@@ -8,13 +8,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hovercraft_codegen.reports.simulation import (  # noqa: E402
-    _link_marks,
+from hovercraft_codegen.reports.flight_figures import (  # noqa: E402
     _envelope,
     _reference_markers,
     _Spans,
-    write_outputs,
+    link_marks,
 )
+from hovercraft_codegen.reports.simulation import write_outputs  # noqa: E402
 from hovercraft_codegen.simulation.sim import simulate  # noqa: E402
 
 
@@ -67,7 +67,7 @@ def test_lost_gated_and_safe_ticks_are_marked_apart():
     fig, ax = plt.subplots()
     t = np.arange(8.0)
     status = np.array([0, 8, 8 | 16, 0, 32, 8 | 1, 0, 0])
-    _link_marks(ax, t, status)
+    link_marks(ax, t, status)
     marks = {c.get_label(): sorted(s[0][0] for s in c.get_segments()) for c in ax.collections}
     assert marks == {"lost, coasting (25.0 % of the ticks)": [1.0, 5.0],
                      "gated (12.5 % of the ticks)": [2.0],

@@ -41,8 +41,8 @@ def test_the_c_loop_flies_the_python_loop(design, generated, scenario, duration,
     c = run(design, chosen, ctrl, duration, runs, 7, loop=loop)
     assert _largest_difference(python, c) <= TOLERANCE
     assert np.array_equal(python.status, c.status)
-    assert python.summary["finite"] and c.summary.keys() == python.summary.keys()
-    for key, value in python.summary.items():
+    assert python.summary.finite and c.summary.as_json().keys() == python.summary.as_json().keys()
+    for key, value in python.summary.as_json().items():
         if isinstance(value, float):
             assert c.summary[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
 

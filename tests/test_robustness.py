@@ -198,7 +198,7 @@ def test_every_key_has_a_documented_range(root):
     assert markdown_table() in readme
     for row in key_rows():
         assert row.meaning and row.allowed, row.label
-    assert len(key_rows()) == len(ranges()) == 79  # every key of the file: a new key changes this count on purpose
+    assert len(key_rows()) == len(ranges()) == 79  # a new key changes this count on purpose
 
 
 def test_design_replace_validates_as_the_loader_does(design):
@@ -264,7 +264,7 @@ def test_a_failed_simulate_leaves_the_previous_output_byte_identical(tmp_path, c
     def broken(*args, **kwargs):
         raise RuntimeError("figure backend failed")
 
-    monkeypatch.setattr("hovercraft_codegen.reports.simulation._figures", broken)
+    monkeypatch.setattr("hovercraft_codegen.reports.simulation.flight_figures", broken)
     code, _, err = run(capsys, "simulate", "--duration", "3", "--out", out)
     assert code == 3 and "internal error" in one_line(err, progress=True)
     assert snapshot(out) == before and leftovers(tmp_path) == []

@@ -17,7 +17,7 @@ from ..analysis.discretise import DiscreteObserver, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import symbol_values
 from ..design import Design
-from ..layout import COMMAND, MEASUREMENT, ESTIMATE, REFERENCE
+from ..layout import COMMAND, ESTIMATE, MEASUREMENT, REFERENCE
 from ..symbolic.backstepping import control_law as derived_law
 from ..symbolic.model import field_symbols, symbols
 from ..symbolic.observer_form import observer_form

@@ -230,8 +230,8 @@ def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
                "controller_code_bytes": image.code_bytes(image.reachable()),
                "controller_functions": sorted(image.reachable()),
                "soft_double_calls": soft_double,
-               "target_finite": bool(target.summary["finite"]),
-               "host_finite": bool(host_result.summary["finite"])}
+               "target_finite": target.summary.finite,
+               "host_finite": host_result.summary.finite}
     failures = _verdict(summary, soft_double)
     summary |= {"verdict": "fail" if failures else "pass", "failures": failures}
     return PilResult(target, host_result, replayed, reference, step, trace, image, stack, reserved,

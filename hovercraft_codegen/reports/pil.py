@@ -10,7 +10,7 @@ import numpy as np
 from ..layout import COMMAND, PLANT, REFERENCE
 from ..outputs import output_folder, strict_json
 from ..pil.flight import PilResult
-from .simulation import _pyplot, _save
+from .drawing import pyplot, save
 
 __all__ = ["write_pil", "render_table"]
 
@@ -58,7 +58,7 @@ def render_table(summary: dict) -> str:
 
 
 def _figure(result: PilResult, out: Path) -> str:
-    plt = _pyplot()
+    plt = pyplot()
     target, host = result.target, result.host
     t = target.time
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
@@ -95,7 +95,7 @@ def _figure(result: PilResult, out: Path) -> str:
     ax.set(xlabel="time (s)", ylabel="instructions", ylim=(0, None),
            title="Instructions per call on the target (SysTick, -icount)")
     ax.legend(fontsize=8)
-    return _save(fig, out / "pil.png")
+    return save(fig, out / "pil.png")
 
 
 def write_pil(result: PilResult, out: Path) -> list[str]:

@@ -11,7 +11,8 @@ from ..design import Design
 from ..layout import COASTING, COMMAND, GATED, OBSERVER, SAFE
 from ..outputs import output_folder
 from ..simulation.replay import ReplayResult
-from .simulation import _link_marks, _pyplot, _save
+from .drawing import pyplot, save
+from .flight_figures import link_marks
 
 __all__ = ["write_replay", "commands_csv", "replay_summary"]
 
@@ -38,7 +39,7 @@ def replay_summary(result: ReplayResult) -> dict:
 
 
 def _figure(result: ReplayResult, out: Path) -> str:
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(8, 8), dpi=110, sharex=True)
     t_log, y = result.log.time, result.log.measurement
     p_hat = result.estimate[:, OBSERVER.slice("p_hat")]
@@ -51,13 +52,13 @@ def _figure(result: ReplayResult, out: Path) -> str:
         ax.plot(result.time, result.command[:, i], color="C2" if i == 0 else "C4", lw=1,
                 label=label.split()[0])
         ax.set_ylabel(label)
-    _link_marks(axes[0], result.time, result.status)
+    link_marks(axes[0], result.time, result.status)
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(f"Replay of {Path(result.log.source).name}: {result.time.size} ticks")
-    return _save(fig, out / "replay.png")
+    return save(fig, out / "replay.png")
 
 
 def _report(result: ReplayResult, design: Design, summary: dict, figure: str) -> str:

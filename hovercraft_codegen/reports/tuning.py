@@ -21,7 +21,7 @@ from ..simulation.sim import simulate
 from ..tuning.front import HV_REFERENCE, hypervolume, hypervolume_history, pareto_front
 from ..tuning.search import SEARCHED, Candidate, TuneResult, candidate_design, fly_candidates
 from ..tuning.select import CONSTRAINTS, Selection, ruled_out
-from .simulation import DPI, beside, write_png
+from .drawing import DPI, beside, write_png
 
 __all__ = ["write_tuned", "tuned_outputs", "tuned_contents", "side_by_side", "no_winner",
            "candidate_rows"]
@@ -35,7 +35,7 @@ def _column(design: Design, names: Sequence[str]) -> dict[str, str]:
     bound = cert.conditions.best_ultimate_bound
     flights = [simulate(design, duration=REPORT_DURATION, scenario=n).summary for n in names]
     c, o, each = design.controller, design.observer, " / ".join(names)
-    joined = lambda key, form: " / ".join(format(f[key], form) for f in flights)  # noqa: E731
+    joined = lambda key, form: " / ".join(format(f.as_json()[key], form) for f in flights)  # noqa: E731
     return {
         "gains k1, k2, k3": f"{c.k1:.4g}, {c.k2:.4g}, {c.k3:.4g}",
         "σ_v, σ_ω, ζ_v, ζ_ω": f"{o.sigma_v:.4g}, {o.sigma_omega:.4g}, {o.zeta_v:.4g}, "
@@ -63,7 +63,7 @@ def side_by_side(original: Design, tuned: Design) -> list[str]:
 def _original_rmse(design: Design) -> float:
     """The design's own gains flown as the candidates are (they may have no certificate)."""
     flights = fly_candidates(design, [design], [discretise(design)])[0]
-    return max(f["rmse_z1"] for f in flights.values())
+    return max(f.rmse_z1 for f in flights.values())
 
 
 def _gains_text(c: Candidate) -> str:
@@ -145,7 +145,7 @@ def candidate_rows(design: Design, candidates: Sequence[Candidate]) -> list[dict
 
 
 def _objective_cells(design: Design, c: Candidate) -> dict[str, str]:
-    flown = {f"rmse_z1_{n}": _number(c.simulated[n]["rmse_z1"] if c.simulated else None)
+    flown = {f"rmse_z1_{n}": _number(c.simulated[n].rmse_z1 if c.simulated else None)
              for n in design.tuning.scenarios}
     return {"rmse_z1_worst": _number(c.rmse), **flown, "bound": _number(c.bound),
             "steady_peak_thrust": _number(c.peaks[0]), "steady_peak_torque": _number(c.peaks[1])}

@@ -12,7 +12,17 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import BuildError
-from ..layout import COMMAND, FLAGS, LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE, REFERENCE_EXTRA, VARIANTS, Struct
+from ..layout import (
+    COMMAND,
+    FLAGS,
+    LAW_INPUTS,
+    MEASUREMENT,
+    OBSERVER,
+    REFERENCE,
+    REFERENCE_EXTRA,
+    VARIANTS,
+    Struct,
+)
 from ..paths import default_generated
 from .build import build_extension, load_extension
 

@@ -40,7 +40,7 @@ def _row(design: Design, label: str, rate: float, scheme: str, scenario: str,
     variant = design.replace(loop={"rate_hz": rate, "discretisation": scheme})
     s = simulate(variant, duration=duration, scenario=scenario).summary
     return SamplingRow(label, rate, scheme, scenario, discretise(variant).spectral_radius,
-                       s["rmse_vtilde"], s["rmse_z1"])
+                       s.rmse["vtilde"], s.rmse["z1"])
 
 
 def _continuous_row(design: Design, scenario: str, duration: float) -> SamplingRow:

@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 from ..analysis.trajectory import reference_trajectory
 from ..analysis.values import parameter_values, symbol_values
 from ..design import Design
-from ..layout import LAW_INPUTS, ESTIMATE, PLANT, REFERENCE
+from ..layout import ESTIMATE, LAW_INPUTS, PLANT, REFERENCE
 from ..symbolic.model import extended_observer_rhs, field_symbols, plant_rhs, symbols
 from .controller import controller_for
 from .scenario import disturbance, draw_disturbance, initial_state

@@ -7,6 +7,7 @@ amplitudes and noise, all vehicles advanced together through the batch calls.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from contextlib import nullcontext
 from dataclasses import dataclass
@@ -28,15 +29,19 @@ from ..design import (
     ticks_problem,
 )
 from ..errors import gathered_warnings
-from ..layout import (COASTING, COMMAND, GATED, INVALID_INPUT, MEASUREMENT, OBSERVER, PLANT, REFERENCE,
-                      SAFE, SATURATED)
-from ..outputs import strict_values
+from ..layout import (
+    COMMAND,
+    MEASUREMENT,
+    OBSERVER,
+    PLANT,
+    REFERENCE,
+)
 from .controller import controller_for, generated_for
-from .flight import LoopController, disturbance_arguments, generated_loop, load_flight
 from .faults import RATES, LinkFaults, lag_factors, lagged
+from .flight import LoopController, disturbance_arguments, generated_loop, load_flight
 from .scenario import DisturbanceDraw, disturbance, draw_disturbance, initial_state
-from .tracking import ERRORS, error_gains, error_norms, predicted_neighbourhood, steady_window
-from .verdict import flight_verdicts
+from .summary import FlightSummary, summarise
+from .tracking import ERRORS, error_gains, error_norms
 
 __all__ = ["SimulationResult", "simulate", "run", "BatchController", "Cost", "estimate", "MAX_RUNS"]
 
@@ -73,7 +78,7 @@ class SimulationResult:
 
     time: np.ndarray                 # (K+1,)
     errors: dict[str, np.ndarray]    # name -> (K+1,) or (K+1, N)
-    summary: dict
+    summary: FlightSummary
     state: np.ndarray | None = None       # (K+1, 6) true plant
     estimate: np.ndarray | None = None    # (K+1, 9) observer
     command: np.ndarray | None = None     # (K, 2) applied, (K, N, 2) for N runs
@@ -293,8 +298,8 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
         errors = _errors_c(module, gains, flight, setup.r)
     if progress is True:
         bar.close()
-    summary = _summary(design, scenario, time, errors, flight.commands, flight.statuses,
-                       flight.states, runs, seed)
+    summary = summarise(design, scenario, time, errors, flight.commands, flight.statuses,
+                        flight.states, runs, seed)
     if runs > 1:
         return SimulationResult(time, errors, summary, command=flight.commands,
                                 status=flight.statuses)
@@ -303,53 +308,6 @@ def run(design: Design, scenario: Scenario, ctrl: BatchController, duration: flo
                             one(flight.states), one(flight.estimates), one(flight.commands),
                             one(flight.statuses), reference,
                             disturbance(scenario, time[None, :], draw)[0], one(flight.measured))
-
-
-def _summary(design: Design, scenario: Scenario, time: np.ndarray, errors: dict,
-             commands: np.ndarray, statuses: np.ndarray, states: np.ndarray, runs: int,
-             seed: int) -> dict:
-    steady_from, window = steady_window(design, time)
-    summary: dict = {"scenario": scenario.name, "runs": runs, "duration_s": float(time[-1]),
-                     "rate_hz": 1 / (time[1] - time[0]), "steady_from_s": float(steady_from),
-                     "seed": seed}
-    for name, values in errors.items():
-        steady = values[window]                       # (W, N)
-        rmse = np.sqrt(np.mean(steady**2, axis=0))
-        sd = np.std(steady, axis=0)
-        summary[f"rmse_{name}"] = float(np.median(rmse)) if runs > 1 else float(rmse[0])
-        summary[f"sd_{name}"] = float(np.median(sd)) if runs > 1 else float(sd[0])
-        summary[f"rmse_{name}_runs"] = rmse.tolist()
-        if runs > 1:
-            summary[f"rmse_{name}_percentiles"] = {
-                f"p{q}": float(np.percentile(rmse, q)) for q in (5, 25, 50, 75, 95)}
-    flags = statuses.astype(int)
-    saturated = (flags & 3 != 0)[window[:-1]].mean(axis=0)          # (N,) steady-state ticks
-    finite = (np.all(np.isfinite(states), axis=(0, 2)) & np.all(np.isfinite(commands), axis=(0, 2))
-              & np.all([np.all(np.isfinite(v), axis=0) for v in errors.values()], axis=0))
-    max_z1 = errors["z1"][window].max(axis=0)
-    verdicts = flight_verdicts(design, finite, max_z1, saturated)
-    failed = [v for v in verdicts if not v.passed]
-    summary |= {
-        "peak_thrust": float(np.abs(commands[..., 0]).max()),
-        "peak_torque": float(np.abs(commands[..., 1]).max()),
-        "saturated_fraction": float(np.mean(flags & SATURATED != 0)),
-        "steady_saturated_fraction": float(np.median(saturated)),
-        "invalid_fraction": float(np.mean(flags & INVALID_INPUT != 0)),
-        **{f"{name.lower()}_fraction": float(np.mean(flags & bit != 0))
-           for name, bit in (("COASTING", COASTING), ("GATED", GATED), ("SAFE", SAFE))},
-        "finite": bool(finite.all()),
-        "max_z1_steady": float(np.median(max_z1)),
-        "z1_neighbourhood_predicted": predicted_neighbourhood(design),
-        "verdict": "fail" if failed else "pass",
-        "reasons": sorted({r for v in failed for r in v.reasons}) if runs > 1 else
-        list(verdicts[0].reasons),
-        "failed_fraction": len(failed) / runs,
-        "verdict_runs": [v.word for v in verdicts],
-        "steady_saturated_fraction_runs": saturated.tolist(),
-        "max_z1_steady_runs": max_z1.tolist(),
-    }
-    summary["finite"] = summary["finite"] and not strict_values(summary)[1]
-    return summary
 
 
 def simulate(design: Design | str | Path, *, duration: float | None = None,
@@ -362,7 +320,7 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
     design: a path or a loaded design; duration defaults to [simulation] duration;
     discretisation overrides the design's observer scheme (generating that variant);
     wrap_heading reports the measured ψ in [-π, π), as a real heading sensor does;
-    gather: numerical warnings are listed in summary["warnings"] (False: they reach the
+    gather: numerical warnings are listed in summary.warnings (False: they reach the
     caller's own gathering, as a flight in a thread must leave them, the warnings filters
     being the process's).
     """
@@ -378,8 +336,7 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
     with gathered_warnings() if gather else nullcontext([]) as found:
         result = run(design, chosen, controller_for(design, folder), duration, runs, seed,
                      progress=progress, wrap_heading=wrap_heading, loop=generated_loop(folder))
-    result.summary["warnings"] = found
-    return result
+    return dataclasses.replace(result, summary=dataclasses.replace(result.summary, warnings=found))
 
 
 @dataclass(frozen=True)

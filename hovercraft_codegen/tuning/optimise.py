@@ -60,7 +60,7 @@ def violations(c: Candidate) -> list[float]:
     radius - 1), the flights (how many fail; 0 for a candidate not flown, whom the first
     two rule out): ≤ 0 each when it holds."""
     theta = -c.min_theta / (1 + abs(c.min_theta)) if math.isfinite(c.min_theta) else 1.0
-    failed = sum(f["verdict"] != "pass" for f in c.simulated.values())
+    failed = sum(not f.passed for f in c.simulated.values())
     return [theta if not c.feasible else -1.0, c.spectral_radius - 1.0,
             float(failed) if failed else -1.0]
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cache
 
 import casadi as ca
@@ -40,6 +40,7 @@ from ..layout import COMMAND, ESTIMATE, LAYOUT, OBSERVER, Variant
 from ..simulation.flight import LoopController
 from ..simulation.flight import template as flight_template
 from ..simulation.sim import SimulationResult, run
+from ..simulation.summary import FlightSummary
 from ..simulation.tracking import error_gains
 from .executor import Executor, Serial, chunks
 
@@ -85,6 +86,25 @@ class SampledCheck:
 
 
 @dataclass(frozen=True)
+class CandidateFlight:
+    """A candidate's flight of one tuning scenario (over several seeds: RMSEs averaged, the
+    worst of the rest)."""
+
+    rmse_z1: float             # m, steady state
+    rmse_vtilde: float         # m/s
+    peak_thrust: float         # N, the whole flight
+    peak_torque: float         # N m
+    steady_peak_thrust: float  # N, steady state
+    steady_peak_torque: float  # N m
+    steady_saturation: float   # of the steady-state ticks
+    verdict: str               # "pass" or "fail"
+
+    @property
+    def passed(self) -> bool:
+        return self.verdict == "pass"
+
+
+@dataclass(frozen=True)
 class Candidate:
     gains: dict[str, float]
     feasible: bool                 # some ε makes every ϑ_i > 0
@@ -92,7 +112,7 @@ class Candidate:
     lambda_max_qv: float
     lambda_max_qw: float
     spectral_radius: float
-    simulated: dict[str, dict[str, float]]  # scenario -> rmse_z1, rmse_vtilde, peaks, ...
+    simulated: dict[str, CandidateFlight]  # tuning scenario -> its flight
     min_theta: float = math.nan    # the largest min ϑ_i over ε: > 0 when feasible
     sampled: SampledCheck | None = None  # for the few checked (see `tuning.select`)
     guards: dict[str, str] = field(default_factory=dict)  # other scenario -> its verdict
@@ -100,15 +120,15 @@ class Candidate:
     @property
     def rmse(self) -> float:
         """Worst steady-state RMSE ‖z1‖ over the tuning scenarios (inf when not flown)."""
-        return max((s["rmse_z1"] for s in self.simulated.values()), default=math.inf)
+        return max((s.rmse_z1 for s in self.simulated.values()), default=math.inf)
 
     @property
     def peaks(self) -> tuple[float, float]:
         """Steady-state peak |T| and |τ| over the tuning scenarios (inf when not flown)."""
         if not self.simulated:
             return math.inf, math.inf
-        return (max(s["steady_peak_thrust"] for s in self.simulated.values()),
-                max(s["steady_peak_torque"] for s in self.simulated.values()))
+        return (max(s.steady_peak_thrust for s in self.simulated.values()),
+                max(s.steady_peak_torque for s in self.simulated.values()))
 
     @property
     def stable(self) -> bool:
@@ -120,8 +140,7 @@ class Candidate:
         steady-state saturation within [simulation] max_saturated_fraction): the tuning
         scenarios', and the design's other scenarios' (`guards`, flown once each), which
         `verify` flies too."""
-        return bool(self.simulated) and all(s["verdict"] == "pass"
-                                            for s in self.simulated.values()) and \
+        return bool(self.simulated) and all(s.passed for s in self.simulated.values()) and \
             all(v == "pass" for v in self.guards.values())
 
     @property
@@ -216,23 +235,26 @@ def _seeds(design: Design, scenario: Scenario) -> list[int]:
     return list(range(first, first + design.tuning.noise_seeds)) if noisy(scenario) else [first]
 
 
-def _flight_entry(summary: dict, command: np.ndarray, i: int, steady: int) -> dict:
-    return {"rmse_z1": float(summary["rmse_z1_runs"][i]),
-            "rmse_vtilde": float(summary["rmse_vtilde_runs"][i]),
-            "peak_thrust": float(np.abs(command[:, i, 0]).max()),
-            "peak_torque": float(np.abs(command[:, i, 1]).max()),
-            "steady_peak_thrust": float(np.abs(command[steady:, i, 0]).max()),
-            "steady_peak_torque": float(np.abs(command[steady:, i, 1]).max()),
-            "steady_saturation": float(summary["steady_saturated_fraction_runs"][i]),
-            "verdict": summary["verdict_runs"][i]}
+def _flight_entry(summary: FlightSummary, command: np.ndarray, i: int,
+                  steady: int) -> CandidateFlight:
+    thrust, torque = COMMAND.offset("thrust"), COMMAND.offset("torque")
+    return CandidateFlight(
+        rmse_z1=float(summary.rmse_runs["z1"][i]), rmse_vtilde=float(summary.rmse_runs["vtilde"][i]),
+        peak_thrust=float(np.abs(command[:, i, thrust]).max()),
+        peak_torque=float(np.abs(command[:, i, torque]).max()),
+        steady_peak_thrust=float(np.abs(command[steady:, i, thrust]).max()),
+        steady_peak_torque=float(np.abs(command[steady:, i, torque]).max()),
+        steady_saturation=float(summary.steady_saturated_fraction_runs[i]),
+        verdict=summary.verdict_runs[i])
 
 
-def _merged(entries: list[dict]) -> dict:
+def _merged(entries: list[CandidateFlight]) -> CandidateFlight:
     """One scenario's flights over several seeds: RMSEs averaged, the worst of the rest."""
-    merged = {k: max(e[k] for e in entries) for k in entries[0] if k != "verdict"}
-    merged |= {k: float(np.mean([e[k] for e in entries])) for k in ("rmse_z1", "rmse_vtilde")}
-    merged["verdict"] = "pass" if all(e["verdict"] == "pass" for e in entries) else "fail"
-    return merged
+    worst = {f.name: max(getattr(e, f.name) for e in entries) for f in fields(CandidateFlight)
+             if f.name != "verdict"}
+    mean = {k: float(np.mean([getattr(e, k) for e in entries])) for k in ("rmse_z1", "rmse_vtilde")}
+    return CandidateFlight(**(worst | mean), verdict="pass" if all(e.passed for e in entries)
+                           else "fail")
 
 
 def guard_verdicts(design: Design, rows: list[Design],
@@ -250,7 +272,7 @@ def guard_verdicts(design: Design, rows: list[Design],
     fly = _batch(design, rows, observers, SIM_DURATION, SIM_DURATION / 2)
     for name in others:
         res = fly(design.scenario(name), design.simulation.seed)
-        for out, verdict in zip(verdicts, res.summary["verdict_runs"]):
+        for out, verdict in zip(verdicts, res.summary.verdict_runs):
             out[name] = verdict
     return verdicts
 
@@ -280,7 +302,7 @@ def fly_candidates(design: Design, rows: list[Design], observers: list[DiscreteO
     steady_from = duration / 2 if steady_from is None else steady_from
     fly = _batch(design, rows, observers, duration, steady_from)
     steady = int(round(steady_from / design.loop.period))
-    results: list[dict] = [{} for _ in rows]
+    results: list[dict[str, CandidateFlight]] = [{} for _ in rows]
     for name in design.tuning.scenarios:
         scenario, flights = design.scenario(name), []
         for seed in seeds or _seeds(design, design.scenario(name)):

@@ -66,7 +66,7 @@ def recheck(design: Design, c: Candidate) -> str:
                              duration=design.simulation.duration,
                              steady_from=design.simulation.steady_from,
                              seeds=[design.simulation.seed])[0]
-    failed = [name for name, f in flights.items() if f["verdict"] != "pass"]
+    failed = [name for name, f in flights.items() if not f.passed]
     if failed:
         return (f"the {design.simulation.duration:g} s flight of {', '.join(failed)} fails "
                 "its verdict")

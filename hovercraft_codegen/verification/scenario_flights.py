@@ -67,7 +67,6 @@ def fly_scenarios(design: Design, flights: str = "all",
     out = []
     for name in scenario_names(design, flights):
         s = simulate(design, scenario=name, generated=generated, gather=False).summary
-        out.append(ScenarioFlight(name, s["verdict"], s["rmse_z1"],
-                                  s["steady_saturated_fraction"], tuple(s["reasons"]),
-                                  s["duration_s"]))
+        out.append(ScenarioFlight(name, s.verdict, s.rmse["z1"], s.steady_saturated_fraction,
+                                  tuple(s.reasons), s.duration_s))
     return out
