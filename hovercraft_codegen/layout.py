@@ -9,6 +9,7 @@ adding a field is one line of `LAYOUT`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 __all__ = ["Variant", "VARIANTS", "variants", "Field", "Struct", "Flag", "Layout", "LAYOUT", "MEASUREMENT",
            "REFERENCE", "OBSERVER", "ESTIMATE", "COMMAND", "PLANT", "FLAGS", "INVALID_INPUT",
@@ -33,7 +34,10 @@ class Variant:
         return f"_{self.prefix}"
 
 
-def variants(prefix: str, precisions: tuple[str, ...] = ("double", "single")) -> tuple[Variant, ...]:
+Precision = Literal["double", "single"]
+
+
+def variants(prefix: str, precisions: tuple[Precision, ...] = ("double", "single")) -> tuple[Variant, ...]:
     """The variants of `prefix`: "double" as `prefix`, "single" as `prefix_f32`."""
     made = {"double": Variant(prefix, "double", "d"), "single": Variant(f"{prefix}_f32", "float", "f")}
     return tuple(made[p] for p in precisions)

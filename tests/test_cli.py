@@ -6,7 +6,7 @@ import io
 import pytest
 
 from hovercraft_codegen import __version__
-from hovercraft_codegen.cli import COMMANDS, _parser, main
+from hovercraft_codegen.cli import COMMANDS, build_parser, main
 from hovercraft_codegen.reports.progress import Progress
 from hovercraft_codegen.tuning import MIN_BUDGET
 
@@ -29,7 +29,7 @@ def test_top_level_help_lists_every_command_with_examples(capsys):
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_every_argument_shows_its_default(command):
-    sub = _subparsers(_parser(COMMANDS))[command]
+    sub = _subparsers(build_parser(COMMANDS))[command]
     text = sub.format_help()
     for action in sub._actions:
         if isinstance(action, argparse._HelpAction):
@@ -42,7 +42,7 @@ def test_every_argument_shows_its_default(command):
 
 
 def test_scenario_help_lists_the_names():
-    text = _subparsers(_parser(COMMANDS))["simulate"].format_help()
+    text = _subparsers(build_parser(COMMANDS))["simulate"].format_help()
     flat = " ".join(text.split())
     assert "nominal, experiment, constant, random, offset, mismatch" in flat
 
@@ -99,3 +99,21 @@ def test_usage_errors_have_the_tools_own_prefix(capsys):
     with pytest.raises(SystemExit):
         main(["nope"])
     assert capsys.readouterr().err.startswith("hovercraft-codegen: argument COMMAND")
+
+
+def test_building_the_parser_reads_no_file(monkeypatch, capsys):
+    """--version and a usage error answer without touching the design file; the help that
+    names the default design's scenarios reads it then."""
+    import hovercraft_codegen.cli.parser as parser_module
+
+    def no_file():
+        raise AssertionError("the design file was read")
+
+    monkeypatch.setattr(parser_module, "default_design", no_file)
+    build_parser(COMMANDS)
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0
+    with pytest.raises(SystemExit) as exit_:
+        main(["simulate", "--runs", "0"])
+    assert exit_.value.code == 2 and "--runs" in capsys.readouterr().err

@@ -36,12 +36,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import Literal
 
 import numpy as np
 import sympy as sp
 
 from ..symbolic.derived import derived
 from ..symbolic.observer import channel, error_dynamics
+
+Channel = Literal["v", "omega"]  # the translational and the rotational observer
 
 __all__ = ["Disturbance", "ImpulseResponse", "UltimateRadius", "impulse_response",
            "kronecker_pattern", "observer_matrices", "observer_radius", "radius_interval",
@@ -321,7 +324,7 @@ def ultimate_radius(M: np.ndarray, B: np.ndarray, *, tol: float = 1e-3) -> Ultim
 
 
 @cache
-def _compiled(name: str, theorem: int):
+def _compiled(name: Channel, theorem: int):
     ch = channel(name)
     dynamics = error_dynamics(name, theorem)
     drift = (dynamics.drift / ch.sigma).applyfunc(sp.cancel)
@@ -331,20 +334,20 @@ def _compiled(name: str, theorem: int):
     return sp.lambdify(gain, drift, modules="numpy"), np.array(dynamics.input, dtype=float)
 
 
-def observer_matrices(name: str, theorem: int, gain: float) -> tuple[np.ndarray, np.ndarray]:
+def observer_matrices(name: Channel, theorem: int, gain: float) -> tuple[np.ndarray, np.ndarray]:
     """(M, B) of the derived error system ż = σMz + Bḟ: theorem 1 at a (or b), theorem 2 at ζ."""
     drift, inputs = _compiled(name, theorem)
     return np.array(drift(gain), dtype=float), inputs
 
 
 @cache
-def observer_radius(name: str, theorem: int, gain: float, tol: float = 1e-3) -> UltimateRadius:
+def observer_radius(name: Channel, theorem: int, gain: float, tol: float = 1e-3) -> UltimateRadius:
     """The ultimate radius of observer `name` ("v" or "omega") of Theorem 1 or 2, in f̄/σ."""
     return ultimate_radius(*observer_matrices(name, theorem, gain), tol=tol)
 
 
 @derived(versions_of=("numpy", "scipy"))
-def radius_interval(name: str, theorem: int, gain: float) -> tuple[float, float]:
+def radius_interval(name: Channel, theorem: int, gain: float) -> tuple[float, float]:
     """(low, high) of `observer_radius` at the default tolerance, kept across runs."""
     radius = observer_radius(name, theorem, gain)
     return radius.low, radius.high

@@ -21,7 +21,7 @@ from ..analysis.discretise import DiscreteObserver, continuous_poles, discretise
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
 from ..errors import GenerationError
-from ..layout import ESTIMATE, LAW_INPUTS, LAYOUT, REFERENCE_EXTRA, Struct, Variant, variants
+from ..layout import ESTIMATE, LAW_INPUTS, LAYOUT, REFERENCE_EXTRA, Precision, Struct, Variant, variants
 from ..outputs import output_folder
 from ..toolchain import BuildConfig
 from .casadi_output import DEFAULT_OPTIONS, api_kernels
@@ -41,7 +41,7 @@ class EmitConfig:
     follow the variant)."""
 
     prefix: str = "hovercraft"
-    precisions: tuple[str, ...] = ("double", "single")
+    precisions: tuple[Precision, ...] = ("double", "single")
     binding: bool = True
     casadi: tuple[tuple[str, object], ...] = DEFAULT_OPTIONS
 

@@ -20,7 +20,8 @@ from ..analysis.discretise import discretise
 from ..design import Design
 from ..emit.codegen import render
 from ..verification.report import verify
-from ..verification.sampled import certify_sampled, limits_entry
+from ..verification.sampled import certify_sampled
+from ..verification.sampled_report import limits_entry
 from .front import ranked
 from .search import Candidate, SampledCheck, candidate_design, fly_candidates
 

@@ -23,6 +23,7 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 from types import ModuleType
+from typing import Literal
 
 import numpy as np
 
@@ -36,7 +37,7 @@ from ..symbolic.derived import code_key
 
 __all__ = ["LOOP_STATE", "LOOP_PARAMETERS", "LOOP_OUTPUTS", "CORE", "MEASURED", "OBSERVER_INPUTS",
            "INNOVATIONS", "OUTPUTS", "CONSTANTS", "PARAMETERS", "LOOPS", "LINK", "parameters", "fly",
-           "prepare", "compiled"]
+           "prepare", "compiled", "Mode", "LoopName"]
 
 CONSTANTS = ("m", "J", "k1", "k2", "k3", "delta_1", "delta_2", "sigma_v", "sigma_omega",
              "zeta_v", "zeta_omega")  # the law's and the observer's parameters, by symbol name
@@ -60,11 +61,14 @@ MEASURED = tuple(LOOP_STATE.indices(MEASUREMENT.names))  # p_x, p_y, ψ, ω in t
 OUTPUTS = LOOP_OUTPUTS.size
 PARAMETERS = LOOP_PARAMETERS.size
 # index, reals of r per tick: the reference and the link's state; the reference at t, t + h/2, t + h
-LOOPS = {"sampled": (0, REFERENCE.size + 1), "continuous": (1, 3 * REFERENCE.size)}
+LOOPS: dict[LoopName, tuple[int, int]] = {"sampled": (0, REFERENCE.size + 1),
+                                          "continuous": (1, 3 * REFERENCE.size)}
 # The sampled loop's last real of r: the link's state at the tick, as the generated step
 # takes it (a measurement, none for up to max_coast ticks, none for longer).
 LINK = {"measured": 0.0, "coasting": 1.0, "safe": 2.0}
-MODES = {"tick": 0, "product": 1, "tangent": 2}
+Mode = Literal["tick", "product", "tangent"]  # a tick alone, the Jacobians' product, the tangent
+MODES: dict[Mode, int] = {"tick": 0, "product": 1, "tangent": 2}
+LoopName = Literal["sampled", "continuous"]
 MODULE = "_loops"
 # the extensions' flags at -O1: a third of -O2's compile time for these straight-line
 # kernels (one build per version of the code, inside a cold `verify`)
@@ -86,8 +90,8 @@ def parameters(design: Design, h: float, observer: DiscreteObserver | None = Non
                            [limits.thrust_min, limits.thrust_max, limits.torque_max]])
 
 
-def fly(substeps: int, loop: str, state: np.ndarray, reference: np.ndarray, params: np.ndarray,
-        kind: str = "tick", frame: np.ndarray | None = None
+def fly(substeps: int, loop: LoopName, state: np.ndarray, reference: np.ndarray,
+        params: np.ndarray, kind: Mode = "tick", frame: np.ndarray | None = None
         ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """n ticks of `loop` from state (core, then the delayed measurements, oldest first),
     reference (n × reals per tick): the state after them, the outputs (n × 3), the frame

@@ -20,7 +20,8 @@ from ..symbolic.certificate import NORMS
 from .claims import paper_findings
 from .demand import Demand, reference_demand
 from .link import loss_margin, with_loss_line
-from .sampled import certify_sampled, limits_entry, prepare_sampled, render_sampled, sampled_entry
+from .sampled import certify_sampled, prepare_sampled
+from .sampled_report import limits_entry, render_sampled, sampled_entry
 from .scenario_flights import ScenarioFlight, fly_scenarios, scenario_names
 
 __all__ = ["Check", "Certificate", "certify", "verify", "render_table", "release_record",
@@ -149,19 +150,10 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
         sampled, limits = sampled_entry(flying), limits_entry(design, flying)
         flown = flights_flown.result()
         sampled["loss_margin_samples"] = loss_margin(design) if flying.stable else None
-    checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
-    lost = sampled["exponent_per_s"] is None  # no steady flight to measure: the reason says why
-    checks += [Check("sampled.stable", sampled["reason"] if lost else
-                     f"{sampled['kind']}, largest exponent {sampled['exponent_per_s']} /s",
-                     sampled["stable"], "the sampled, saturated loop is locally stable along "
-                     "its steady nominal flight"),
-               Check("limits.within", "no steady flight" if lost else
-                     f"peak |T| {limits['peak_thrust']}, |τ| {limits['peak_torque']}",
-                     limits["within"],
-                     "the steady nominal flight's commands are within [limits]"),
-               *_flight_checks(flown),
-               Check("numerics", "no warnings" if not found else f"{len(found)} warning(s)",
-                     not found, "every number above computed without overflow or NaN")]
+    checks = [*_checks(cert, lyap.identity, eps is not None), *_reference_checks(design, demand),
+              *_sampled_checks(sampled, limits), *_flight_checks(flown),
+              Check("numerics", "no warnings" if not found else f"{len(found)} warning(s)",
+                    not found, "every number above computed without overflow or NaN")]
     return {
         "design": {"source": design.source, "digest": design.digest},
         "observer": {"v": _observer_entry("v", cert.q_v, design.observer.zeta_v),
@@ -181,6 +173,19 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
         "warnings": found,
         "passed": all(c.passed for c in checks),
     }
+
+
+def _sampled_checks(sampled: dict, limits: dict) -> list[Check]:
+    """The loop that flies: locally stable along its steady nominal flight, and its commands
+    within [limits] there."""
+    lost = sampled["exponent_per_s"] is None  # no steady flight to measure: the reason says why
+    return [Check("sampled.stable", sampled["reason"] if lost else
+                  f"{sampled['kind']}, largest exponent {sampled['exponent_per_s']} /s",
+                  sampled["stable"], "the sampled, saturated loop is locally stable along "
+                  "its steady nominal flight"),
+            Check("limits.within", "no steady flight" if lost else
+                  f"peak |T| {limits['peak_thrust']}, |τ| {limits['peak_torque']}",
+                  limits["within"], "the steady nominal flight's commands are within [limits]")]
 
 
 # the checks of whether the design flies: stability, limits and flights (a prefix ends in ".")

@@ -12,14 +12,14 @@ the exponents transverse to the family of steady flights.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
+import typing
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
-from ..layout import ESTIMATE, MEASUREMENT
-from .flights import CORE, LOOP_STATE, fly
-from .shooting import LapMap, Orbit, lap_difference, periodic_flight
+from .analysed_flight import NEUTRAL, AnalysedFlight, check_outputs, headings
+from .shooting import Orbit, lap_difference, periodic_flight
 
 __all__ = ["AnalysedFlight", "Outcome", "classify_flight", "headings", "STABLE", "BOUNDED",
            "UNSTABLE", "LOST", "TOLERANCE", "NEUTRAL", "DIRECTIONS", "CLASS_TEXT"]
@@ -30,127 +30,13 @@ MEASURE_WINDOWS = 40      # at most, after the steady state is reached
 MIN_MEASURED = 4          # windows; converged when the last two don't move the mean by TOLERANCE
 TRANSIENT_FACTOR = 100.0  # a transient beyond 100 × the steady-state bound is lost already
 SEED = 12
-NEUTRAL = 1e-9            # relative size below which a motion or a multiplier's distance to 1 is nil
 SETTLE_MOTION_WINDOWS = 100  # at most, for a constant reference to come to rest or to an orbit
 DIRECTIONS = 4            # columns of the tangent frame: the leading Lyapunov exponents
 
 
-@dataclass
-class AnalysedFlight:
-    """A loop ("sampled" or "continuous") flown window by window from a start; r(t) the
-    reference (p_d … p⃛_d) at an array of times."""
-
-    loop: str
-    substeps: int
-    params: np.ndarray
-    h: float
-    r: Callable[[np.ndarray], np.ndarray]
-    s: np.ndarray
-    t: float
-    limits: tuple[float, float, float] = (-math.inf, math.inf, math.inf)
-    allowed_saturation: float = 1.0  # of the steady ticks, as `simulate`'s verdict allows
-    period_ticks: int | None = None  # the reference's period in whole ticks, if it has one
-    _kept: dict = field(default_factory=dict, repr=False)
-
-    @property
-    def size(self) -> int:
-        return len(self.s)
-
-    def window(self, ticks: int, kind: str = "tick",
-               frame: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None,
-                                                         np.ndarray | None]:
-        """Fly `ticks` ticks: the outputs (3 × ticks), the frame after them and, for the
-        tangent, the log stretches (k × ticks)."""
-        self.s, outputs, frame, logs = fly(self.substeps, self.loop, self.s,
-                                           self._references(ticks), self.params, kind, frame)
-        self.t += ticks * self.h
-        return outputs.T, frame, None if logs is None else logs.T
-
-    def lap_map(self, ticks: int) -> LapMap:
-        """x ↦ (state after `ticks` ticks from x, outputs, their Jacobian) at the flight's
-        time, flown on copies; None when the lap is lost."""
-        reference, eye = self._references(ticks), np.eye(self.size)
-
-        def lap(x: np.ndarray):
-            end, out, jacobian, _ = fly(self.substeps, self.loop, x, reference, self.params,
-                                        "product", eye)
-            return None if _check(out.T, self.t, math.inf) else (end, out.T, jacobian)
-
-        return lap
-
-    def saturated(self, out: np.ndarray) -> float:
-        """The fraction of the ticks of `out` whose command [limits] clip."""
-        low, high, torque = self.limits
-        clipped = (out[1] < low) | (out[1] > high) | (np.abs(out[2]) > torque)
-        return float(clipped.mean()) if out.shape[1] else 0.0
-
-    def _references(self, ticks: int) -> np.ndarray:
-        """The reference rows of the next `ticks` ticks; kept when the reference is periodic
-        in whole ticks (`period_ticks`): the same rows come back every period."""
-        key = None if not self.period_ticks else (round(self.t / self.h) % self.period_ticks, ticks)
-        if key in self._kept:
-            return self._kept[key]
-        times = self.t + np.arange(ticks) * self.h
-        rows = self.r(times) if self.loop == "sampled" else np.hstack(
-            [self.r(times), self.r(times + self.h / 2), self.r(times + self.h)])
-        if key is not None:
-            self._kept[key] = rows
-        return rows
-
-    def motion(self) -> np.ndarray:
-        """The flight's own direction: d/dtick of the state, by two ticks flown on copies."""
-        r = self._references(2)
-        s1 = fly(self.substeps, self.loop, self.s, r[:1], self.params)[0]
-        s2 = fly(self.substeps, self.loop, s1, r[1:], self.params)[0]
-        return (-3 * self.s + 4 * s1 - s2) / 2
-
-    def neutral(self) -> np.ndarray | None:
-        """An orthonormal basis (n × m) of the directions along the family of steady flights
-        through the state, for a time-invariant loop, or None when there are none: the
-        flight's own direction when it moves (an orbit: its phase), else, at rest, the
-        one-tick Jacobian's generalised eigenspace of multiplier 1 when it holds the rotation
-        about the point (a hover at rest can be turned about the point, and spun at any
-        slow rate: the rotation and the spin are a Jordan pair at 1). Flown on copies."""
-        r = self._references(2)
-        scale = max(1.0, float(np.linalg.norm(self.s)))
-        direction = self.motion()
-        if np.linalg.norm(direction) > NEUTRAL * scale:
-            return (direction / np.linalg.norm(direction))[:, None]
-        n = self.size
-        M = fly(self.substeps, self.loop, self.s, r[:1], self.params, "product", np.eye(n))[2]
-        A = M - np.eye(n)
-        _, values, rows = np.linalg.svd(A @ A)
-        basis = rows[values < NEUTRAL * max(1.0, values[0])].T
-        turn = _rotation(self.s, r[0, :2])
-        if basis.shape[1] == 0 or np.linalg.norm(turn - basis @ (basis.T @ turn)) > \
-                1e-6 * np.linalg.norm(turn):
-            return None
-        return basis
-
-
-def _rotation(state: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """d/dθ of the state turned by θ about the point `centre`: positions about it, velocities
-    and the estimated force as vectors, headings by 1 (core, then the delayed measurements)."""
-    g = np.zeros_like(state)
-    parts = [(LOOP_STATE, 0)] + [(MEASUREMENT, k) for k in range(CORE, len(state), MEASUREMENT.size)]
-    for struct, start in parts:
-        for name in struct.names:
-            at = slice(start + struct.slice(name).start, start + struct.slice(name).stop)
-            if name in TURNED:
-                x, y = state[at] - (centre if TURNED[name] else 0.0)
-                g[at] = (-y, x)
-            elif name in HEADINGS:
-                g[at] = 1.0
-    return g
-
-
-# What a turn about the reference's point moves: positions (about the point) and vectors,
-# by name in the loop's core and measurements; headings turn by the angle itself.
-TURNED = {"p": True, "p_hat": True, "v": False, "v_hat": False, "fv_hat": False}
-HEADINGS = ("psi", "psi_hat")
-
-
-STABLE, BOUNDED, UNSTABLE, LOST = "stable", "bounded", "unstable", "lost"
+Kind = Literal["stable", "bounded", "unstable", "lost"]
+STABLE, BOUNDED, UNSTABLE, LOST = typing.get_args(Kind)
+Measure = Literal["lyapunov", "orbital", "floquet"]  # exponents along, transverse, multipliers
 
 
 @dataclass(frozen=True)
@@ -160,7 +46,7 @@ class Outcome:
     saturates without end); UNSTABLE only from a margin search's quick test (not shown
     locally stable, not flown on to tell bounded from lost)."""
 
-    kind: str
+    kind: Kind
     reason: str
     exponents: tuple[float, ...] = ()   # leading Lyapunov exponents, 1/s (empty if lost)
     converged: bool = False
@@ -169,7 +55,7 @@ class Outcome:
     peak_thrust: float = math.nan
     peak_torque: float = math.nan
     thrust_range: tuple[float, float] = (math.nan, math.nan)
-    measure: str = "lyapunov"      # "orbital": transverse to the steady orbit; "floquet": multipliers
+    measure: Measure = "lyapunov"  # "orbital": transverse to the steady orbit; "floquet": multipliers
     neutral_directions: int = 0    # orbital: directions along the family of steady flights
     steady: str = "none"           # periodic, quasi-periodic, at rest or orbit, not settled, none
     laps: int = 0                  # periodic: reference periods per period of the steady flight
@@ -204,14 +90,6 @@ def _lost(why: str) -> Outcome:
     return Outcome(LOST, f"the flight is lost: {why}")
 
 
-def _check(out: np.ndarray, t: float, bound: float) -> str | None:
-    if not np.all(np.isfinite(out)):
-        return f"non-finite values by t = {t:.4g} s"
-    if out[0].max() > bound:
-        return f"‖z1‖ reaches {out[0].max():.3g} m by t = {t:.4g} s (bound {bound:.3g} m)"
-    return None
-
-
 def _commands(flight: AnalysedFlight, out: np.ndarray) -> dict:
     """The steady flight's commands and size (Outcome's fields) from its outputs."""
     return dict(peak_thrust=float(np.abs(out[1]).max()), peak_torque=float(np.abs(out[2]).max()),
@@ -222,7 +100,7 @@ def _commands(flight: AnalysedFlight, out: np.ndarray) -> dict:
 def _steady_problem(flight: AnalysedFlight, out: np.ndarray, bound: float) -> str | None:
     """Why the measured steady flight is lost: beyond the bound, or saturated on more of
     its ticks than `simulate`'s verdict allows."""
-    problem = _check(out, flight.t, bound)
+    problem = check_outputs(out, flight.t, bound)
     if problem is None and flight.saturated(out) > flight.allowed_saturation:
         problem = (f"it saturates without end: {flight.saturated(out):.1%} of the steady ticks "
                    f"clipped (allowed {flight.allowed_saturation:.1%})")
@@ -238,7 +116,7 @@ def _settle(flight: AnalysedFlight, lengths: np.ndarray, settle: tuple[int, int]
     rms: list[float] = []
     for j in range(settle[1]):
         out = flight.window(int(lengths[j]))[0]
-        problem = _check(out, flight.t, TRANSIENT_FACTOR * bound)
+        problem = check_outputs(out, flight.t, TRANSIENT_FACTOR * bound)
         if problem:
             return problem, j + 1, None
         rms.append(float(np.sqrt(np.mean(out[0] ** 2))))
@@ -261,7 +139,7 @@ def _come_to_rest_or_orbit(flight: AnalysedFlight, ticks: int, bound: float) -> 
                 before is not None and abs(motion - before) <= SETTLE_CHANGE * motion:
             return None, None
         before = motion
-        problem = _check(flight.window(ticks)[0], flight.t, bound)
+        problem = check_outputs(flight.window(ticks)[0], flight.t, bound)
         if problem:
             return problem, None
     return None, (f"the flight of a constant reference comes neither to rest nor to a steady "
@@ -274,7 +152,7 @@ def _window_product(flight: AnalysedFlight, ticks: int, bound: float) -> tuple[s
     descending) and an orthonormal basis of its leading invariant subspace (n × k)."""
     n = flight.size
     out, M, _ = flight.window(ticks, "product", np.eye(n))
-    problem = _check(out, flight.t, bound)
+    problem = check_outputs(out, flight.t, bound)
     if problem or not np.all(np.isfinite(M)):
         return problem or "non-finite Jacobians", np.empty(0), out
     values, vectors = np.linalg.eig(M)
@@ -303,12 +181,6 @@ def _real_basis(values: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     return np.column_stack(columns)
 
 
-def headings(size: int) -> list[int]:
-    """The angles of a loop's state: the plant's ψ, the estimate's ψ̂ and each delayed ψ."""
-    angles = LOOP_STATE.indices(["psi", *(f.name for f in ESTIMATE.fields if f.angle)])
-    return [*angles, *range(CORE + MEASUREMENT.offset("psi"), size, MEASUREMENT.size)]
-
-
 def _describe(orbit: Orbit) -> str:
     """The leading multiplier, said as what it means: a flip (period doubling), a complex
     pair (an invariant circle), or a real multiplier."""
@@ -334,8 +206,8 @@ def _orbit_outcome(flight: AnalysedFlight, orbit: Orbit, laps: int, lap_s: float
     if around is not None:
         reason += (f"; the periodic flight of one reference period is unstable "
                    f"({_describe(around)}), the flight settles on this one beside it")
-    return Outcome(STABLE, reason, rates, True, period, rates, measure="floquet",
-                   steady="periodic", laps=laps,
+    return Outcome(STABLE, reason, exponents=rates, converged=True, horizon_s=period,
+                   window_exponents=rates, measure="floquet", steady="periodic", laps=laps,
                    multipliers=tuple(float(abs(m)) for m in orbit.multipliers[:DIRECTIONS]),
                    **_commands(flight, orbit.outputs))
 
@@ -431,14 +303,13 @@ def _contracts(flight: AnalysedFlight, ticks: int, bound: float) -> bool:
     """Whether one lap's product of the tick Jacobians, on copies from here, has its
     spectral radius below one (a margin search's shortcut before shooting)."""
     flown = flight.lap_map(ticks)(flight.s)
-    return flown is not None and _check(flown[1], flight.t, bound) is None and \
+    return flown is not None and check_outputs(flown[1], flight.t, bound) is None and \
         bool(np.all(np.isfinite(flown[2]))) and float(np.abs(np.linalg.eigvals(flown[2])).max()) < 1
 
 
 def _exponents(flight: AnalysedFlight, window: float, bound: float, lengths: np.ndarray, *,
                quick: bool, orbital: bool, notes: list[str]) -> Outcome:
     """The Lyapunov exponents along the flight from here (see `classify_flight`) and its class."""
-    h = flight.h
     problem, multipliers, frame = _window_product(flight, int(lengths[0]), bound)
     if problem:
         return _lost(problem)
@@ -446,31 +317,16 @@ def _exponents(flight: AnalysedFlight, window: float, bound: float, lengths: np.
     neutral = flight.neutral() if orbital else None
     orbital = neutral is not None
     if quick and not orbital:
-        return Outcome(STABLE if floquet[0] < 0 else UNSTABLE, "", floquet, True, window, floquet)
+        return Outcome(STABLE if floquet[0] < 0 else UNSTABLE, "", exponents=floquet,
+                       converged=True, horizon_s=window, window_exponents=floquet)
     first = neutral.shape[1] if orbital else 0
     if orbital:
         frame = np.linalg.qr(np.column_stack([neutral, frame]))[0]
-    rates, outs, converged = [], [], False
-    for ticks in lengths[1:1 + MEASURE_WINDOWS]:
-        out, frame, logs = flight.window(int(ticks), "tangent", frame)
-        problem = _check(out, flight.t, bound) or (None if np.all(np.isfinite(logs)) else
-                                                   "non-finite Jacobians")
-        if problem:
-            return _lost(problem)
-        outs.append(out)
-        rates.append(logs.sum(axis=1) / (ticks * h))
-        if orbital:  # the neutral directions where the flight is now, first
-            now = flight.neutral()
-            if now is None or now.shape[1] != first:
-                return _lost("it leaves the family of steady flights")
-            frame = np.linalg.qr(np.column_stack([now, frame[:, first:]]))[0]
-        mean = np.mean(rates, axis=0)
-        lead = lambda m: m[first:].max() if orbital else m[0]  # noqa: E731
-        if len(rates) >= MIN_MEASURED and all(
-                abs(lead(mean) - lead(np.mean(rates[:-back], axis=0))) < TOLERANCE
-                for back in (1, 2)):
-            converged = True
-            break
+    problem, rates, outs, frame, converged = _tangent_rates(
+        flight, frame, lengths[1:1 + MEASURE_WINDOWS], bound, first)
+    if problem:
+        return _lost(problem)
+    mean = np.mean(rates, axis=0)
     exponents = tuple(float(v) for v in np.sort(mean[first:])[::-1])
     out = np.hstack(outs)
     problem = _steady_problem(flight, out, bound)
@@ -491,6 +347,35 @@ def _exponents(flight: AnalysedFlight, window: float, bound: float, lengths: np.
         steady = "at rest or orbit" if orbital else "quasi-periodic" if not notes else "not settled"
         return Outcome(STABLE, "; ".join([reason, *notes]), steady=steady, **common)
     return _unsettled(flight, frame[:, first], window, bound, reason, notes, common)
+
+
+def _tangent_rates(flight: AnalysedFlight, frame: np.ndarray, lengths: np.ndarray, bound: float,
+                   first: int) -> tuple[str | None, list, list, np.ndarray, bool]:
+    """The tangent frame flown window by window until the leading exponent converges (`first`
+    neutral directions, set anew each window, left out): why the flight is lost (or None),
+    each window's log stretch rates, its outputs, the frame, and whether it converged."""
+    rates: list[np.ndarray] = []
+    outs: list[np.ndarray] = []
+    lead = lambda m: m[first:].max() if first else m[0]  # noqa: E731
+    for ticks in lengths:
+        out, frame, logs = flight.window(int(ticks), "tangent", frame)
+        problem = check_outputs(out, flight.t, bound) or (None if np.all(np.isfinite(logs)) else
+                                                          "non-finite Jacobians")
+        if problem:
+            return problem, rates, outs, frame, False
+        outs.append(out)
+        rates.append(logs.sum(axis=1) / (ticks * flight.h))
+        if first:  # the neutral directions where the flight is now, first
+            now = flight.neutral()
+            if now is None or now.shape[1] != first:
+                return "it leaves the family of steady flights", rates, outs, frame, False
+            frame = np.linalg.qr(np.column_stack([now, frame[:, first:]]))[0]
+        mean = np.mean(rates, axis=0)
+        if len(rates) >= MIN_MEASURED and all(
+                abs(lead(mean) - lead(np.mean(rates[:-back], axis=0))) < TOLERANCE
+                for back in (1, 2)):
+            return None, rates, outs, frame, True
+    return None, rates, outs, frame, False
 
 
 def _unsettled(flight: AnalysedFlight, direction: np.ndarray, window: float, bound: float,
