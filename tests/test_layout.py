@@ -12,10 +12,10 @@ import pytest
 from hovercraft_codegen.emit.codegen import lvalues
 from hovercraft_codegen.emit.rendering import render_template
 from hovercraft_codegen.layout import (
+    ESTIMATE,
     LAW_INPUTS,
     LAYOUT,
     MEASUREMENT,
-    ESTIMATE,
     OBSERVER,
     PLANT,
     REFERENCE_EXTRA,

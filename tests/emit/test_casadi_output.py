@@ -17,7 +17,7 @@ import pytest
 from hovercraft_codegen.emit.casadi_output import api_kernels, for_api, generate_raw, without_metadata
 from hovercraft_codegen.layout import VARIANTS, Variant
 
-SAMPLES = Path(__file__).resolve().parent / "data" / "casadi_output"
+SAMPLES = Path(__file__).resolve().parent.parent / "data" / "casadi_output"
 IDS = [v.prefix for v in VARIANTS]
 
 

@@ -74,7 +74,7 @@ def test_heading_measurement_is_wrapped(design):
 def test_readme_example_runs(capsys, monkeypatch):
     from pathlib import Path
 
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parent.parent.parent
     monkeypatch.chdir(root)
     readme = (root / "README.md").read_text()
     section = readme.split("## The controller in python-control", 1)[1].split("\n## ", 1)[0]

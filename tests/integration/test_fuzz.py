@@ -21,7 +21,8 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from hovercraft_codegen.cli import main
-from hovercraft_codegen.design import SECTIONS, keys
+from hovercraft_codegen.design import SECTIONS
+from hovercraft_codegen.design import keys as section_keys
 from hovercraft_codegen.paths import DESIGN_FILE, checkout_root
 
 # capsys is function-scoped: each example reads and clears it, so sharing it is sound.
@@ -60,7 +61,7 @@ ODD_VALUES = [0, 0.0, -1, -1.0, 1e308, -1e308, 5e-324, -5e-324, math.nan, math.i
 
 def _check_of(path: tuple):
     """The validation rule of the key at `path` (None for an unknown key)."""
-    spec = keys(SECTIONS[path[0]]).get(path[2] if path[0] == "scenario" else path[1])
+    spec = section_keys(SECTIONS[path[0]]).get(path[2] if path[0] == "scenario" else path[1])
     return None if spec is None else spec.rule
 
 
