@@ -51,3 +51,17 @@ def test_init_refuses_to_overwrite_without_force(tmp_path, capsys):
     assert path.read_text() == "# my notes\n"
     assert main(["init", str(path), "--force"]) == 0
     assert load_design(path).reference.kind == "ellipse"
+
+
+def test_the_starters_tuning_section_is_the_defaults(tmp_path):
+    """[tuning] is written out as the defaults of `Tuning` (the search a user gets without
+    the section): a default changed in the design module and not in the starter fails here."""
+    import dataclasses
+
+    from hovercraft_codegen.design import Tuning
+
+    path = tmp_path / "d.toml"
+    assert main(["init", str(path)]) == 0
+    written = tomllib.loads(path.read_text())["tuning"]
+    defaults = {f.name: f.default for f in dataclasses.fields(Tuning)}
+    assert {k: tuple(v) if isinstance(v, list) else v for k, v in written.items()} == defaults
