@@ -67,8 +67,9 @@ def _verify(args: argparse.Namespace) -> int:
     from ..verification.report import render_table, verify
 
     report = verify(design, eps=args.eps, flights=args.flights, flying=flying)
-    print(strict_json(report) if args.json else render_table(report), end="" if args.json else "\n")
-    return EXIT_PASS if report["passed"] else EXIT_FAIL
+    print(strict_json(report.as_json()) if args.json else render_table(report),
+          end="" if args.json else "\n")
+    return EXIT_PASS if report.passed else EXIT_FAIL
 
 
 def _verified(design: Design, args: argparse.Namespace) -> dict:

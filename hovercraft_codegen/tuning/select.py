@@ -73,8 +73,8 @@ def recheck(design: Design, c: Candidate) -> str:
                 "its verdict")
     with contextlib.redirect_stdout(io.StringIO()):
         report = verify(tuned)
-    if not report["passed"]:
-        return "verify fails: " + ", ".join(k["name"] for k in report["checks"] if not k["passed"])
+    if not report.passed:
+        return "verify fails: " + ", ".join(report.failed)
     render(tuned)  # generate accepts it
     return "pass"
 

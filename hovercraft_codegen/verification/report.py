@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from functools import cache
 from pathlib import Path
 
@@ -24,8 +24,8 @@ from .sampled import certify_sampled, prepare_sampled
 from .sampled_report import limits_entry, render_sampled, sampled_entry
 from .scenario_flights import ScenarioFlight, fly_scenarios, scenario_names
 
-__all__ = ["Check", "Certificate", "certify", "verify", "render_table", "release_record",
-           "FLYING_CHECKS"]
+__all__ = ["Check", "VerificationReport", "Certificate", "certify", "verify", "render_table",
+           "release_record", "FLYING_CHECKS"]
 
 AGREEMENT = 1e-9  # closed-form Q vs the numeric solution, relative
 THEOREM3_ASSUMES = "the continuous-time loop: no sampling, no saturation"
@@ -33,10 +33,48 @@ THEOREM3_ASSUMES = "the continuous-time loop: no sampling, no saturation"
 
 @dataclass(frozen=True)
 class Check:
+    """One condition of the design: its name, the value found, whether it holds, and what
+    it means."""
+
     name: str
     value: str
     passed: bool
     meaning: str
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """What `verify` finds: the design's checks, the paper's claims (`findings`) and each
+    section's numbers (JSON-ready dicts). `as_json()` is `verify --json`'s document, whose
+    keys `report["passed"]` also reads."""
+
+    design: dict
+    observer: dict
+    lyapunov_identity: bool
+    lyapunov: dict
+    conditions: dict
+    sampled: dict
+    limits: dict
+    flights: dict
+    reference: dict
+    checks: tuple[Check, ...]
+    findings: list[dict]
+    warnings: list[str]
+    passed: bool
+
+    def as_json(self) -> dict:
+        """The report under its documented JSON keys, in their order."""
+        return {f.name: [asdict(c) for c in self.checks] if f.name == "checks" else
+                getattr(self, f.name) for f in fields(self)}
+
+    def __getitem__(self, key: str):
+        """The value of a documented JSON key (`report["passed"]`)."""
+        return self.as_json()[key]
+
+    @property
+    def failed(self) -> list[str]:
+        """The names of the checks that fail."""
+        return [c.name for c in self.checks if not c.passed]
 
 
 def _observer_entry(name: str, q: LyapunovMatrix, zeta: float) -> dict:
@@ -125,7 +163,7 @@ def _flight_checks(flown: list[ScenarioFlight]) -> list[Check]:
 
 
 def verify(design: Design, eps: float | None = None, *, flights: str = "all",
-           generated: Path | None = None, flying: Future | None = None) -> dict:
+           generated: Path | None = None, flying: Future | None = None) -> VerificationReport:
     """The complete verification report (JSON-ready); numerical warnings raised while
     computing it are listed under "warnings" and fail the "numerics" check.
 
@@ -154,25 +192,20 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
               *_sampled_checks(sampled, limits), *_flight_checks(flown),
               Check("numerics", "no warnings" if not found else f"{len(found)} warning(s)",
                     not found, "every number above computed without overflow or NaN")]
-    return {
-        "design": {"source": design.source, "digest": design.digest},
-        "observer": {"v": _observer_entry("v", cert.q_v, design.observer.zeta_v),
-                     "omega": _observer_entry("omega", cert.q_w, design.observer.zeta_omega),
-                     "theorem1": _theorem1_entry()},
-        "lyapunov_identity": lyap.identity,
-        "lyapunov": {"V1_dot_form": lyap.V1_dot_form, "V2_dot_form": lyap.V2_dot_form,
-                     "V3_dot_form": lyap.V3_dot_form, "omega1": str(lyap.omega1),
-                     "omega2": str(lyap.omega2)},
-        "conditions": _conditions_entry(cert.conditions) | {"assumes": THEOREM3_ASSUMES},
-        "sampled": sampled,
-        "limits": limits,
-        "flights": {f.scenario: f.as_dict() for f in flown},
-        "reference": {"kind": design.reference.kind, **asdict(demand)},
-        "checks": [asdict(c) for c in checks],
-        "findings": findings,
-        "warnings": found,
-        "passed": all(c.passed for c in checks),
-    }
+    return VerificationReport(
+        design={"source": design.source, "digest": design.digest},
+        observer={"v": _observer_entry("v", cert.q_v, design.observer.zeta_v),
+                  "omega": _observer_entry("omega", cert.q_w, design.observer.zeta_omega),
+                  "theorem1": _theorem1_entry()},
+        lyapunov_identity=lyap.identity,
+        lyapunov={"V1_dot_form": lyap.V1_dot_form, "V2_dot_form": lyap.V2_dot_form,
+                  "V3_dot_form": lyap.V3_dot_form, "omega1": str(lyap.omega1),
+                  "omega2": str(lyap.omega2)},
+        conditions=_conditions_entry(cert.conditions) | {"assumes": THEOREM3_ASSUMES},
+        sampled=sampled, limits=limits, flights={f.scenario: f.as_dict() for f in flown},
+        reference={"kind": design.reference.kind, **asdict(demand)},
+        checks=tuple(checks), findings=findings, warnings=found,
+        passed=all(c.passed for c in checks))
 
 
 def _sampled_checks(sampled: dict, limits: dict) -> list[Check]:
@@ -193,13 +226,13 @@ FLYING_CHECKS = ("observer.v.hurwitz", "observer.omega.hurwitz", "reference.thru
                  "reference.torque", "sampled.stable", "limits.within", "flights.")
 
 
-def release_record(report: dict) -> dict:
+def release_record(report: VerificationReport) -> dict:
     """What `generate` records of a verified design: whether every check holds, the failed
     checks, and those among them that say whether it flies (`FLYING_CHECKS`)."""
-    failed = [c["name"] for c in report["checks"] if not c["passed"]]
+    failed = report.failed
     flying = [name for name in failed
               if any(name == f or f.endswith(".") and name.startswith(f) for f in FLYING_CHECKS)]
-    return {"verified": report["passed"], "failed_checks": failed, "failed_flying_checks": flying}
+    return {"verified": report.passed, "failed_checks": failed, "failed_flying_checks": flying}
 
 
 def _table(rows: list[tuple[str, str, str, str]], widths: tuple[int, ...]) -> list[str]:
@@ -216,13 +249,12 @@ def _render_flights(flights: dict) -> list[str]:
         + "".join(f"; {r}" for r in f["reasons"]) for name, f in flights.items()]
 
 
-def render_table(report: dict) -> str:
+def render_table(report: VerificationReport) -> str:
     """A readable summary: design checks, then the paper's claims."""
-    c = report["conditions"]
-    lines = [f"design {report['design']['source']} (sha256 {report['design']['digest'][:12]})", ""]
+    c = report.conditions
+    lines = [f"design {report.design['source']} (sha256 {report.design['digest'][:12]})", ""]
     rows = [("check", "value", "result", "meaning")]
-    rows += [(k["name"], k["value"], "pass" if k["passed"] else "FAIL", k["meaning"])
-             for k in report["checks"]]
+    rows += [(k.name, k.value, "pass" if k.passed else "FAIL", k.meaning) for k in report.checks]
     lines += _table(rows, (26, 40, 6, 0))
     thetas = ", ".join(f"{t:.4g}" for t in c["theta"])
     lines += ["", f"Theorem 3 at ε = {c['eps']:.4g}: ϑ1..ϑ5 = [{thetas}], ϑ = {c['theta_constant']:.4g}"]
@@ -234,12 +266,12 @@ def render_table(report: dict) -> str:
         lines += ["  no certificate: Theorem 3 gives no bound for these gains"]
     lines += [f"  Theorem 3's certificate assumes {THEOREM3_ASSUMES}; the loop that flies is "
               "certified below", "",
-              *with_loss_line(render_sampled(report["sampled"], report["limits"]), report["sampled"]),
-              *_render_flights(report["flights"])]
+              *with_loss_line(render_sampled(report.sampled, report.limits), report.sampled),
+              *_render_flights(report.flights)]
     lines += ["", "the paper's claims:"]
-    for f in report["findings"]:
+    for f in report.findings:
         lines += [f"  [{'holds' if f['holds'] else 'DOES NOT HOLD'}] {f['claim']}",
                   f"      {f['detail']}"]
-    lines += [f"  numerical warning: {w}" for w in report["warnings"]]
-    verdict = "every condition of the design holds" if report["passed"] else "a condition FAILS"
+    lines += [f"  numerical warning: {w}" for w in report.warnings]
+    verdict = "every condition of the design holds" if report.passed else "a condition FAILS"
     return "\n".join(lines + ["", verdict])
