@@ -236,7 +236,7 @@ def _sphere(count: int, n: int) -> np.ndarray:
 
 def _polytope_radius(directions: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     """The vertex of largest norm of {x : |wᵢᵀx| ≤ boundᵢ}."""
-    from scipy.spatial import HalfspaceIntersection  # 80 ms of import that a cached verify skips
+    from scipy.spatial import HalfspaceIntersection  # an import that a cached verify skips
 
     normals = np.vstack([directions, -directions])
     halfspaces = np.column_stack([normals, -np.concatenate([bounds, bounds])])

@@ -19,8 +19,7 @@ __all__ = ["SamplingRow", "sampling_table", "check_comparison", "best_scheme", "
            "CONTINUOUS_RATES", "row_count"]
 
 CONTINUOUS_RATES = (1000.0, 2000.0)  # Hz: sampled loops that should approach continuous time
-# s: the 15 flights cost about 0.16 s of CPU per second flown (user time of `compare
-# --duration 80` minus that of `--duration 20`, over 60 s), so an hour takes about 10 minutes.
+# s: at most an hour of each of the 15 flights, minutes of CPU in all
 COMPARE_DURATION = number(0.0, 3600.0, "s", open_low=True)
 
 

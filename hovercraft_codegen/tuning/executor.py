@@ -18,8 +18,8 @@ from ..design import Design, check_argument, integer
 __all__ = ["Executor", "Serial", "Scheduler", "LocalStart", "cluster", "chunks", "CHUNK"]
 
 WORKERS = integer(0, 256)  # local Dask worker processes
-CHUNK = 25  # candidates per task, whatever evaluates them: ~0.5 s of certificates and
-# flights, ≫ a task's overhead. Fixed, so that every executor flies the same batches: a
+CHUNK = 25  # candidates per task, whatever evaluates them: certificates and flights that
+# outweigh a task's overhead. Fixed, so that every executor flies the same batches: a
 # flight's last bits depend on the batch it is flown in, and the sampler sees them.
 Work = Callable[[Design, list], list]  # one chunk of points -> its candidates, in order
 Progress = Callable[[int], Any]

@@ -162,7 +162,7 @@ class CandidateBatch:
 
     def __init__(self, design: Design, params: np.ndarray):
         self.period = design.loop.period
-        # only the first estimate: the law's kernels (0.6 s per design) are the tuning step's
+        # only the first estimate: the law's kernels (a build per design) are the tuning step's
         self._init, self._trajectory = _init(), reference_trajectory(design)
         self._design, self.params = design, np.ascontiguousarray(params, dtype=float)
 

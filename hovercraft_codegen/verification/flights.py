@@ -70,8 +70,8 @@ Mode = Literal["tick", "product", "tangent"]  # a tick alone, the Jacobians' pro
 MODES: dict[Mode, int] = {"tick": 0, "product": 1, "tangent": 2}
 LoopName = Literal["sampled", "continuous"]
 MODULE = "_loops"
-# the extensions' flags at -O1: a third of -O2's compile time for these straight-line
-# kernels (one build per version of the code, inside a cold `verify`)
+# the extensions' flags at -O1: these straight-line kernels compile much faster than at -O2
+# (one build per version of the code, inside a cold `verify`)
 FLAGS = tuple("-O1" if flag == "-O2" else flag for flag in BUILD.extension)
 _VARIANT = Variant("loops", "double", "d")
 
