@@ -13,7 +13,7 @@ from ..design import Design, check_argument, number
 from ..symbolic.certificate import EPS, PARAMETERS, derived_thetas, parameter_symbols
 from ..symbolic.derived import derived
 from .lyapunov import LyapunovMatrix, lyapunov_matrix
-from .values import certificate_values, numpy_function
+from .values import cached_numpy_function, certificate_values
 
 __all__ = ["Conditions", "conditions", "theta_coefficient_expressions", "feasible_eps",
            "theta_coefficients", "positive_interval", "maximise_min_theta", "ultimate_bound",
@@ -58,8 +58,8 @@ def theta_coefficient_expressions() -> tuple[tuple[sp.Expr, sp.Expr, sp.Expr], .
 @cache
 def _coefficient_function():
     """The coefficient table compiled, in the order of `parameter_symbols()`."""
-    rows = [list(row) for row in theta_coefficient_expressions()]
-    return numpy_function(parameter_symbols(), rows)
+    return cached_numpy_function("conditions.theta_coefficients", lambda: (
+        parameter_symbols(), [list(row) for row in theta_coefficient_expressions()]))
 
 
 def _table(values: dict[str, np.ndarray | float]) -> np.ndarray:

@@ -13,13 +13,14 @@ from functools import cache
 from math import factorial
 
 import numpy as np
+import sympy as sp
 
 from ..design import Design
 from ..layout import ESTIMATE
 from ..symbolic.model import symbols
 from ..symbolic.observer import error_dynamics
 from ..symbolic.observer_form import observer_form
-from .values import numpy_function, parameter_values
+from .values import cached_numpy_function, parameter_values
 
 __all__ = ["DiscreteObserver", "discretise", "ackermann", "continuous_poles"]
 
@@ -82,14 +83,17 @@ def ackermann(A: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
 @cache
 def _numeric(name: str):
     """A derived matrix as a compiled function of the design's `parameter_values`."""
-    x = symbols()
-    order = [x.sigma_v, x.sigma_w, x.zeta_v, x.zeta_w, x.m, x.J]
-    form = observer_form()
-    matrix = {"A": form.A, "B": form.B, "L": form.L, "H": form.H,
-              "drift_v": error_dynamics("v", 2).drift[::2, ::2],
-              "drift_omega": error_dynamics("omega", 2).drift}[name]
-    function = numpy_function(order, matrix)
-    return lambda values: np.array(function(*(values[s.name] for s in order)), dtype=float)
+    order = ("sigma_v", "sigma_omega", "zeta_v", "zeta_omega", "m", "J")
+
+    def build() -> tuple[list, sp.Matrix]:
+        x, form = symbols(), observer_form()
+        matrix = {"A": form.A, "B": form.B, "L": form.L, "H": form.H,
+                  "drift_v": error_dynamics("v", 2).drift[::2, ::2],
+                  "drift_omega": error_dynamics("omega", 2).drift}[name]
+        return [x.sigma_v, x.sigma_w, x.zeta_v, x.zeta_w, x.m, x.J], matrix
+
+    function = cached_numpy_function(f"discretise.{name}", build)
+    return lambda values: np.array(function(*(values[s] for s in order)), dtype=float)
 
 
 def continuous_poles(design: Design) -> dict[str, np.ndarray]:

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..symbolic.model import symbols
 from ..symbolic.observer import channel, lyapunov_closed_form, scalar_matrix
-from .values import numpy_function
+from .values import cached_numpy_function
 
 __all__ = ["LyapunovMatrix", "lyapunov_matrix", "lyapunov_numeric", "lambda_max_closed_form"]
 
@@ -66,12 +66,14 @@ def lyapunov_matrix(name: str, zeta: float) -> LyapunovMatrix:
 @cache
 def _compiled(name: str):
     """The derived C(ζ) of a channel as a compiled function."""
-    return numpy_function(channel(name).zeta, scalar_matrix(name, 2))
+    return cached_numpy_function(f"lyapunov.C.{name}",
+                                 lambda: (channel(name).zeta, scalar_matrix(name, 2)))
 
 
 @cache
 def _closed_form_function():
-    return numpy_function(symbols().zeta_w, lyapunov_closed_form().tolist())
+    return cached_numpy_function("lyapunov.closed_form",
+                                 lambda: (symbols().zeta_w, lyapunov_closed_form().tolist()))
 
 
 def _closed_form(zeta: np.ndarray) -> np.ndarray:

@@ -4,17 +4,21 @@ them from here (the design's reference p_d(t) comes from `trajectory.reference_t
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable, Mapping
 from functools import cache
+from typing import Any
 
 import numpy as np
 import sympy as sp
 
 from ..design import Design
 from ..symbolic.certificate import FV_BAR, FW_BAR, LAMBDA_V, LAMBDA_W
+from ..symbolic.derived import derived
 from ..symbolic.model import symbols
 
-__all__ = ["parameter_values", "symbol_values", "certificate_values", "numpy_function"]
+__all__ = ["parameter_values", "symbol_values", "certificate_values", "numpy_function",
+           "cached_numpy_function"]
 
 
 def numpy_function(args, expr) -> Callable:
@@ -24,6 +28,24 @@ def numpy_function(args, expr) -> Callable:
     from sympy.printing.numpy import NumPyPrinter
 
     return sp.lambdify(args, expr, modules=[{"numpy": np}], printer=NumPyPrinter)
+
+
+_BUILDERS: dict[str, Callable[[], tuple[Any, Any]]] = {}
+
+
+@derived
+def _numpy_source(key: str) -> str:
+    """The source `numpy_function` prints for the (args, expr) that `key`'s builder gives."""
+    return inspect.getsource(numpy_function(*_BUILDERS[key]()))
+
+
+def cached_numpy_function(key: str, build: Callable[[], tuple[Any, Any]]) -> Callable:
+    """`numpy_function(*build())`, its printed source kept across processes under `key`
+    with the derivations: a warm process neither loads the expressions nor prints them."""
+    _BUILDERS[key] = build
+    namespace: dict[str, Any] = {"numpy": np}
+    exec(compile(_numpy_source(key), f"<{key}>", "exec"), namespace)  # noqa: S102 - our own printed code
+    return namespace["_lambdifygenerated"]
 
 
 def parameter_values(design: Design) -> dict[str, float]:
