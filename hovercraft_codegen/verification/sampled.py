@@ -39,6 +39,7 @@ from .steady import (
 )
 
 __all__ = ["SampledCertificate", "Outcome", "certify_sampled", "prepare_sampled", "nominal_outcome",
+           "nominal_flight",
            "STABLE", "BOUNDED", "LOST", "headings",
            "reference_period", "reference_start", "on_reference_start", "autonomous",
            "sampled_observer", "continuous_step",
@@ -289,10 +290,17 @@ def _settle_windows(design: Design, window: float) -> tuple[int, int]:
     return least, max(least, math.ceil(design.simulation.steady_from / window)) + 3
 
 
-def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
+def nominal_flight(design: Design, rate_hz: float | None = None) -> AnalysedFlight:
+    """The nominal flight of the loop that flies (at the design's rate, or another), at its
+    start: the flight `simulate` flies, with the nominal scenario's delay."""
+    rate_hz = rate_hz or design.loop.rate_hz
     params = parameters(design, 1 / rate_hz, sampled_observer(design, rate_hz))
     delay = design.scenario("nominal").delay  # as `simulate` flies the nominal scenario
-    return classify_flight(_nominal_flight(design, "sampled", 1 / rate_hz, params, delay), window, bound,
+    return _nominal_flight(design, "sampled", 1 / rate_hz, params, delay)
+
+
+def _nominal(design: Design, rate_hz: float, window: float, bound: float) -> Outcome:
+    return classify_flight(nominal_flight(design, rate_hz), window, bound,
                 settle=_settle_windows(design, window), orbital=_orbital(design),
                 lap=_lap(design, window, 1 / rate_hz))
 
