@@ -66,6 +66,10 @@ def _verify(args: argparse.Namespace) -> int:
     from .verification.scenario_flights import start_flights
 
     design = _design(args, reference=False)
+    if args.prove:
+        from .verification.proof import require
+
+        require()  # before any work: exit 2 without python-flint
     if args.flights != "none":
         _generated_once(design)
     flying = start_flights(design, args.flights)  # in C while SymPy loads and the checks run
@@ -73,9 +77,32 @@ def _verify(args: argparse.Namespace) -> int:
     from .outputs import strict_json
     from .verification.report import render_table, verify
 
-    report = verify(design, eps=args.eps, flights=args.flights, flying=flying)
+    with _ProofProgress() as progress:
+        report = verify(design, eps=args.eps, flights=args.flights, flying=flying, prove=args.prove,
+                        progress=progress)
     print(strict_json(report) if args.json else render_table(report), end="" if args.json else "\n")
     return EXIT_PASS if report["passed"] else EXIT_FAIL
+
+
+class _ProofProgress:
+    """The prover's progress (cells done of a total it learns on the way), a bar or lines."""
+
+    def __init__(self) -> None:
+        self.bar = None
+
+    def __call__(self, done: int, total: int, note: str) -> None:
+        from .reports.progress import Progress
+
+        if self.bar is None:
+            self.bar = Progress("prove", total, "cells")
+        self.bar.update(done, note)
+
+    def __enter__(self) -> "_ProofProgress":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _verified(design: Design, args: argparse.Namespace) -> dict:
@@ -421,6 +448,10 @@ def _parser(commands: dict[str, Callable[[argparse.Namespace], int]]) -> argpars
     verify.add_argument("--eps", type=float,
                         help="Young's ε (default: the ε maximising min ϑ_i)")
     verify.add_argument("--json", action="store_true", help="a machine-readable report")
+    verify.add_argument("--prove", action="store_true",
+                        help="prove the steady nominal flight in ball arithmetic (sampled.proof; "
+                             "a claim not proved fails the check, exit 1; needs "
+                             "pip install '.[prove]')")
     _flights_flag(verify)
     generate = _command(sub, "generate", "emit C and the Python binding for a design",
                         commands["generate"])

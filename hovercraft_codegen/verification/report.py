@@ -19,7 +19,9 @@ from ..symbolic.backstepping import lyapunov_analysis
 from ..symbolic.certificate import NORMS
 from .claims import paper_findings
 from .demand import Demand, reference_demand
+from . import proof
 from .link import loss_margin, with_loss_line
+from .proof.result import Progress, proof_check_value, render_proof
 from .sampled import certify_sampled, limits_entry, prepare_sampled, render_sampled, sampled_entry
 from .scenario_flights import ScenarioFlight, fly_scenarios, scenario_names
 
@@ -123,15 +125,28 @@ def _flight_checks(flown: list[ScenarioFlight]) -> list[Check]:
                   "flies it, passes its verdict") for f in flown]
 
 
+def _proof_check(sampled: dict) -> list[Check]:
+    """With a proof: one check, passed only when every claim is proved (a claim not proved
+    fails it, exit 1; it never says the loop is unstable)."""
+    if "proof" not in sampled:
+        return []
+    return [Check("sampled.proof", proof_check_value(sampled["proof"]), sampled["proof"]["proved"],
+                  "the steady nominal flight's claims proved in ball arithmetic (`--prove`)")]
+
+
 def verify(design: Design, eps: float | None = None, *, flights: str = "all",
-           generated: Path | None = None, flying: Future | None = None) -> dict:
+           generated: Path | None = None, flying: Future | None = None, prove: bool = False,
+           progress: Progress | None = None) -> dict:
     """The complete verification report (JSON-ready); numerical warnings raised while
     computing it are listed under "warnings" and fail the "numerics" check.
 
     flights: which scenarios are flown for the design's duration (none, nominal, all);
     generated: the design's generated folder, when it was just written; flying: those
-    flights already started (`scenario_flights.start_flights`)."""
+    flights already started (`scenario_flights.start_flights`); prove: the steady flight
+    proved too (`proof`, needs python-flint), progress: its progress (cells done, total, note)."""
     scenario_names(design, flights)  # an unknown choice is refused before any work
+    if prove:
+        proof.require()
     with gathered_warnings() as found, ThreadPoolExecutor(1) as beside:
         reference_trajectory(design)  # first: a reference that cannot be built is bad input
         prepare_sampled(design)  # the compiler runs while the derivation's checks do
@@ -149,6 +164,8 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
         sampled, limits = sampled_entry(flying), limits_entry(design, flying)
         flown = flights_flown.result()
         sampled["loss_margin_samples"] = loss_margin(design) if flying.stable else None
+        if prove:
+            sampled["proof"] = proof.prove(design, progress=progress).as_dict()
     checks = _checks(cert, lyap.identity, eps is not None) + _reference_checks(design, demand)
     lost = sampled["exponent_per_s"] is None  # no steady flight to measure: the reason says why
     checks += [Check("sampled.stable", sampled["reason"] if lost else
@@ -159,7 +176,7 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
                      f"peak |T| {limits['peak_thrust']}, |τ| {limits['peak_torque']}",
                      limits["within"],
                      "the steady nominal flight's commands are within [limits]"),
-               *_flight_checks(flown),
+               *_proof_check(sampled), *_flight_checks(flown),
                Check("numerics", "no warnings" if not found else f"{len(found)} warning(s)",
                      not found, "every number above computed without overflow or NaN")]
     return {
@@ -230,6 +247,7 @@ def render_table(report: dict) -> str:
     lines += [f"  Theorem 3's certificate assumes {THEOREM3_ASSUMES}; the loop that flies is "
               "certified below", "",
               *with_loss_line(render_sampled(report["sampled"], report["limits"]), report["sampled"]),
+              *(render_proof(report["sampled"]["proof"]) if "proof" in report["sampled"] else []),
               *_render_flights(report["flights"])]
     lines += ["", "the paper's claims:"]
     for f in report["findings"]:

@@ -13,8 +13,6 @@ then unique in the tube and attracts it, and every multiplier |μ| ≤ ρᴺ.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-
 import numpy as np
 from flint import arb, arb_mat
 from scipy.linalg import solve_discrete_lyapunov
@@ -24,7 +22,7 @@ from ..shooting import lap_difference, periodic_flight
 from ..steady import AnalysedFlight, headings
 from .balls import Tick, Undecided, ball_matrix, balls, precision, upper
 from .linear import contraction
-from .result import Step
+from .result import Progress, Step
 
 __all__ = ["periodic_steps", "RHO_SHARE", "RADII", "SHOOT"]
 
@@ -32,8 +30,6 @@ RHO_SHARE = 0.05           # ρ = a + RHO_SHARE (1 − a), a = |μ|^(1/N) the me
 RADII = (1e-10, 1e-12, 1e-14)  # tube radii tried, in the metric's norm
 SHOOT = 1e-13              # the floating-point shooting's tolerance before the refinement
 REFINE = 2                 # Newton steps on the lap map in balls
-
-Progress = Callable[[int, str], None]
 
 
 class _Lap:
@@ -140,7 +136,7 @@ def _tube(lap: _Lap, states: list[list[arb]], turns: np.ndarray, metrics: list[n
             target = closing if k == lap.n - 1 else states[k + 1]
             why = _tube_step(lap, k, states[k], target, (exact[k], exact[k + 1]), rho, radius)
             if progress is not None:
-                progress(1, f"r = {radius:g}")
+                progress(1, lap.n, f"r = {radius:g}")
             if why is not None:
                 break
         else:

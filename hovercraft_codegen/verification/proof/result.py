@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
-__all__ = ["Step", "Proof", "not_proved"]
+__all__ = ["Step", "Proof", "not_proved", "render_proof", "proof_check_value", "Progress"]
+
+Progress = Callable[[int, int, str], None]  # (cells just done, cells in all, note)
 
 
 @dataclass(frozen=True)
@@ -46,3 +49,18 @@ class Proof:
 def not_proved(flight: str, step: str, why: str, bits: int, box: str = "", cells: int = 0) -> Proof:
     """A proof stopped at its first step."""
     return Proof(flight, (Step(step, False, why),), bits, box, cells)
+
+
+def proof_check_value(proof: dict) -> str:
+    """The check's value: the verdict, with the flight it is about."""
+    return f"{proof['flight']}: {proof['verdict']}"
+
+
+def render_proof(proof: dict) -> list[str]:
+    """The report's lines for the proof."""
+    head = (f"the proof, in ball arithmetic at {proof['precision_bits']} bits"
+            + (f", in {proof['box']}" if proof["box"] else "")
+            + (f", over {proof['cells']} cells" if proof["cells"] else "")
+            + f" ({proof['seconds']:.1f} s), of the {proof['flight']} flight: {proof['verdict']}")
+    return [head] + [f"  [{'proved' if s['proved'] else 'NOT PROVED'}] {s['name']}: {s['statement']}"
+                     for s in proof["steps"]]
