@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from bench_import import import_rows
 from bench_link import link_rows
+from bench_prove import prove_rows
 from bench_sim import simulation_rows
 from bench_tune import tune_rows
 from bench_verify import verify_rows
@@ -244,7 +245,8 @@ SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
                                                  "tuning search": tune_rows,
                                                  "import": import_rows,
                                                  "verify": verify_rows,
-                                                 "radio link": lambda: link_rows(c_timings)}
+                                                 "radio link": lambda: link_rows(c_timings),
+                                                 "prove": prove_rows}
 
 
 # --- output -----------------------------------------------------------------------------

@@ -105,7 +105,8 @@ def _fixed_point(space: _Subspace, radius: float) -> tuple[Step, list[arb] | Non
                 f"ũ ± {radius:g} (Krawczyk), enclosed to a radius {widest(box):.2g}; the rest "
                 f"of the state at its mirror values (p_y = {space.centre_y:g})",
                 {"box_radius": radius, "enclosure_radius": widest(box),
-                 "enclosure": {n: b.str(20, radius=True) for n, b in zip(names, box)}}), box
+                 "enclosure": {n: b.str(20, radius=True) for n, b in zip(names, box)},
+                 "midpoint": {n: float(b.mid()) for n, b in zip(names, box)}}), box
 
 
 def _frame(jacobian: np.ndarray) -> tuple[np.ndarray, float]:
