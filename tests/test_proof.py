@@ -112,11 +112,16 @@ def test_the_lost_euler_loop_at_30_hz_is_refused(design):
 
 
 def test_the_quasi_periodic_torus_is_fitted_and_said_not_proved(design):
-    """The paper's ellipse at 45 Hz: the torus fits its flight, its tube is not built."""
+    """The paper's ellipse at 45 Hz: the torus fits its flight, one lap's tube is proved
+    with a rate ρ just above the certificate's exponent, the torus's tube is not built."""
     result = proof.prove(design)
-    fit = result.steps[0]
+    fit, horizon, torus = result.steps
     assert fit.name == "torus fit" and fit.figures["float_defect"] < 1e-6
     assert fit.figures["ticks_per_lap"] == pytest.approx(282.74, abs=0.01)
+    assert horizon.proved and horizon.figures["cells"] == result.cells == 283
+    rate = math.log(horizon.figures["rho"]) * design.loop.rate_hz
+    assert nominal_outcome(design).exponent < rate < 0.9 * nominal_outcome(design).exponent
+    assert horizon.figures["float_norm_max"] < horizon.figures["rho"] < 1
     assert result.verdict.startswith("not proved: torus tube:") and "unstable" not in result.verdict
 
 

@@ -17,9 +17,9 @@ from ..simulation.controller import generated_for
 from ..symbolic import paper
 from ..symbolic.backstepping import lyapunov_analysis
 from ..symbolic.certificate import NORMS
+from . import proof
 from .claims import paper_findings
 from .demand import Demand, reference_demand
-from . import proof
 from .link import loss_margin, with_loss_line
 from .proof.result import Progress, proof_check_value, render_proof
 from .sampled import certify_sampled, limits_entry, prepare_sampled, render_sampled, sampled_entry

@@ -109,4 +109,7 @@ def _cyclic(design: Design, flight, kind: str, bits: int, lap_s: float | None,
                      f"{list(RADII)}" + (f", proved at {radius:g}" if radius else ""), cells)
     if lap_s is None or not math.isfinite(lap_s):
         return not_proved(kind, "steady flight", "the reference has no period", bits)
-    return Proof(kind, tuple(torus_steps(tick, flight, lap_s)), bits, "", 0)
+    steps, cells = torus_steps(tick, flight, lap_s, bits=bits, progress=progress)
+    radius = next((s.figures.get("tube_radius") for s in steps if s.name == "finite tube"), None)
+    return Proof(kind, tuple(steps), bits, f"one lap's tube ‖x − X_k‖_(P_k) ≤ r, r tried in {list(RADII)}"
+                 + (f", proved at {radius:g}" if radius else ""), cells)

@@ -13,18 +13,19 @@ then unique in the tube and attracts it, and every multiplier |μ| ≤ ρᴺ.
 from __future__ import annotations
 
 import math
+
 import numpy as np
 from flint import arb, arb_mat
 from scipy.linalg import solve_discrete_lyapunov
 
 from ..flights import CORE, LINK
-from ..shooting import lap_difference, periodic_flight
+from ..shooting import periodic_flight
 from ..steady import AnalysedFlight, headings
 from .balls import Tick, Undecided, ball_matrix, balls, precision, upper
 from .linear import contraction
 from .result import Progress, Step
 
-__all__ = ["periodic_steps", "RHO_SHARE", "RADII", "SHOOT"]
+__all__ = ["periodic_steps", "Ticks", "tube", "RHO_SHARE", "RADII", "SHOOT"]
 
 RHO_SHARE = 0.05           # ρ = a + RHO_SHARE (1 − a), a = |μ|^(1/N) the mean rate per tick
 RADII = (1e-10, 1e-12, 1e-14)  # tube radii tried, in the metric's norm
@@ -32,8 +33,8 @@ SHOOT = 1e-13              # the floating-point shooting's tolerance before the 
 REFINE = 2                 # Newton steps on the lap map in balls
 
 
-class _Lap:
-    """The lap's N ticks: references, the parameters, the closed tick."""
+class Ticks:
+    """N ticks of a flight from its time now: references, the parameters, the closed tick."""
 
     def __init__(self, tick: Tick, flight: AnalysedFlight, ticks: int):
         self.tick, self.n = tick, ticks
@@ -62,7 +63,7 @@ def _shift(end: np.ndarray, start: np.ndarray) -> np.ndarray:
     return turns
 
 
-def _refined(lap: _Lap, start: np.ndarray) -> tuple[list[list[arb]], np.ndarray, np.ndarray]:
+def _refined(lap: Ticks, start: np.ndarray) -> tuple[list[list[arb]], np.ndarray, np.ndarray]:
     """The periodic flight's states in balls (Newton on X ↦ Φ(X) − X − 2πm in balls, the
     monodromy in floats), their Jacobians, and the turns m."""
     x = [arb(float(v)) for v in start]
@@ -77,7 +78,8 @@ def _refined(lap: _Lap, start: np.ndarray) -> tuple[list[list[arb]], np.ndarray,
         step = np.linalg.solve(monodromy - np.eye(CORE), [float(v.mid()) for v in g])
         x = [(v - arb(float(d))).mid() for v, d in zip(x, step)]
     states = lap.states(x)
-    return states, np.array(lap.jacobians(states[:-1])), _shift(np.array([float(v) for v in states[-1]]), start)
+    end = np.array([float(v) for v in states[-1]])
+    return states, np.array(lap.jacobians(states[:-1])), _shift(end, start)
 
 
 def _metrics(jacobians: np.ndarray, rho: float) -> list[np.ndarray]:
@@ -106,7 +108,7 @@ def _cell(p: arb_mat, radius: float) -> list[float]:
     return [radius * math.sqrt(upper(inverse[i, i])) for i in range(p.nrows())]
 
 
-def _tube_step(lap: _Lap, k: int, centre: list[arb], target: list[arb], metrics: tuple[arb_mat, arb_mat],
+def _tube_step(lap: Ticks, k: int, centre: list[arb], target: list[arb], metrics: tuple[arb_mat, arb_mat],
                rho: float, radius: float) -> str | None:
     """Whether tick k maps its cell into the next (None), else why not."""
     row, params = lap.ball_rows[k], lap.ball_params
@@ -124,19 +126,18 @@ def _tube_step(lap: _Lap, k: int, centre: list[arb], target: list[arb], metrics:
                                        f"{pivot}) on the cell")
 
 
-def _tube(lap: _Lap, states: list[list[arb]], turns: np.ndarray, metrics: list[np.ndarray],
-          rho: float, progress: Progress | None) -> tuple[float | None, str]:
-    """The first radius of RADII whose tube every tick maps into itself, or None and why
-    the last one failed."""
-    closing = [x + arb.pi() * 2 * int(m) for x, m in zip(states[0], turns)]
+def tube(lap: Ticks, states: list[list[arb]], targets: list[list[arb]], metrics: list[np.ndarray],
+         rho: float, progress: Progress | None) -> tuple[float | None, str]:
+    """The first radius of RADII for which each tick k < len(targets) maps its cell about
+    states[k] into the cell about targets[k] (metrics P_k, P_(k+1)), or None and why the
+    last radius failed."""
     exact = [ball_matrix(m) for m in metrics]
     why = ""
     for radius in RADII:
-        for k in range(lap.n):
-            target = closing if k == lap.n - 1 else states[k + 1]
+        for k, target in enumerate(targets):
             why = _tube_step(lap, k, states[k], target, (exact[k], exact[k + 1]), rho, radius)
             if progress is not None:
-                progress(1, lap.n, f"r = {radius:g}")
+                progress(1, len(targets), f"r = {radius:g}")
             if why is not None:
                 break
         else:
@@ -168,7 +169,7 @@ def periodic_steps(tick: Tick, flight: AnalysedFlight, ticks: int, *, bits: int,
     first, start, mu = _shot(flight, ticks, settle_s)
     if start is None:
         return [first], 0
-    lap = _Lap(tick, flight, ticks)
+    lap = Ticks(tick, flight, ticks)
     with precision(bits):
         states, jacobians, turns = _refined(lap, start)
         closure = max(upper(abs(e - s - arb.pi() * 2 * int(m)))
@@ -176,7 +177,8 @@ def periodic_steps(tick: Tick, flight: AnalysedFlight, ticks: int, *, bits: int,
         mean = mu ** (1 / ticks)
         rho = mean + RHO_SHARE * (1 - mean)
         metrics = _metrics(jacobians, rho)
-        radius, why = _tube(lap, states, turns, metrics, rho, progress)
+        closing = [x + arb.pi() * 2 * int(m) for x, m in zip(states[0], turns)]
+        radius, why = tube(lap, states, [*states[1:-1], closing], metrics, rho, progress)
     refined = Step("refinement", True, f"the periodic flight refined at {bits} bits: lap residual "
                    f"≤ {closure:.2g}", {"lap_residual": closure})
     if radius is None:
