@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from flint import arb
 
 from ..flights import CORE, LINK, fly
