@@ -60,7 +60,7 @@ def render_proof(proof: dict) -> list[str]:
     """The report's lines for the proof."""
     head = (f"the proof, in ball arithmetic at {proof['precision_bits']} bits"
             + (f", in {proof['box']}" if proof["box"] else "")
-            + (f", over {proof['cells']} cells" if proof["cells"] else "")
+            + (f", over {proof['cells']} cells" if proof["cells"] > 1 else "")
             + f" ({proof['seconds']:.1f} s), of the {proof['flight']} flight: {proof['verdict']}")
     return [head] + [f"  [{'proved' if s['proved'] else 'NOT PROVED'}] {s['name']}: {s['statement']}"
                      for s in proof["steps"]]
