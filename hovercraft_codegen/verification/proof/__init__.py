@@ -47,8 +47,10 @@ def _lost(flight, design: Design) -> str | None:
     bound = divergence_bound(design)
     if not np.all(np.isfinite(out)):
         return f"the flight is lost: non-finite values by t = {flight.t:.4g} s"
-    if out[0, -ticks // 4:].max() > bound:
-        return f"the flight is lost: ‖z1‖ reaches {out[0].max():.3g} m (bound {bound:.3g} m)"
+    late = float(out[0, -(ticks // 4 or 1):].max())  # the transient may pass the bound
+    if late > bound:
+        return (f"the flight is lost: ‖z1‖ reaches {late:.3g} m by t = {flight.t:.4g} s "
+                f"(bound {bound:.3g} m)")
     return None
 
 
