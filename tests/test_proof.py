@@ -84,6 +84,12 @@ def test_the_hover_is_proved(hover, point):
     assert transverse["exponent_upper_per_s"] == pytest.approx(-0.019993, abs=1e-5)  # the issue's
 
 
+def test_the_proof_is_deterministic(hover, point):
+    again = proof.prove(point).as_dict()
+    assert {k: v for k, v in again.items() if k != "seconds"} == \
+        {k: v for k, v in hover.as_dict().items() if k != "seconds"}
+
+
 def test_a_wrong_metric_or_a_box_too_large_is_not_proved(point):
     wrong = proof.prove(point, metric=np.eye(13))
     assert not wrong.proved and wrong.verdict.startswith("not proved: transverse contraction: ρ²P")

@@ -103,7 +103,8 @@ def _fixed_point(space: _Subspace, radius: float) -> tuple[Step, list[arb] | Non
     return Step("fixed point", True,
                 f"a unique fixed point of the tick in the mirror's fixed subspace within "
                 f"ũ ± {radius:g} (Krawczyk), enclosed to a radius {widest(box):.2g}; the rest "
-                f"of the state at its mirror values (p_y = {space.centre_y:g})",
+                f"of the state at its mirror values (p_y = {space.centre_y:g}; the subspace is "
+                f"invariant by the loop's mirror symmetry, not by computation)",
                 {"box_radius": radius, "enclosure_radius": widest(box),
                  "enclosure": {n: b.str(20, radius=True) for n, b in zip(names, box)},
                  "midpoint": {n: float(b.mid()) for n, b in zip(names, box)}}), box
