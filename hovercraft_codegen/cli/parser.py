@@ -171,6 +171,9 @@ def _init_flags(p: argparse.ArgumentParser) -> None:
 def _verify_command_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eps", type=float, help="Young's ε (default: the ε maximising min ϑ_i)")
     p.add_argument("--json", action="store_true", help="a machine-readable report")
+    p.add_argument("--prove", action="store_true",
+                   help="prove the steady nominal flight in ball arithmetic (sampled.proof; a claim "
+                        "not proved fails the check, exit 1; needs pip install '.[prove]')")
     _flights_flag(p)
 
 
