@@ -20,8 +20,7 @@ import flint
 import numpy as np
 from flint import arb, arb_mat
 
-from ...layout import ESTIMATE, PLANT
-from ..flights import CONSTANTS, CORE, LINK, LOOPS, PARAMETERS, Offsets
+from ..flights import CONSTANTS, CORE, LINK, LOOP_PARAMETERS, LOOP_STATE, LOOPS, PARAMETERS
 from ..loops import loop_functions
 
 __all__ = ["Undecided", "precision", "closed_tick", "Tick", "balls", "ball_matrix", "to_float",
@@ -30,8 +29,7 @@ __all__ = ["Undecided", "precision", "closed_tick", "Tick", "balls", "ball_matri
 BALL = Callable[[Sequence[arb], Sequence[arb], Sequence[arb]], list[arb]]
 _NAMES = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}
 _ZERO, _ONE = arb(0), arb(1)
-CORE_NAMES = [f"{f.name}[{i}]" if f.width > 1 else f.name for s in (PLANT, ESTIMATE)
-              for f in s.fields for i in range(f.width)]
+CORE_NAMES = LOOP_STATE.elements()
 
 
 class Undecided(ValueError):
@@ -123,10 +121,10 @@ def _input_name(which: int, index: int) -> str:
         return f"core[{index}] ({CORE_NAMES[index]})"
     if which == 1:
         return "the link's state" if index == LOOPS["sampled"][1] - 1 else f"r[{index}]"
-    o = Offsets()
-    if index >= o.limits:
-        return ("thrust_min", "thrust_max", "torque_max")[index - o.limits]
-    return CONSTANTS[index - o.constants] if index >= o.constants else f"params[{index}]"
+    limits, constants = LOOP_PARAMETERS.offset("limits"), LOOP_PARAMETERS.offset("constants")
+    if index >= limits:
+        return ("thrust_min", "thrust_max", "torque_max")[index - limits]
+    return CONSTANTS[index - constants] if index >= constants else f"params[{index}]"
 
 
 def compile_balls(f: ca.Function, names: Callable[[int, int], str] = _input_name) -> BALL:
