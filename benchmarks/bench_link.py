@@ -35,7 +35,7 @@ def speed_rows(c_timings) -> list[Row]:
         before = c_timings(_before_coasting(Path(scratch)))["step"][0]
     now = c_timings()
     ratio = now["step"][0] / before
-    return [(f"C step before coasting (git)", before, "ns", None, None, None),
+    return [("C step before coasting (git)", before, "ns", None, None, None),
             ("C step with coasting and gate", now["step"][0], "ns", None, None, None),
             ("  ratio to the step before coasting", ratio, "×", f"≤ {SPEED_TARGET}×",
              ratio <= SPEED_TARGET, None),

@@ -65,7 +65,7 @@ def _nilpotent_exponential(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.n
 def ackermann(A: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
     """The gain k with eig(A - b kᵀ) = poles for a single input b, by Ackermann's formula
     k = e_nᵀ 𝒞⁻¹ φ(A), 𝒞 = [b, Ab, ...], φ the polynomial with the given roots (the
-    operations in python-control's ``acker`` order, which tests/test_observer.py checks)."""
+    operations in python-control's ``acker`` order, which tests/symbolic/test_observer.py checks)."""
     n = A.shape[0]
     reach = np.zeros((n, n))
     reach[:, 0] = b.ravel()

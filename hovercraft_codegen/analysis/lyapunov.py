@@ -1,6 +1,6 @@
 """Lyapunov matrices of Theorem 2's observers at a design's ζ: the closed form derived in
 :mod:`..symbolic.observer`, beside a numeric solution of the Lyapunov equation
-(its Kronecker form solved by LU; tests/test_observer.py checks it against python-control's
+(its Kronecker form solved by LU; tests/symbolic/test_observer.py checks it against python-control's
 ``lyap`` and SciPy's Bartels–Stewart solver)."""
 
 from __future__ import annotations

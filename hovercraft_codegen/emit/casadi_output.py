@@ -3,7 +3,7 @@
 CasADi writes the kernels; the edits below make them build warning-free under the strict
 flags, use single-precision math in the float variant, inline `floor`, and drop what only
 CasADi's own calling convention needs. Each edit names the text it expects and fails with
-"CasADi output changed" when it is missing, and `tests/test_casadi_output.py` compares the
+"CasADi output changed" when it is missing, and `tests/emit/test_casadi_output.py` compares the
 raw output of the pinned CasADi with a stored sample: an upgrade fails there first.
 """
 

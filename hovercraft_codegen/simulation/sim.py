@@ -36,9 +36,9 @@ from ..layout import (
     PLANT,
     REFERENCE,
 )
+from .c_loop import LoopController, disturbance_arguments, generated_loop, load_flight
 from .controller import controller_for, generated_for
 from .faults import RATES, LinkFaults, lag_factors, lagged
-from .flight import LoopController, disturbance_arguments, generated_loop, load_flight
 from .scenario import DisturbanceDraw, disturbance, draw_disturbance, initial_state
 from .summary import FlightSummary, summarise
 from .tracking import ERRORS, error_gains, error_norms

@@ -37,8 +37,8 @@ from ..design import (
 from ..emit.casadi_output import emit_casadi
 from ..emit.kernels import init_function, tuning_parameters, tuning_step
 from ..layout import COMMAND, ESTIMATE, LAYOUT, OBSERVER, Variant
-from ..simulation.flight import LoopController
-from ..simulation.flight import template as flight_template
+from ..simulation.c_loop import LoopController
+from ..simulation.c_loop import template as flight_template
 from ..simulation.sim import SimulationResult, run
 from ..simulation.summary import FlightSummary
 from ..simulation.tracking import error_gains

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..layout import ESTIMATE, MEASUREMENT
-from .flights import CORE, LOOP_STATE, LoopName, Mode, fly
+from .analysed_loops import CORE, LOOP_STATE, LoopName, Mode, fly
 from .shooting import LapMap
 
 __all__ = ["AnalysedFlight", "check_outputs", "headings", "NEUTRAL"]

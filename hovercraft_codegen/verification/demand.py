@@ -3,7 +3,7 @@ flown along it.
 
 The nominal loop is the plant (1)-(2) without disturbance under the derived law (11), (14)
 with exact estimates, started on the reference (z1 = z2 = z3 = 0, heading 0) and integrated
-over the flight's time span. It is flown in C as the continuous-time loop of `flights`
+over the flight's time span. It is flown in C as the continuous-time loop of `analysed_loops`
 (true plant = model, observers (6)-(7) started exact: without disturbance their errors
 stay zero). Its unsaturated T and τ are what the path demands: a path too fast or too tight
 for the actuator limits shows here, before any simulation. Where the reference is defined
@@ -27,7 +27,7 @@ from ..design import Design
 from ..symbolic.backstepping import control_law
 from ..symbolic.derived import derived
 from ..symbolic.model import symbols
-from .flights import fly, parameters
+from .analysed_loops import fly, parameters
 from .sampled import continuous_step
 
 __all__ = ["Demand", "reference_demand", "demand_step"]

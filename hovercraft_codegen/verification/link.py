@@ -22,7 +22,7 @@ import numpy as np
 from ..analysis.trajectory import reference_trajectory
 from ..design import Design
 from ..simulation.verdict import divergence_bound
-from .flights import LINK, fly, parameters
+from .analysed_loops import LINK, fly, parameters
 from .sampled import (
     WINDOW_S,
     constant_from,

@@ -5,11 +5,11 @@ plant, observers (6)-(7), the unsaturated law) by one RK4 step.
 
 Nothing here depends on a design: the period, the observer's matrices, the plant's mass and
 inertia ratios, every parameter of the law and the limits are the input `params`
-(`flights.PARAMETERS`), and the reference at the tick is the input r. `flights` compiles
+(`analysed_loops.PARAMETERS`), and the reference at the tick is the input r. `analysed_loops` compiles
 these Functions to C once per version of the code and flies them.
 
 Each loop is two Functions of (core state, measurement y, reference r, params) (the sampled
-loop's r ends with the link's state at the tick, `flights.LINK`: measured, coasting or safe):
+loop's r ends with the link's state at the tick, `analysed_loops.LINK`: measured, coasting or safe):
 tick → (core⁺, outputs: ‖z1‖, T, τ), and tick_jacobian → (core⁺, outputs, ∂core⁺/∂core,
 ∂core⁺/∂y), with `measure`: core → (y, ∂y/∂core), the heading sensor's y = (p, ψ in
 [-π, π), ω). The measurement delay's shift register lives in the flight loop.
@@ -27,7 +27,7 @@ from ..layout import COMMAND, ESTIMATE, MEASUREMENT, PLANT, REFERENCE
 from ..simulation.plant import rk4
 from ..symbolic.model import observer_rhs, plant_rhs, symbols
 from ..symbolic.observer_form import state_symbols
-from .flights import (
+from .analysed_loops import (
     CONSTANTS,
     CORE,
     INNOVATIONS,
@@ -44,7 +44,7 @@ __all__ = ["loop_functions"]
 
 
 class _Params:
-    """The fields of the symbolic `params` vector (see flights.LOOP_PARAMETERS)."""
+    """The fields of the symbolic `params` vector (see analysed_loops.LOOP_PARAMETERS)."""
 
     def __init__(self, params: ca.SX):
         field = lambda name: params[LOOP_PARAMETERS.slice(name)]  # noqa: E731

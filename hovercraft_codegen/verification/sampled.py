@@ -3,7 +3,7 @@ locally stable, bounded, or lost), its margins (rate, delay, plant mass and iner
 the commands that flight needs against the actuator limits.
 
 The nominal flight starts where `simulate` starts the nominal scenario; the margins fly the
-same compiled loop (`flights`: period, observer matrices, plant ratios and every number of
+same compiled loop (`analysed_loops`: period, observer matrices, plant ratios and every number of
 the design are its inputs) with one thing changed, each started on the reference. A window
 is one period of the reference when it is periodic, else WINDOW_S seconds.
 """
@@ -25,7 +25,7 @@ from ..layout import ESTIMATE, MEASUREMENT, PLANT
 from ..simulation.scenario import initial_state
 from ..simulation.verdict import divergence_bound
 from ..symbolic.reference import PiecewiseTrajectory, common_period
-from .flights import MEASURED, LoopName, parameters, prepare
+from .analysed_loops import MEASURED, LoopName, parameters, prepare
 from .steady import (
     BOUNDED,
     LOST,

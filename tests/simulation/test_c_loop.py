@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from hovercraft_codegen.simulation.c_loop import disturbance_arguments, generated_loop, load_flight
 from hovercraft_codegen.simulation.controller import controller_for, generated_for
-from hovercraft_codegen.simulation.flight import disturbance_arguments, generated_loop, load_flight
 from hovercraft_codegen.simulation.scenario import draw_disturbance
 from hovercraft_codegen.simulation.sim import run
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hovercraft_codegen.verification import flights
-from hovercraft_codegen.verification.flights import CORE, LINK, MEASURED, fly, parameters
+from hovercraft_codegen.verification.analysed_loops import CORE, LINK, MEASURED, fly, parameters
 from hovercraft_codegen.verification.loops import loop_functions
 from hovercraft_codegen.verification.sampled import (
     _nominal_start,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from hovercraft_codegen.verification.flights import LINK
+from hovercraft_codegen.verification.analysed_loops import LINK
 from hovercraft_codegen.verification.link import link_states, loss_margin, tolerates, with_loss_line
 
 

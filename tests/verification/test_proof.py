@@ -16,7 +16,7 @@ pytest.importorskip("flint")
 from hovercraft_codegen.cli import main  # noqa: E402
 from hovercraft_codegen.design import load_design  # noqa: E402
 from hovercraft_codegen.verification import proof  # noqa: E402
-from hovercraft_codegen.verification.flights import fly  # noqa: E402
+from hovercraft_codegen.verification.analysed_loops import fly  # noqa: E402
 from hovercraft_codegen.verification.proof.balls import balls, closed_tick, precision  # noqa: E402
 from hovercraft_codegen.verification.proof.hover import FREE, mirrored  # noqa: E402
 from hovercraft_codegen.verification.sampled import nominal_flight, nominal_outcome  # noqa: E402

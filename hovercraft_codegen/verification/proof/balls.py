@@ -20,7 +20,7 @@ import flint
 import numpy as np
 from flint import arb, arb_mat
 
-from ..flights import CONSTANTS, CORE, LINK, LOOP_PARAMETERS, LOOP_STATE, LOOPS, PARAMETERS
+from ..analysed_loops import CONSTANTS, CORE, LINK, LOOP_PARAMETERS, LOOP_STATE, LOOPS, PARAMETERS
 from ..loops import loop_functions
 
 __all__ = ["Undecided", "precision", "closed_tick", "Tick", "balls", "ball_matrix", "to_float",

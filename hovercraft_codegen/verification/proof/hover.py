@@ -21,7 +21,7 @@ import numpy as np
 from flint import arb, arb_mat
 from scipy.linalg import solve_discrete_lyapunov
 
-from ..flights import CORE
+from ..analysed_loops import CORE
 from .balls import Tick, Undecided, ball_matrix, balls, precision, to_float, upper, widest
 from .linear import block, contraction, identity, invariant_pair, spectral_radius
 from .result import Step

@@ -18,7 +18,7 @@ import numpy as np
 from flint import arb, arb_mat
 from scipy.linalg import solve_discrete_lyapunov
 
-from ..flights import CORE, LINK
+from ..analysed_loops import CORE, LINK
 from ..shooting import periodic_flight
 from ..steady import AnalysedFlight, headings
 from .balls import Tick, Undecided, ball_matrix, balls, precision, upper

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from flint import arb
 
-from ..flights import CORE, LINK, fly
+from ..analysed_loops import CORE, LINK, fly
 from ..shooting import lap_difference
 from ..steady import AnalysedFlight, headings
 from .balls import Tick, precision
