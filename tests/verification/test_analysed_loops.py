@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from hovercraft_codegen.verification import flights
+from hovercraft_codegen.verification import analysed_loops
 from hovercraft_codegen.verification.analysed_loops import CORE, LINK, MEASURED, fly, parameters
 from hovercraft_codegen.verification.loops import loop_functions
 from hovercraft_codegen.verification.sampled import (
@@ -102,47 +102,47 @@ def test_the_compiled_continuous_loop_is_the_casadi_loop(design, functions):
 
 def test_a_wrong_size_is_refused(design):
     with pytest.raises(ValueError, match="wrong size"):
-        flights.compiled(design.simulation.substeps).fly(
+        analysed_loops.compiled(design.simulation.substeps).fly(
             0, np.zeros(CORE), np.zeros(3), np.zeros(8), np.zeros(flights.PARAMETERS),
             np.zeros(3), np.empty(0), np.empty(0), 0)
 
 
 def _fresh(monkeypatch, cache) -> None:
     monkeypatch.setenv("HOVERCRAFT_CODEGEN_CACHE", str(cache))
-    flights.compiled.cache_clear()
+    analysed_loops.compiled.cache_clear()
 
 
 def test_the_extension_is_built_once_in_the_background(design, tmp_path, monkeypatch):
     substeps = design.simulation.substeps
     try:
         _fresh(monkeypatch, tmp_path)
-        library = flights._library(substeps)
+        library = analysed_loops._library(substeps)
         assert not library.exists()
-        flights.prepare(substeps)  # the compiler started in the background
-        assert substeps in flights._BUILDS
-        flights.compiled(substeps)  # waits for it
+        analysed_loops.prepare(substeps)  # the compiler started in the background
+        assert substeps in analysed_loops._BUILDS
+        analysed_loops.compiled(substeps)  # waits for it
         assert library.exists() and [p.name for p in library.parent.iterdir()] == [library.name]
-        flights.prepare(substeps)
-        assert substeps not in flights._BUILDS  # nothing to build
+        analysed_loops.prepare(substeps)
+        assert substeps not in analysed_loops._BUILDS  # nothing to build
         built = library.stat().st_mtime_ns
-        flights.compiled.cache_clear()
-        flights.compiled(substeps)
+        analysed_loops.compiled.cache_clear()
+        analysed_loops.compiled(substeps)
         assert library.stat().st_mtime_ns == built  # loaded, not built again
     finally:
-        flights.compiled.cache_clear()
+        analysed_loops.compiled.cache_clear()
 
 
 def test_a_damaged_extension_is_built_again(design, tmp_path, monkeypatch):
     substeps = design.simulation.substeps
     try:
         _fresh(monkeypatch, tmp_path)
-        library = flights._library(substeps)
+        library = analysed_loops._library(substeps)
         library.parent.mkdir(parents=True)
         library.write_bytes(b"not a shared library")
-        module = flights.compiled(substeps)
+        module = analysed_loops.compiled(substeps)
         assert library.read_bytes()[:4] == b"\x7fELF" and hasattr(module, "fly")
     finally:
-        flights.compiled.cache_clear()
+        analysed_loops.compiled.cache_clear()
 
 
 def test_an_unwritable_cache_builds_in_a_temporary_folder(design, tmp_path, monkeypatch):
@@ -152,11 +152,11 @@ def test_an_unwritable_cache_builds_in_a_temporary_folder(design, tmp_path, monk
         _fresh(monkeypatch, blocked)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            module = flights.compiled(design.simulation.substeps)
+            module = analysed_loops.compiled(design.simulation.substeps)
         assert hasattr(module, "fly")
         assert any("loop cache not written" in str(w.message) for w in caught)
     finally:
-        flights.compiled.cache_clear()
+        analysed_loops.compiled.cache_clear()
 
 
 def test_the_sampled_loop_coasts_and_holds_like_the_generated_step(design, functions):
