@@ -11,7 +11,7 @@ QEMU := qemu-system-arm
 # the venv exists, hence `=`).
 FLAGS = $(shell $(BIN)/python -m hovercraft_codegen.runtime.build --flags $(1))
 
-.PHONY: all verify generate build simulate-demo test bench toolchain pil clean
+.PHONY: all verify generate build simulate-demo test bench toolchain pil docs clean
 
 all: verify generate build simulate-demo
 
@@ -58,6 +58,10 @@ pil: $(STAMP) toolchain generate
 test: $(STAMP) toolchain
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
+
+# The documentation site (Sphinx; docs/), warnings as errors, into build/docs.
+docs: $(STAMP)
+	$(BIN)/sphinx-build -W --keep-going -q -b html docs build/docs
 
 bench: $(STAMP) toolchain
 	$(BIN)/python benchmarks/bench.py
