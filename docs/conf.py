@@ -21,6 +21,7 @@ extensions = [
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build"]
+smartquotes = False          # values are shown as the design file spells them: "exact", not “exact”
 myst_heading_anchors = 3      # [text](page.md#a-heading) links between pages
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from .runtime.wrapper import load_generated
     from .simulation.sim import simulate
     from .tuning.optimise import optimise
-    from .tuning.search import search
+    from .tuning.refine import search
     from .tuning.select import select
     from .verification.report import verify
 
@@ -46,7 +46,7 @@ _LAZY = {  # name -> the module that defines it
     "simulate": ".simulation.sim",
     "optimise": ".tuning.optimise",
     "select": ".tuning.select",
-    "search": ".tuning.search",
+    "search": ".tuning.refine",
 }
 
 

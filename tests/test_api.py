@@ -1,5 +1,5 @@
 """The curated top level: every name resolves, lazily; the runtime path loads no generator;
-the README's Python example runs as written."""
+the Python example of docs/python-api.md (the README's too) runs as written."""
 
 from __future__ import annotations
 
@@ -45,17 +45,17 @@ def test_loading_the_controller_imports_no_generator():
     assert out.strip() == "[]"
 
 
-def readme_python_api(readme: str) -> str:
-    section = readme.split("## Python API", 1)[1].split("\n## ", 1)[0]
-    (block,) = re.findall(r"```python\n(.*?)```", section, re.S)
+def python_api_example(page: str) -> str:
+    (block,) = re.findall(r"```python\n(.*?)```", page, re.S)
     return block
 
 
 @pytest.mark.slow
-def test_readme_example_runs(root, tmp_path, monkeypatch, capsys):
+def test_python_api_example_runs(root, tmp_path, monkeypatch, capsys):
     shutil.copytree(root / "design", tmp_path / "design")
     monkeypatch.chdir(tmp_path)
-    exec(compile(readme_python_api((root / "README.md").read_text()), "README.md", "exec"), {})
+    page = (root / "docs" / "python-api.md").read_text()
+    exec(compile(python_api_example(page), "docs/python-api.md", "exec"), {})
     printed = capsys.readouterr().out.splitlines()
     assert re.fullmatch(r"RMSE \|z1\| 0\.\d{3} m", printed[0])
     assert printed[1] == "certified: False"

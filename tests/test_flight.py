@@ -27,7 +27,7 @@ def _largest_difference(a, b) -> float:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario, duration, runs", [
-    ("experiment", 400.0, 1),   # sinusoidal, noise, one sample of delay, the README's flight
+    ("experiment", 400.0, 1),   # sinusoidal, noise, one sample of delay, the demo flight
     ("random", 60.0, 1),        # four sinusoids per channel
     ("constant", 30.0, 3),      # every run alike
     ("offset", 30.0, 1),        # heading wraps

@@ -71,15 +71,15 @@ def test_heading_measurement_is_wrapped(design):
     assert y[2] == pytest.approx(7.0 - 2 * np.pi)
 
 
-def test_readme_example_runs(capsys, monkeypatch):
+def test_the_python_control_example_of_the_docs_runs(capsys, monkeypatch):
     from pathlib import Path
 
     root = Path(__file__).resolve().parent.parent
     monkeypatch.chdir(root)
-    readme = (root / "README.md").read_text()
-    section = readme.split("## The controller in python-control", 1)[1].split("\n## ", 1)[0]
+    page = (root / "docs" / "interop.md").read_text()
+    section = page.split("## The controller in python-control", 1)[1].split("\n## ", 1)[0]
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
-    exec(compile(code, "README.md", "exec"), {})
+    exec(compile(code, "docs/interop.md", "exec"), {})
     assert capsys.readouterr().out.startswith("|T| at most ")
 
 

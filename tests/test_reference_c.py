@@ -113,7 +113,7 @@ def test_float32_stays_within_1e5_m_for_a_day(name, designs, controllers):
 
 def test_an_aperiodic_expression_is_evaluated_at_t(designs, controllers):
     """t outside sin/cos of ω t: no exact reduction, the float32 variant evaluates at the
-    float t (as precise as the derivatives allow there; the README says so)."""
+    float t (as precise as the derivatives allow there; docs/simulate.md says so)."""
     assert reference_trajectory(designs["aperiodic"]).phased is None
     t = np.linspace(0.0, 60.0, 601)
     expected = reference_trajectory(designs["aperiodic"]).evaluate(t)

@@ -20,13 +20,13 @@ from hovercraft_codegen.tuning import select as selection
 from hovercraft_codegen.tuning.executor import LocalStart, Serial, cluster
 from hovercraft_codegen.tuning.front import HV_REFERENCE, hypervolume, knee, pareto_front, ranked
 from hovercraft_codegen.tuning.optimise import optimise
+from hovercraft_codegen.tuning.refine import search
 from hovercraft_codegen.tuning.search import (
     SEARCHED,
     Candidate,
     CandidateBatch,
     evaluate,
     screen_values,
-    search,
 )
 
 BUDGET = 16
@@ -363,3 +363,12 @@ def test_tune_says_on_stderr_why_a_local_cluster_was_not_used(design_path, tmp_p
     out, err = capsys.readouterr()
     assert code in (0, 1), err
     assert "tune: the local cluster was not used (not started: measured" in err
+
+
+def test_select_refuses_an_unknown_objective_at_its_boundary(design):
+    from hovercraft_codegen.design import DesignError
+    from hovercraft_codegen.tuning.select import select
+
+    with pytest.raises(DesignError, match="objective = 'speed': must be one of \"tracking\", \"bound\""):
+        select(design, [], objective="speed")
+    assert select(design, [], objective="balanced").winner is None  # known: nothing to choose from

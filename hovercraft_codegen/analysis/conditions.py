@@ -182,7 +182,25 @@ class Certificate:
 
 
 def certify(design: Design, eps: float | None = None) -> Certificate:
-    """Lyapunov matrices and Theorem 3's conditions for a design (at ε, or the best ε)."""
+    """Lyapunov matrices and Theorem 3's conditions for a design.
+
+    Parameters
+    ----------
+    design : Design
+        The design whose gains are certified.
+    eps : float, optional
+        Young's ε, in [1e-9, 1e9]; by default the best ε.
+
+    Returns
+    -------
+    Certificate
+        The observers' Lyapunov matrices and the conditions (ϑ_i, feasibility, bound).
+
+    Raises
+    ------
+    DesignError
+        For an `eps` out of range.
+    """
     if eps is not None:
         check_argument("eps", eps, EPS_RANGE)
     q_v = lyapunov_matrix("v", design.observer.zeta_v)

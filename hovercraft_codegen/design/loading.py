@@ -246,7 +246,24 @@ def dump_design(design: Design, comment: str = "") -> str:
 
 
 def load_design(path: str | Path) -> Design:
-    """Read and validate a design file."""
+    """Read and validate a design file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML design file.
+
+    Returns
+    -------
+    Design
+        The frozen, validated design; its ``source`` is `path`.
+
+    Raises
+    ------
+    DesignError
+        For a file that is missing, unreadable or not TOML, and for any key that is
+        missing, unknown or out of its range (one line naming the key and the value).
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

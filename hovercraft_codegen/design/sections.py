@@ -294,6 +294,26 @@ class Tuning:
 
 @dataclass(frozen=True)
 class Design:
+    """A validated design: the sections of the design file, frozen.
+
+    Read one with `load_design`; `replace` gives a variant checked by the same rules.
+
+    Parameters
+    ----------
+    vehicle, controller, observer, disturbance_bounds, loop : section
+        The required sections ``[vehicle]`` … ``[loop]``.
+    reference : Reference
+        ``[reference]``, one class per kind.
+    limits, simulation : section
+        The optional sections, their defaults where the file has none.
+    scenarios : tuple of Scenario
+        ``[scenario.NAME]``, "nominal" always among them.
+    tuning : Tuning
+        ``[tuning]``, the defaults where the file has none.
+    source : str
+        Where the design was read from.
+    """
+
     vehicle: Vehicle
     controller: Controller
     observer: Observer
@@ -307,7 +327,23 @@ class Design:
     source: str = "<memory>"
 
     def scenario(self, name: str) -> Scenario:
-        """The named scenario of the design file ("nominal" always exists)."""
+        """The named scenario of the design file.
+
+        Parameters
+        ----------
+        name : str
+            The scenario's name ("nominal" always exists).
+
+        Returns
+        -------
+        Scenario
+            Its disturbances, noise, initial state and link.
+
+        Raises
+        ------
+        DesignError
+            For a name the design does not define.
+        """
         for scenario in self.scenarios:
             if scenario.name == name:
                 return scenario
@@ -325,8 +361,23 @@ class Design:
         return hashlib.sha256(repr(sorted(content.items())).encode()).hexdigest()
 
     def replace(self, **sections: Any) -> Design:
-        """A copy with whole sections, or `section={key: value}` updates, replaced, and
-        validated as the loader validates a file (DesignError naming the key)."""
+        """A copy with sections replaced, validated as the loader validates a file.
+
+        Parameters
+        ----------
+        **sections : section or dict
+            A whole section, or ``section={key: value}`` updates of some of its keys.
+
+        Returns
+        -------
+        Design
+            The new design.
+
+        Raises
+        ------
+        DesignError
+            For an unknown section or key, or a value out of its range (naming the key).
+        """
         from .loading import design_data, parse_design  # the loader builds on these classes
 
         changes = {}

@@ -308,9 +308,35 @@ def _generated_files(folder: Path) -> set[str]:
 def generate(design: Design, out_dir: str | Path, *, config: EmitConfig | None = None,
              build: BuildConfig | None = None, force: bool = False,
              verification: dict | None = None) -> GeneratedFiles:
-    """Render everything, then replace `out_dir` in one step: on any failure the previous
-    contents stay as they were. A folder holding files that `generate` did not write is
-    refused (OutputError) unless `force`."""
+    """Render the C, the binding and the manifest, then replace `out_dir` in one step.
+
+    Parameters
+    ----------
+    design : Design
+        The design to emit.
+    out_dir : str or Path
+        The folder written; on any failure its previous contents stay as they were.
+    config : EmitConfig, optional
+        What is emitted (prefix, precisions, binding, CasADi options).
+    build : BuildConfig, optional
+        The compiler flags recorded in the manifest.
+    force : bool
+        Replace a folder that holds files `generate` did not write.
+    verification : dict, optional
+        What ``verify`` found of the design, recorded in the manifest.
+
+    Returns
+    -------
+    GeneratedFiles
+        The folder, the names of the files written and the manifest.
+
+    Raises
+    ------
+    GenerationError
+        For a design that cannot be generated (an unstable sampled observer).
+    OutputError
+        For a folder that cannot be written or holds files of another origin.
+    """
     with output_folder(out_dir, force=force, ours=_generated_files) as staging:
         files = render(design, config, build, verification)
         for name, text in files.items():

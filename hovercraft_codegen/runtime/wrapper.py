@@ -188,7 +188,29 @@ class GeneratedController:
 
 def load_generated(path: str | Path | None = None, *, precision: str = "double",
                    build_root: str | Path | None = None) -> GeneratedController:
-    """Build the generated C in `path` (default: the project's generated/) if needed, load it."""
+    """Build the generated C if needed (cached by content) and load it.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The folder ``generate`` wrote; by default the checkout's ``generated/``.
+    precision : {"double", "single"}
+        The double variant or the float32 one.
+    build_root : str or Path, optional
+        Where builds are cached; by default the user cache.
+
+    Returns
+    -------
+    GeneratedController
+        ``control_law``, ``step``, ``init`` and ``reference`` of the compiled controller.
+
+    Raises
+    ------
+    ValueError
+        For another `precision`.
+    BuildError
+        When there is no folder to load or the compiler fails.
+    """
     if precision not in ("double", "single"):
         raise ValueError(f"precision must be 'double' or 'single', found {precision!r}")
     variant = VARIANTS[0] if precision == "double" else VARIANTS[1]

@@ -317,12 +317,39 @@ def simulate(design: Design | str | Path, *, duration: float | None = None,
              gather: bool = True) -> SimulationResult:
     """Fly the design's generated controller against the true plant.
 
-    design: a path or a loaded design; duration defaults to [simulation] duration;
-    discretisation overrides the design's observer scheme (generating that variant);
-    wrap_heading reports the measured ψ in [-π, π), as a real heading sensor does;
-    gather: numerical warnings are listed in summary.warnings (False: they reach the
-    caller's own gathering, as a flight in a thread must leave them, the warnings filters
-    being the process's).
+    Parameters
+    ----------
+    design : Design, str or Path
+        A loaded design or its file.
+    duration : float, optional
+        Seconds flown; by default ``[simulation] duration``.
+    scenario : str
+        The design's scenario flown.
+    runs : int
+        Monte Carlo runs (1: one flight).
+    seed : int, optional
+        Seed of the noise and draws; by default ``[simulation] seed``.
+    generated : Path, optional
+        The design's generated folder; by default it is generated and built once.
+    progress : bool or object
+        True: a bar of the ticks; an object with ``update(n)``: the caller's own.
+    discretisation : {"exact", "euler"}, optional
+        Overrides the design's observer scheme (generating that variant).
+    wrap_heading : bool
+        Report the measured ψ in [-π, π), as a real heading sensor does.
+    gather : bool
+        List numerical warnings in ``summary.warnings``; False leaves them to the
+        caller's own gathering (a flight in a thread: the warnings filters are the process's).
+
+    Returns
+    -------
+    SimulationResult
+        The time series (or the runs' error norms) and the flight's summary and verdict.
+
+    Raises
+    ------
+    DesignError
+        For an unknown scenario or a duration, run count or seed out of range.
     """
     if not isinstance(design, Design):
         design = load_design(design)

@@ -24,6 +24,7 @@ import warnings
 from ..design import Design, check_argument, one_of
 from . import STRATEGIES
 from .executor import Executor, Serial
+from .refine import search
 from .search import (
     SEARCHED,
     Candidate,
@@ -32,7 +33,6 @@ from .search import (
     current_gains,
     evaluate_all,
     screened,
-    search,
 )
 
 __all__ = ["optimise", "STRATEGIES", "BATCH", "objectives", "violations"]
@@ -105,7 +105,35 @@ def _ask(design: Design, study, free: list[str], n: int) -> tuple[list, list[dic
 def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] = (),
              seed: int = 0, strategy: str = "tpe", client: Executor | None = None,
              progress=lambda n: None) -> TuneResult:
-    """The candidates of a search of `budget` evaluations (default: [tuning] budget)."""
+    """The candidates of ``tune``'s constrained multi-objective search.
+
+    Parameters
+    ----------
+    design : Design
+        The design whose ``[tuning]`` box is searched.
+    budget : int, optional
+        Candidates flown; by default ``[tuning] budget``.
+    fix : tuple of str
+        Gains held at the design's values.
+    seed : int
+        Seed of the sampler; the search is deterministic for a seed.
+    strategy : {"tpe", "nsga2", "refine"}
+        Optuna's TPE or NSGA-II sampler, or the hand-written search.
+    client : Executor, optional
+        Where the candidates fly; by default in this process.
+    progress : callable
+        Called with the number of candidates each time a chunk has flown.
+
+    Returns
+    -------
+    TuneResult
+        Every candidate flown, in order, and where they ran.
+
+    Raises
+    ------
+    DesignError
+        For a budget, gain name, seed or strategy out of range.
+    """
     budget = design.tuning.budget if budget is None else budget
     check_argument("strategy", strategy, one_of(*STRATEGIES))
     if strategy == "refine":

@@ -1,6 +1,7 @@
-"""Certified gain tuning: search k1, k2, k3, σ_v, σ_ω, ζ_v, ζ_ω for gains that carry
-Theorem 3's certificate (the re-derived conditions), have a stable sampled observer, and
-whose closed-loop flights pass the simulation verdict (`simulation.verdict`).
+"""Certified gain tuning, the candidates and their flights (the searches: :mod:`.optimise`,
+:mod:`.refine`): k1, k2, k3, σ_v, σ_ω, ζ_v, ζ_ω for gains that carry Theorem 3's
+certificate (the re-derived conditions), have a stable sampled observer, and whose
+closed-loop flights pass the simulation verdict (`simulation.verdict`).
 
 Candidates are flown many at once: the CasADi step kernel with the gains as inputs, mapped
 over the candidates, in the simulation loop of :mod:`sim`. Evaluation runs in chunks,
@@ -42,9 +43,9 @@ from ..simulation.flight import template as flight_template
 from ..simulation.sim import SimulationResult, run
 from ..simulation.summary import FlightSummary
 from ..simulation.tracking import error_gains
-from .executor import Executor, Serial, chunks
+from .executor import Executor, chunks
 
-__all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "search", "CandidateBatch",
+__all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "CandidateBatch",
            "candidate_design", "TuneResult", "check_search", "fly_candidates", "screened",
            "evaluate_all", "check_tuning"]
 
@@ -365,26 +366,6 @@ def screen_values(design: Design, gains: dict[str, np.ndarray]) -> dict[str, np.
                               lambda_max_closed_form(gains["zeta_omega"]), **gains)
 
 
-def _perturb(design: Design, best: list[Candidate], free: list[str], n: int, seed: int,
-             spread: float) -> list[dict[str, float]]:
-    """Log-normal steps around the best candidates, clipped to the box."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for k in range(n):
-        parent = best[k % len(best)].gains
-        point = {}
-        for name in free:
-            low, high = design.tuning.box(name)
-            point[name] = float(np.clip(parent[name] * math.exp(spread * rng.standard_normal()),
-                                        low, high))
-        out.append({**parent, **point})
-    return out
-
-
-def _rank(c: Candidate) -> tuple[float, float]:
-    return (c.bound, c.rmse)
-
-
 @dataclass(frozen=True)
 class TuneResult:
     candidates: list[Candidate]  # in the order evaluated
@@ -418,28 +399,3 @@ def check_tuning(design: Design) -> None:
             raise DesignError(f"{design.source}: [tuning] scenarios names {shown(name)}, which "
                               f"the design file does not define (defined: {defined}); add "
                               f"[scenario.{name}] or set [tuning] scenarios")
-
-
-def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed: int = 0,
-           client: Executor | None = None, progress=lambda n: None) -> TuneResult:
-    """The hand-written search (`tune --strategy refine`), deterministic for a seed: a
-    screened Latin hypercube, then two rounds of log-normal refinement around the eligible
-    candidates of smallest certified bound."""
-    check_search(budget=budget, fix=fix, seed=seed)
-    free = [g for g in SEARCHED if g not in fix]
-    client = client or Serial()
-    client.budget = budget
-    if not free:
-        candidates = evaluate_all(design, [current_gains(design)], client, progress)
-    else:
-        candidates = evaluate_all(design, screened(design, free, budget // 2, seed), client,
-                                   progress)
-    for round_, spread in enumerate((0.3, 0.1)):
-        n = (budget - budget // 2) // 2 if round_ == 0 else budget - len(candidates)
-        if not free or n <= 0:
-            break
-        best = sorted((c for c in candidates if c.eligible), key=_rank)[:5]
-        points = (_perturb(design, best, free, n, seed + 1 + round_, spread) if best else
-                  screened(design, free, n, seed + 1 + round_))  # nothing yet: explore anew
-        candidates += evaluate_all(design, points, client, progress)
-    return TuneResult(candidates, free, client.executor, client.note)

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..analysis.discretise import discretise
-from ..design import Design
+from ..design import OBJECTIVES, Design, check_argument, one_of
 from ..emit.codegen import render
 from ..verification.report import verify
 from ..verification.sampled import certify_sampled
@@ -87,8 +87,32 @@ def _why(check: SampledCheck) -> str:
 
 def select(design: Design, candidates: Sequence[Candidate], *,
            objective: str | None = None) -> Selection:
-    """The winner by the objective (default: the design's [tuning] objective); see the
-    module's docstring for the rule."""
+    """The winner by the objective, re-checked over the full duration.
+
+    The rule is the module's docstring's.
+
+    Parameters
+    ----------
+    design : Design
+        The design the candidates were searched for.
+    candidates : sequence of Candidate
+        The candidates of a search (``optimise`` or ``search``).
+    objective : {"tracking", "bound", "balanced"}, optional
+        What the winner is chosen for; by default ``[tuning] objective``.
+
+    Returns
+    -------
+    Selection
+        The candidates with their checks, the winner (None when none passes) and those
+        passed over, with why.
+
+    Raises
+    ------
+    DesignError
+        For an unknown objective.
+    """
+    if objective is not None:
+        check_argument("objective", objective, one_of(*OBJECTIVES))
     out, passed_over = list(candidates), []
     index = {id(c): i for i, c in enumerate(out)}
     for c in ranked(candidates, objective or design.tuning.objective)[:design.tuning.checks]:

@@ -126,12 +126,32 @@ def _flight_checks(flown: list[ScenarioFlight]) -> list[Check]:
 
 def verify(design: Design, eps: float | None = None, *, flights: str = "all",
            generated: Path | None = None, flying: Future | None = None) -> dict:
-    """The complete verification report (JSON-ready); numerical warnings raised while
-    computing it are listed under "warnings" and fail the "numerics" check.
+    """The complete verification report: the paper's claims and the design's checks.
 
-    flights: which scenarios are flown for the design's duration (none, nominal, all);
-    generated: the design's generated folder, when it was just written; flying: those
-    flights already started (`scenario_flights.start_flights`)."""
+    Parameters
+    ----------
+    design : Design
+        The design to verify.
+    eps : float, optional
+        Theorem 3's ε; by default the best ε is searched.
+    flights : {"all", "nominal", "none"}
+        Which scenarios are flown for the design's duration.
+    generated : Path, optional
+        The design's generated folder, when it was just written.
+    flying : Future, optional
+        Those flights already started (``scenario_flights.start_flights``).
+
+    Returns
+    -------
+    dict
+        JSON-ready; numerical warnings raised while computing it are listed under
+        "warnings" and fail the "numerics" check.
+
+    Raises
+    ------
+    DesignError
+        For an `eps` or `flights` out of range, or a reference that cannot be built.
+    """
     scenario_names(design, flights)  # an unknown choice is refused before any work
     with gathered_warnings() as found, ThreadPoolExecutor(1) as beside:
         reference_trajectory(design)  # first: a reference that cannot be built is bad input
