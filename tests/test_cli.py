@@ -63,16 +63,33 @@ def test_budget_below_the_minimum_is_refused_at_parse_time(budget, capsys):
     assert "--budget" in err and (f"≥ {MIN_BUDGET}" in err or "whole number" in err)
 
 
-def test_progress_off_a_terminal_prints_coarse_lines():
+def test_progress_off_a_terminal_is_quiet_unless_asked():
+    """compare, tune and pil draw a bar on a terminal only; CI's stderr gets nothing."""
     stream = io.StringIO()
-    with Progress("compare", 15, "flights", stream=stream, steps=15) as progress:
+    with Progress("tune", 200, "candidates", stream=stream) as progress:
+        for _ in range(200):
+            progress.update(1, "a chunk")
+    assert stream.getvalue() == ""
+    stream = io.StringIO()
+    with Progress("tune", 200, "candidates", stream=stream, terminal=True) as progress:
+        progress.update(100)
+    assert "tune:   0%|" in stream.getvalue()  # tqdm's bar, drawn on the terminal
+    stream = io.StringIO()
+    with Progress("tune", 200, "candidates", stream=stream, plain=True, terminal=True) as progress:
+        progress.update(200)
+    assert "tune: 20/200" not in stream.getvalue()  # plain lines are for a log, not a terminal
+
+
+def test_progress_asked_for_off_a_terminal_prints_coarse_lines():
+    stream = io.StringIO()
+    with Progress("compare", 15, "flights", stream=stream, steps=15, plain=True) as progress:
         for k in range(15):
             progress.update(1, f"row {k}")
     lines = stream.getvalue().splitlines()
     assert len(lines) == 16 and lines[0] == "compare: 0/15 flights"
     assert lines[-1].startswith("compare: 15/15 flights") and lines[-1].endswith("(row 14)")
     stream = io.StringIO()
-    with Progress("tune", 200, "candidates", stream=stream) as progress:
+    with Progress("tune", 200, "candidates", stream=stream, plain=True) as progress:
         for _ in range(200):
             progress.update(1)
     lines = stream.getvalue().splitlines()

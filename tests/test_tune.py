@@ -372,3 +372,38 @@ def test_select_refuses_an_unknown_objective_at_its_boundary(design):
     with pytest.raises(DesignError, match="objective = 'speed': must be one of \"tracking\", \"bound\""):
         select(design, [], objective="speed")
     assert select(design, [], objective="balanced").winner is None  # known: nothing to choose from
+
+
+def test_dask_logs_nothing_to_stderr_while_tune_runs():
+    """Inside quiet_dask (cluster() runs the search in it) no distributed logger emits and no
+    warning of distributed's is shown, and worker processes inherit a critical log level;
+    outside it, as before."""
+    import logging
+    import os
+    import warnings
+
+    from hovercraft_codegen.tuning.executor import quiet_dask
+
+    pytest.importorskip("distributed")
+    emitted = []
+    handler = logging.Handler()
+    handler.emit = emitted.append
+    worker = logging.getLogger("distributed.worker")
+    worker.addHandler(handler)
+    before = os.environ.get("DASK_LOGGING__DISTRIBUTED")
+    try:
+        with warnings.catch_warnings(record=True) as shown:
+            warnings.simplefilter("always")
+            with quiet_dask():
+                worker.error("CommClosedError in a heartbeat")
+                warnings.warn_explicit("port in use", UserWarning, "distributed/node.py", 1,
+                                       module="distributed.node")
+                warnings.warn_explicit("ours", UserWarning, "hovercraft_codegen/x.py", 1,
+                                       module="hovercraft_codegen.x")
+                assert os.environ["DASK_LOGGING__DISTRIBUTED"] == "critical"
+        assert emitted == [] and [str(w.message) for w in shown] == ["ours"]
+        assert os.environ.get("DASK_LOGGING__DISTRIBUTED") == before
+        worker.error("after the search")
+        assert [r.getMessage() for r in emitted] == ["after the search"]
+    finally:
+        worker.removeHandler(handler)

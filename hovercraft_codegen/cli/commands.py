@@ -120,8 +120,8 @@ def _simulate(args: argparse.Namespace) -> int:
     results = []
     with output_folder(args.out, force=args.force) as staging:
         for name in names:
-            with (Progress(f"simulate {name}", cost.ticks, "ticks") if long_flight
-                  else nullcontext(False)) as progress:
+            with (Progress(f"simulate {name}", cost.ticks, "ticks", plain=args.progress)
+                  if long_flight else nullcontext(False)) as progress:
                 result = simulate(design, duration=args.duration, scenario=name, runs=args.runs,
                                   seed=args.seed, progress=progress)
             written = write_outputs(result, design, staging / name if len(names) > 1 else staging,
@@ -242,9 +242,13 @@ def _tuning_design(args: argparse.Namespace) -> Design:
 def _pil(args: argparse.Namespace) -> int:
     from ..pil import fly
     from ..reports.pil import render_table, write_pil
+    from ..reports.progress import Progress
 
     design = _design(args)
-    result = fly(design, scenario=args.scenario, duration=args.duration, seed=args.seed)
+    ticks = round(args.duration * design.loop.rate_hz)
+    with Progress("pil", ticks, "ticks") as bar:  # the target's flight: a bar on a terminal
+        result = fly(design, scenario=args.scenario, duration=args.duration, seed=args.seed,
+                     progress=bar)
     written = write_pil(result, Path(args.out))
     s = result.summary
     print(f"scenario {s['scenario']}: {s['ticks']} ticks ({s['duration_s']:g} s) flown by the "

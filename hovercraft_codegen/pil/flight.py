@@ -18,6 +18,7 @@ import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -175,9 +176,11 @@ class _Recorder:
 
 
 def _fly_target(design: Design, scenario, duration: float, seed: int, image: Image,
-                host, inputs: _Recorder) -> tuple[SimulationResult, np.ndarray, TargetController,
-                                                  tuple[int, int, int], TraceCost]:
-    """The target closing the loop, then replaying the host's measurements, open loop."""
+                host, inputs: _Recorder, progress) -> tuple[SimulationResult, np.ndarray,
+                                                            TargetController,
+                                                            tuple[int, int, int], TraceCost]:
+    """The target closing the loop (its ticks told to `progress`), then replaying the host's
+    measurements, open loop."""
     functions = image.reachable()
     ranges = [image.symbols[name] for name in sorted(functions)]
     entries = {image.symbols[name][0]: name for name in ENTRY_POINTS}
@@ -185,7 +188,7 @@ def _fly_target(design: Design, scenario, duration: float, seed: int, image: Ima
         log = Path(folder) / "trace.log"
         with TargetSession(image.elf, log, ranges) as session:
             target = TargetController(session, host)
-            result = run(design, scenario, target, duration, 1, seed)
+            result = run(design, scenario, target, duration, 1, seed, progress=progress)
             replayed = target.replay(inputs.first, inputs.measurements)
             stack, ticks = session.end()
             reserved = session.hello.stack_size
@@ -198,8 +201,10 @@ def _fly_target(design: Design, scenario, duration: float, seed: int, image: Ima
 
 
 def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
-        seed: int | None = None, generated: Path | None = None) -> PilResult:
-    """Fly `scenario` for `duration` s with the target in the loop and with the host build."""
+        seed: int | None = None, generated: Path | None = None,
+        progress: Any = False) -> PilResult:
+    """Fly `scenario` for `duration` s with the target in the loop and with the host build;
+    `progress` (an object with update(n), or False) is told of the target's ticks."""
     if not (math.isfinite(duration) and duration > 0):
         raise DesignError(f"duration = {duration!r}: must be a finite number > 0")
     chosen = design.scenario(scenario)
@@ -210,7 +215,7 @@ def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
     inputs = _Recorder(host)
     host_result = run(design, chosen, inputs, duration, 1, seed)
     target, replayed, controller, (stack, reserved, _), trace = _fly_target(
-        design, chosen, duration, seed, image, host, inputs)
+        design, chosen, duration, seed, image, host, inputs, progress)
     reference, step = controller.instructions()
     agreement = _agreement(trace, reference, step)
     soft_double = image.soft_double_calls()

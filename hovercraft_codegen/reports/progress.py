@@ -1,5 +1,5 @@
-"""Progress of a long command: a tqdm bar on a terminal; elsewhere (a log, CI, a pipe) a
-plain line on stderr at every tenth of the work, so a silent run never looks hung."""
+"""Progress of a long command: a tqdm bar on a terminal; elsewhere (a log, CI, a pipe)
+nothing, unless asked (`plain`): then a plain line on stderr at every tenth of the work."""
 
 from __future__ import annotations
 
@@ -11,21 +11,23 @@ __all__ = ["Progress"]
 
 
 class Progress:
-    """`with Progress("tune", 200, "candidates") as p: ... p.update(n, note)`."""
+    """`with Progress("tune", 200, "candidates") as p: ... p.update(n, note)`; off a
+    terminal it prints only with `plain` (the user asked for progress)."""
 
     def __init__(self, label: str, total: int, unit: str, *, stream: TextIO | None = None,
-                 terminal: bool | None = None, steps: int = 10):
+                 terminal: bool | None = None, steps: int = 10, plain: bool = False):
         self.label, self.total, self.unit = label, max(total, 1), unit
         self.stream = stream if stream is not None else sys.stderr
         self.terminal = self.stream.isatty() if terminal is None else terminal
         self.steps, self.done, self._next_line = steps, 0, 1
+        self.plain = plain and not self.terminal
         self._start = time.perf_counter()
         self._bar = None
         if self.terminal:
             from tqdm import tqdm
 
             self._bar = tqdm(total=total, unit=unit, desc=label, file=self.stream, leave=False)
-        else:
+        elif self.plain:
             print(f"{label}: 0/{total} {unit}", file=self.stream, flush=True)
 
     def update(self, n: int = 1, note: str = "") -> None:
@@ -33,6 +35,8 @@ class Progress:
         self.done += n
         if self._bar is not None:
             self._bar.update(n)
+            return
+        if not self.plain:
             return
         reached = self.done * self.steps // self.total
         if reached >= self._next_line:

@@ -5,6 +5,7 @@ reads back where it ran; it never asks what kind of executor it holds.
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
 import time
@@ -15,7 +16,8 @@ from typing import Any, Protocol
 
 from ..design import Design, check_argument, integer
 
-__all__ = ["Executor", "Serial", "Scheduler", "LocalStart", "cluster", "chunks", "CHUNK"]
+__all__ = ["Executor", "Serial", "Scheduler", "LocalStart", "cluster", "chunks", "CHUNK",
+           "quiet_dask"]
 
 WORKERS = integer(0, 256)  # local Dask worker processes
 CHUNK = 25  # candidates per task, whatever evaluates them: ~0.5 s of certificates and
@@ -220,6 +222,32 @@ class LocalStart:
 
 
 @contextmanager
+def quiet_dask() -> Iterator[None]:
+    """Dask's own log lines and warnings kept off stderr: its loggers here (each has its own
+    level), and its worker processes through the environment they start with. What the
+    cluster did is reported by the executor's note instead."""
+    loggers = [logging.getLogger(name) for name in list(logging.root.manager.loggerDict)
+               if name == "distributed" or name.startswith("distributed.")]
+    loggers.append(logging.getLogger("distributed"))
+    levels = [logger.level for logger in loggers]
+    environment = os.environ.get("DASK_LOGGING__DISTRIBUTED")
+    os.environ["DASK_LOGGING__DISTRIBUTED"] = "critical"
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL + 1)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", module=r"distributed(\.|$)")
+            yield
+    finally:
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
+        if environment is None:
+            os.environ.pop("DASK_LOGGING__DISTRIBUTED", None)
+        else:
+            os.environ["DASK_LOGGING__DISTRIBUTED"] = environment
+
+
+@contextmanager
 def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator[Executor]:
     """An executor on the Dask scheduler at `scheduler` if given, else on a local cluster of
     `workers` processes starting beside the search (`LocalStart`); serial for workers = 0
@@ -235,12 +263,13 @@ def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator[Executor
                       "'hovercraft_codegen[distributed]'); evaluating serially", stacklevel=3)
         yield Serial()
         return
-    if scheduler is not None:
-        with Client(scheduler, timeout="10s") as client:
-            yield Scheduler(client)
-        return
-    starting = LocalStart(workers, Client, LocalCluster)
-    try:
-        yield starting
-    finally:
-        starting.close()
+    with quiet_dask():
+        if scheduler is not None:
+            with Client(scheduler, timeout="10s") as client:
+                yield Scheduler(client)
+            return
+        starting = LocalStart(workers, Client, LocalCluster)
+        try:
+            yield starting
+        finally:
+            starting.close()
