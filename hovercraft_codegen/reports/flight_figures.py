@@ -1,6 +1,7 @@
 """The figures of a simulated flight: the equivalents of the paper's Figs. 4-7, the commands
-against the limits, and a Monte Carlo histogram. A long flight's time series are shown whole
-(as envelopes) and over a late window; every figure says which span it shows."""
+against the limits, and a Monte Carlo histogram. A long flight's time series are shown over
+its first seconds (the transient), whole (as envelopes) and over a late window; every figure
+says which span it shows, and its legends sit beside the axes, off the data."""
 
 from __future__ import annotations
 
@@ -27,10 +28,13 @@ SATURATES = {flag.saturates: flag.bit for flag in LAYOUT.saturation_flags}  # co
 LABELS = {"z1": "‖z1‖ (m)", "z2": "‖z2‖ (m/s)", "z3": "|z3| (rad/s)", "vtilde": "‖ṽ‖ (m/s)"}
 
 
-WINDOW_S = 20.0   # s, the readable window of a long flight
-LONG_S = 60.0     # s, flights longer than this get the whole flight and a window
+WINDOW_S = 20.0   # s, the readable windows of a long flight: its transient and its end
+LONG_S = 60.0     # s, flights longer than this get the transient, the whole flight and the end
 ENVELOPE_S = 10.0  # s per bin of a long flight's min-max envelope (wider than its oscillations)
 COLOURS = ("C0", "C1", "C2")
+# a figure's second signal in one axes (y beside x) as a hatched envelope, so that two
+# overlapping bands stay apart instead of mixing into a third colour
+HATCH = "////"
 
 
 def flight_figures(result: SimulationResult, design: Design, out: Path) -> list[str]:
@@ -43,10 +47,16 @@ def flight_figures(result: SimulationResult, design: Design, out: Path) -> list[
 
 @dataclass(frozen=True)
 class _Spans:
-    """The time spans a figure shows: the whole flight, and for a long one a late window."""
+    """The time spans a figure shows: the whole flight, and for a long one its transient
+    beside the whole flight's envelope and a late window."""
 
     time: np.ndarray
     columns: tuple[tuple[str, np.ndarray, bool], ...]  # (title, mask, as envelope)
+
+    @property
+    def whole(self) -> tuple[str, np.ndarray, bool]:
+        """The column of the whole flight (an envelope for a long one)."""
+        return next(column for column in self.columns if column[1].all())
 
     @classmethod
     def of(cls, time: np.ndarray) -> "_Spans":
@@ -55,15 +65,17 @@ class _Spans:
         if end <= LONG_S:
             return cls(time, ((f"0–{end:g} s", whole, False),))
         start = end - WINDOW_S
-        return cls(time, ((f"whole flight, 0–{end:g} s (min–max per {ENVELOPE_S:g} s)", whole, True),
-                          (f"window {start:g}–{end:g} s", time >= start, False)))
+        return cls(time, ((f"transient, 0–{WINDOW_S:g} s", time <= WINDOW_S, False),
+                          (f"whole flight, 0–{end:g} s (min–max per {ENVELOPE_S:g} s)", whole, True),
+                          (f"end, {start:g}–{end:g} s", time >= start, False)))
 
 
 def _grid(plt, rows: int, spans: _Spans, title: str):
     columns = len(spans.columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(7 + 4 * (columns - 1), 1.9 * rows + 1), dpi=DPI,
-                             sharex="col", squeeze=False,
-                             gridspec_kw={"width_ratios": [1.4, 1][:columns]})
+    ratios = [1.4] if columns == 1 else [1, 1.4, 1]
+    fig, axes = plt.subplots(rows, columns, figsize=(8.5 + 4 * (columns - 1), 1.9 * rows + 1),
+                             dpi=DPI, sharex="col", squeeze=False,
+                             gridspec_kw={"width_ratios": ratios})
     for column, (label, _, _) in enumerate(spans.columns):
         axes[0, column].set_title(label, fontsize=9)
         axes[-1, column].set_xlabel("time (s)")
@@ -86,9 +98,10 @@ def _envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
 
 
 def _trace(ax, t: np.ndarray, y: np.ndarray, envelope: bool, colour: str, label: str,
-           dashed: bool = False) -> None:
-    """A signal as a line, or as its min-max envelope: filled when solid, two dashed edges
-    when dashed (a truth drawn over its estimate)."""
+           dashed: bool = False, hatched: bool = False) -> None:
+    """A signal as a line, or as its min-max envelope: filled when solid (hatched, not
+    filled, for the second signal of an axes), two dashed edges when dashed (a truth drawn
+    over its estimate)."""
     style = "--" if dashed else "-"
     if not envelope:
         ax.plot(t, y, style, color=colour, lw=1.0 if dashed else 1.2, label=label)
@@ -97,18 +110,34 @@ def _trace(ax, t: np.ndarray, y: np.ndarray, envelope: bool, colour: str, label:
     if dashed:
         ax.step(edges, lo, style, where="post", color=colour, lw=0.9, label=label)
         ax.step(edges, hi, style, where="post", color=colour, lw=0.9)
+    elif hatched:
+        ax.fill_between(edges, lo, hi, step="post", facecolor="none", hatch=HATCH, lw=0.8,
+                        edgecolor=colour, label=label)
     else:
-        ax.fill_between(edges, lo, hi, step="post", color=colour, alpha=0.45, lw=0.8, ec=colour,
+        ax.fill_between(edges, lo, hi, step="post", color=colour, alpha=0.4, lw=0.8, ec=colour,
                         label=label)
 
 
+def legend_beside(ax, handles=None, labels=None, ncol: int = 1) -> None:
+    """The legend to the right of `ax`, outside it: never over the data."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                  borderaxespad=0.0, ncol=ncol)
+
+
 def _each_span(spans: _Spans, axes, draw, per_tick: bool = False) -> None:
-    """draw(ax_column, t, mask, envelope) for every column of spans; per_tick: the series
-    has one value per control period (K), not per instant (K + 1)."""
+    """draw(ax_column, t, mask, envelope) for every column of spans, then each row's legend
+    beside its last axes (the envelope column's entries, where there is one); per_tick: the
+    series has one value per control period (K), not per instant (K + 1)."""
     for column, (_, mask, envelope) in enumerate(spans.columns):
         mask = mask[:-1] if per_tick else mask
         time = spans.time[:-1] if per_tick else spans.time
         draw(axes[:, column], time[mask], mask, envelope)
+    source = next((k for k, (_, _, envelope) in enumerate(spans.columns) if envelope), -1)
+    for row in axes:
+        legend_beside(row[-1], *row[source].get_legend_handles_labels())
 
 
 def _reference_markers(ax, result: SimulationResult, design: Design) -> None:
@@ -132,7 +161,7 @@ def _path_figure(result: SimulationResult, design: Design, out: Path) -> str:
     plt = pyplot()
     t, x, ref = result.time, result.state, result.reference
     steady = t >= result.summary.steady_from_s
-    fig, ax = plt.subplots(figsize=(6, 6), dpi=DPI)
+    fig, ax = plt.subplots(figsize=(8, 6), dpi=DPI)
     p, pd = x[:, P], ref[:, PD]
     if np.ptp(pd, axis=0).max() > 0:
         ax.plot(*pd.T, "k--", lw=1.2, label="desired p_d")
@@ -146,7 +175,7 @@ def _path_figure(result: SimulationResult, design: Design, out: Path) -> str:
     ax.set(xlabel="x (m)", ylabel="y (m)", title=f"Path, 0–{t[-1]:g} s (Fig. 4)")
     _square(ax, np.concatenate([p, pd]), 0.25)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    legend_beside(ax)
     return save(fig, out / "fig4_path.png")
 
 
@@ -194,7 +223,6 @@ def _error_figure(result: SimulationResult, design: Design, out: Path) -> str:
             ax.grid(alpha=0.3)
         column[0].axhline(bound, color="k", ls=":", lw=1, label=f"‖δ‖/k1 = {bound:.3f} m")
         link_marks(column[0], result.time[:-1][mask[:-1]], status[mask[:-1]])
-        column[0].legend(fontsize=7, loc="upper right")
 
     _each_span(spans, axes, draw)
     return save(fig, out / "fig5_errors.png")
@@ -205,15 +233,15 @@ def _velocity_figure(result: SimulationResult, out: Path) -> str:
     t, v, v_hat = result.time, result.state[:, V], result.estimate[:, V_HAT]
     end = min(WINDOW_S, float(t[-1]))
     early = t <= end
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6.5), dpi=DPI)
+    fig, axes = plt.subplots(3, 1, figsize=(8.5, 6.5), dpi=DPI)
     for i, (ax, colour) in enumerate(zip(axes[:2], COLOURS)):
         ax.plot(t[early], v_hat[early, i], color=colour, label=rf"estimate $\hat v_{'xy'[i]}$")
         ax.plot(t[early], v[early, i], "--", color="k", lw=1, label=f"true $v_{'xy'[i]}$")
         ax.set(ylabel=f"$v_{'xy'[i]}$ (m/s)", xlabel="time (s)")
-        ax.legend(fontsize=7, loc="best")
+        legend_beside(ax)
         ax.grid(alpha=0.3)
     axes[0].set_title(f"first {end:g} s", fontsize=9)
-    whole = _Spans.of(t).columns[0]
+    whole = _Spans.of(t).whole
     _trace(axes[2], t, result.errors["vtilde"], whole[2], "C3", LABELS["vtilde"])
     axes[2].set(ylabel=LABELS["vtilde"], xlabel="time (s)")
     axes[2].set_title(f"‖ṽ‖, {whole[0]}", fontsize=9)
@@ -242,12 +270,12 @@ def _disturbance_figure(result: SimulationResult, out: Path) -> str:
 
     def draw(column, t, mask, envelope):
         for ax, pairs, unit in zip(column, rows, units):
-            for (estimate, true, label, true_label), colour in zip(pairs, COLOURS):
-                _trace(ax, t, estimate[mask], envelope, colour, label)
+            for k, ((estimate, true, label, true_label), colour) in enumerate(zip(pairs,
+                                                                                  COLOURS)):
+                _trace(ax, t, estimate[mask], envelope, colour, label, hatched=k == 1)
                 _trace(ax, t, true[mask], envelope, colour, true_label, dashed=True)
             ax.set_ylabel(unit)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="upper right", ncol=2)
 
     _each_span(spans, axes, draw)
     return save(fig, out / "fig7_disturbance.png")
@@ -277,9 +305,7 @@ def _command_figure(result: SimulationResult, design: Design, out: Path) -> str:
                         label="saturated")
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="upper right")
         column[0].plot([], [], "--", color="C3", lw=1, label="limits")
-        column[0].legend(fontsize=7, loc="upper right")
 
     _each_span(spans, axes, draw, per_tick=True)
     return save(fig, out / "fig8_commands.png")

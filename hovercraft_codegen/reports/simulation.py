@@ -25,14 +25,39 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def _table(summary: FlightSummary) -> list[str]:
-    lines = ["| error | simulated RMSE | simulated SD | paper, experiment (RMSE / SD) |",
-             "|---|---|---|---|"]
+def flies_the_papers_ellipse(design: Design) -> bool:
+    """Whether the design's reference is the ellipse of the paper's experiment (section 6),
+    the only flight Table 2's measured errors can be set beside."""
+    reference, printed = design.reference, paper.EXPERIMENT["reference"]
+    return reference.kind == printed["kind"] and all(
+        np.allclose(getattr(reference, key), value) for key, value in printed.items()
+        if key != "kind")
+
+
+def _table(summary: FlightSummary, papers: bool) -> list[str]:
+    """Steady-state RMSE and SD (a Monte Carlo's: their medians over the runs), and Table 2's
+    for the paper's ellipse."""
+    of = f"median over {summary.runs} runs of " if summary.runs > 1 else ""
+    head = f"| error | {of}RMSE | {of}SD |" + (" paper, experiment (RMSE / SD) |" if papers else "")
+    lines = [head, "|---|---|---|" + ("---|" if papers else "")]
     for name in ERRORS:
-        rmse, sd = paper.TABLE_2[name]
+        paper_cell = " {} / {} |".format(*paper.TABLE_2[name]) if papers else ""
         lines.append(f"| {_cell(LABELS[name])} | {summary.rmse[name]:.4f} | "
-                     f"{summary.sd[name]:.4f} | {rmse} / {sd} |")
+                     f"{summary.sd[name]:.4f} |" + paper_cell)
     return lines
+
+
+def _percentiles(s: FlightSummary) -> list[str]:
+    """A Monte Carlo's spread: percentiles over the runs of each run's steady-state RMSE."""
+    if s.rmse_percentiles is None:
+        return []
+    lines = [f"Spread over the {s.runs} runs: percentiles of each run's steady-state RMSE "
+             "(p50 is the median above).", "",
+             "| RMSE of | p5 | p25 | p50 | p75 | p95 |", "|---|---|---|---|---|---|"]
+    for name in ERRORS:
+        p = s.rmse_percentiles[name]
+        lines.append(f"| {_cell(LABELS[name])} | " + " | ".join(f"{p[k]:.4f}" for k in p) + " |")
+    return [*lines, ""]
 
 
 def _link_line(s: FlightSummary) -> list[str]:
@@ -48,9 +73,10 @@ def _report(result: SimulationResult, design: Design, figures: list[str]) -> str
     s = result.summary
     lines = [f"# Simulation: scenario `{s.scenario}`", "",
              f"Design `{design.source}` (sha256 {design.digest[:12]}), {s.runs} run(s) of "
-             f"{s.duration_s:g} s at {s.rate_hz:g} Hz; statistics over t ≥ "
-             f"{s.steady_from_s:g} s" + (" (medians over runs)." if s.runs > 1 else "."), "",
-             *_table(s), "",
+             f"{s.duration_s:g} s at {s.rate_hz:g} Hz; steady-state statistics over t ≥ "
+             f"{s.steady_from_s:g} s" + (f" of each run, then their medians over the {s.runs} "
+                                         "runs." if s.runs > 1 else "."), "",
+             *_table(s, flies_the_papers_ellipse(design)), "",
              f"Analysis: with z2 = z3 = 0 and exact estimates, ‖z1‖ settles within ‖δ‖/k1 = "
              f"{s.z1_neighbourhood_predicted:.4f} m; the simulated steady-state maximum is "
              f"{s.max_z1_steady:.4f} m.", "",
@@ -62,13 +88,7 @@ def _report(result: SimulationResult, design: Design, figures: list[str]) -> str
              f"Verdict: **{s.verdict}**" + (f" ({100 * s.failed_fraction:.1f} % of the runs "
                                             "fail)" if s.runs > 1 else "")
              + "".join(f"; {r}" for r in s.reasons) + ".", ""]
-    if s.rmse_percentiles is not None:
-        lines += ["| error | p5 | p25 | p50 | p75 | p95 |", "|---|---|---|---|---|---|"]
-        for name in ERRORS:
-            p = s.rmse_percentiles[name]
-            lines.append(f"| RMSE {_cell(LABELS[name])} | " + " | ".join(f"{p[k]:.4f}" for k in p)
-                         + " |")
-        lines.append("")
+    lines += _percentiles(s)
     lines += [f"![{name}]({name})" for name in figures]
     return "\n".join(lines) + "\n"
 
@@ -146,7 +166,8 @@ def write_outputs(result: SimulationResult, design: Design, out: Path, *,
 
 
 def write_scenario_table(results: list[SimulationResult], design: Design, out: Path) -> Path:
-    """Table 2 for every scenario: simulated RMSE / SD next to the experiment's values."""
+    """Table 2 for every scenario: simulated RMSE / SD, next to the experiment's values when
+    the design flies the paper's ellipse."""
     head = "| scenario | " + " | ".join(f"{_cell(LABELS[n])} RMSE / SD" for n in ERRORS) + " |"
     lines = [f"# Steady-state errors per scenario (`{design.source}`)", "", head,
              "|---|" + "---|" * len(ERRORS)]
@@ -154,9 +175,13 @@ def write_scenario_table(results: list[SimulationResult], design: Design, out: P
         s = r.summary
         lines.append(f"| {s.scenario} | " + " | ".join(
             f"{s.rmse[n]:.4f} / {s.sd[n]:.4f}" for n in ERRORS) + " |")
-    lines.append("| paper, experiment (Table 2) | " + " | ".join(
-        f"{paper.TABLE_2[n][0]} / {paper.TABLE_2[n][1]}" for n in ERRORS) + " |")
+    if flies_the_papers_ellipse(design):
+        lines.append("| paper, experiment (Table 2) | " + " | ".join(
+            f"{paper.TABLE_2[n][0]} / {paper.TABLE_2[n][1]}" for n in ERRORS) + " |")
     s = results[0].summary
+    if s.runs > 1:
+        lines += ["", f"Each cell: the medians over {s.runs} runs of each run's steady-state "
+                  "RMSE / SD."]
     lines += ["", f"Analysis: ‖z1‖ ≤ ‖δ‖/k1 = {s.z1_neighbourhood_predicted:.4f} m once z2, z3 "
               "and the estimation errors vanish. Each scenario's figures are in its folder.", ""]
     path = out / "scenarios.md"
