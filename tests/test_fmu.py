@@ -86,6 +86,39 @@ def test_recorded_inputs_give_the_wrappers_commands(design, fmu):
     assert np.abs(expected[:, 0]).max() > 0.1 and np.any(expected[:, 2] != 0)
 
 
+@pytest.mark.parametrize("ticks, accepted", [(2.0, True), (2.0 * (1 + 1e-12), True),
+                                            (2.0 * (1 + 1e-6), False), (0.5, False),
+                                            (0.0, False), (-1.0, False)])
+def test_a_step_must_be_a_whole_number_of_ticks(fmu, tmp_path, ticks, accepted):
+    slave, vr = _instance(fmu, tmp_path)
+    slave.setReal([vr[n] for n in INPUTS], [1.0, -0.2, 0.0, 0.0])
+    if accepted:
+        slave.doStep(0.0, ticks / 45)
+        slave.doStep(2 / 45, 1 / 45)  # the FMU's time is 2 ticks on
+    else:
+        with pytest.raises(FMICallException):
+            slave.doStep(0.0, ticks / 45)
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_a_step_of_two_ticks_is_two_ticks_of_the_wrapper_with_the_inputs_held(design, fmu):
+    """FMPy's step 2/rate: inputs set every other tick, held for the next; the outputs after a
+    step are the command of its second tick."""
+    signals = _recorded_inputs(design)[::2]
+    held = np.repeat(signals, 2)
+    held["time"] = np.arange(len(held)) * design.loop.period
+    expected = _wrapper_commands(design, held)
+    result = fmpy.simulate_fmu(str(fmu), stop_time=signals["time"][-1], input=signals,
+                               step_size=2 * design.loop.period,
+                               output_interval=2 * design.loop.period,
+                               output=["T", "tau", "status"])
+    got = np.stack([result["T"][1:], result["tau"][1:], result["status"][1:]], axis=1)
+    assert len(got) == len(signals) - 1
+    assert np.abs(got - expected[1::2][:len(got)]).max() <= 1e-12
+    assert np.abs(got - expected[0::2][:len(got)]).max() > 1e-6  # not the first tick's command
+
+
 def _instance(fmu, tmp_path):
     description = fmpy.read_model_description(str(fmu))
     folder = fmpy.extract(str(fmu), str(tmp_path / "unzipped"))
@@ -107,7 +140,7 @@ def test_non_finite_input_gives_the_safe_command_and_a_wrong_step_is_refused(fmu
     slave.setReal([vr[n] for n in INPUTS], [1.0, -0.2, 0.0, 0.0])
     assert slave.getInteger([vr["status"]])[0] & INVALID_INPUT == 0
     with pytest.raises(FMICallException):
-        slave.doStep(1 / 45, 2 / 45)
+        slave.doStep(1 / 45, 1.5 / 45)  # not a whole number of ticks
     slave.terminate()
     slave.freeInstance()
 

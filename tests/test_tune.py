@@ -131,7 +131,7 @@ def test_a_local_cluster_that_would_not_pay_is_not_started_and_says_so(design, s
         result = optimise(design, budget=BUDGET, seed=1, client=client)
         assert client.ready() is None and client.on_cluster == 0
     assert [c.gains for c in result.candidates] == [c.gains for c in serial.candidates]
-    assert result.executor.startswith("serial: the local cluster was not started")
+    assert result.executor == "serial: the local cluster was not started (its note says why)"
     assert result.note.startswith("the local cluster was not used (not started: measured")
 
 
@@ -272,7 +272,9 @@ def test_the_outputs_list_every_candidate_and_the_front(tuned):
     assert float(winner[0]["min_rate_hz"]) <= 0.5 * 45.0
     for name in ("tuned_pareto.png", "tuned_hypervolume.png"):
         assert out.with_name(name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "Objective `tracking`" in out.with_name("tuned_report.md").read_text()
+    report = out.with_name("tuned_report.md").read_text()
+    assert "Objective `tracking`" in report
+    assert not re.search(r"see (above|below)", report)  # it refers to nothing it lacks
 
 
 WAYPOINTS = """

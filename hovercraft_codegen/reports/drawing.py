@@ -89,7 +89,8 @@ def beside(work: Callable[[], bytes]) -> Callable[[], bytes]:
             data = pipe.read()
         _, status = os.waitpid(pid, 0)
         if os.waitstatus_to_exitcode(status) != 0:
-            raise RuntimeError("drawing failed in the child process (see above)")
+            raise RuntimeError("drawing failed in the child process (its traceback is on "
+                               "stderr)")
         return data
 
     return result

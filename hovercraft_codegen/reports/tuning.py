@@ -213,6 +213,7 @@ def _report(design: Design, result: TuneResult, selection: Selection, tuned: Des
              f"`{header['objective']}`. The winner, candidate "
              f"{selection.candidates.index(w)}, passed `verify` and every tuning flight over "
              f"{design.simulation.duration:g} s ({', '.join(design.tuning.scenarios)}).", "",
+             *([f"Where the candidates ran: {result.note}.", ""] if result.note else []),
              "| constraint | candidates ruled out |", "|---|---|",
              *(f"| {n}: {CONSTRAINTS[n]} | {k} |" for n, k in counts.items()), ""]
     if selection.passed_over:

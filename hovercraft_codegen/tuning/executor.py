@@ -198,7 +198,7 @@ class LocalStart:
     @property
     def executor(self) -> str:
         if self._thread is None:
-            return "serial: the local cluster was not started, see above"
+            return "serial: the local cluster was not started (its note says why)"
         return (f"dask local cluster ({self.workers} workers) beside this process: "
                 f"{self.on_cluster} of {self.on_cluster + self.in_process} chunks on the cluster")
 

@@ -8,8 +8,11 @@
  * input `valid` (1 at start) says whether the measurement arrived: 0 steps without one (the
  * controller coasts, then gives the safe command), as does a non-finite measurement; before
  * the observer holds an estimate, such a step gives the safe command and commits nothing.
- * The outputs keep the last command until new inputs are set. The communication step is
- * 1/rate, nothing else.
+ * The outputs keep the last command until new inputs are set. A communication step of n/rate
+ * (n a whole number) runs n ticks of the controller with the inputs held over the step, as FMI
+ * holds them: the first with the command set out at t_k, each later one issuing its command
+ * from the same inputs at its own tick, so the outputs after the step are the last tick's
+ * command. Any other step size is refused.
  */
 #include <math.h>
 #include <stddef.h>
@@ -373,18 +376,24 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     State *s = &fmu->s;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (s->phase != STEPPING) return fail(fmu, "fmi2DoStep outside step mode");
-    if (fabs(communicationStepSize - PERIOD) > 1e-9 * PERIOD) {
-        return fail(fmu, "the communication step size must be 1/rate = " {{ period_text }} " s");
+    double ticks = communicationStepSize / PERIOD;
+    double whole = floor(ticks + 0.5);
+    if (!(whole >= 1.0 && whole <= 1e9 && fabs(ticks - whole) <= 1e-9 * whole)) {
+        return fail(fmu, "the communication step size must be a whole multiple of 1/rate = "
+                    {{ period_text }} " s (that many ticks of the controller)");
     }
     if (fabs(currentCommunicationPoint - now(s)) > 1e-6 * PERIOD) {
         return fail(fmu, "fmi2DoStep: currentCommunicationPoint is not the FMU's time");
     }
     if (s->dirty) issue(s);
-    if (s->estimating) {
-        s->observer = s->next;
-        s->initialised = 1;
+    for (unsigned long k = 0; k < (unsigned long)whole; k++) {
+        if (k > 0) issue(s);  /* an inner tick: the inputs held, as FMI holds them */
+        if (s->estimating) {
+            s->observer = s->next;
+            s->initialised = 1;
+        }
+        s->tick++;
     }
-    s->tick++;
     return fmi2OK;
 }
 
