@@ -339,14 +339,14 @@ def test_strict_json_replaces_non_finite_numbers_and_flags_them():
 def test_summary_json_is_strict_and_says_when_a_flight_is_not_finite(tmp_path, monkeypatch):
     from hovercraft_codegen.simulation import sim
 
-    original = sim._summary
+    original = sim.summarise
 
     def with_an_infinite_peak(*args, **kwargs):
         commands = args[4]
         commands[0, 0, 0] = np.inf  # as an unlimited command once gave
         return original(*args, **kwargs)
 
-    monkeypatch.setattr(sim, "_summary", with_an_infinite_peak)
+    monkeypatch.setattr(sim, "summarise", with_an_infinite_peak)
     assert main(["simulate", "--duration", "2", "--out", str(tmp_path / "sim")]) == 1
     summary = strict_loads((tmp_path / "sim" / "summary.json").read_text())
     assert summary["finite"] is False and summary["peak_thrust"] is None
