@@ -25,6 +25,7 @@ from hovercraft_codegen.tuning.search import (
     SEARCHED,
     Candidate,
     CandidateBatch,
+    CandidateFlight,
     evaluate,
     screen_values,
 )
@@ -169,8 +170,9 @@ def test_the_earlier_search_stays_available(design):
 # --- the front -----------------------------------------------------------------------------
 
 def _point(rmse: float, bound: float) -> Candidate:
-    flight = {"rmse_z1": rmse, "verdict": "pass", "steady_peak_thrust": 1.0,
-              "steady_peak_torque": 0.1}
+    flight = CandidateFlight(rmse_z1=rmse, rmse_vtilde=0.0, peak_thrust=1.0, peak_torque=0.1,
+                             steady_peak_thrust=1.0, steady_peak_torque=0.1,
+                             steady_saturation=0.0, verdict="pass")
     return Candidate(dict(PAPER_GAINS), True, bound, 1.0, 1.0, 0.5, {"nominal": flight})
 
 

@@ -76,7 +76,7 @@ def _value(where: str, name: str, key: str, value: Any, spec: Key) -> Any:
     problem = spec.rule(value)
     if problem:
         raise DesignError(f"{where}: [{name}] {key} = {shown(value)}: must be {problem}",
-                          parameter=key, value=shown(value), allowed=problem)
+                          value=shown(value), allowed=problem)  # a key of the file, not a flag
     if isinstance(value, list):
         return tuple(value) if value and all(isinstance(v, bool) for v in value) else _floats(value)
     if finite(value) and not spec.rule.integer:
