@@ -176,13 +176,37 @@ def _proof_check(sampled: dict) -> list[Check]:
 def verify(design: Design, eps: float | None = None, *, flights: str = "all",
            generated: Path | None = None, flying: Future | None = None, prove: bool = False,
            progress: Progress | None = None) -> VerificationReport:
-    """The complete verification report (JSON-ready); numerical warnings raised while
-    computing it are listed under "warnings" and fail the "numerics" check.
+    """The complete verification report: the paper's claims and the design's checks.
 
-    flights: which scenarios are flown for the design's duration (none, nominal, all);
-    generated: the design's generated folder, when it was just written; flying: those
-    flights already started (`scenario_flights.start_flights`); prove: the steady flight
-    proved too (`proof`, needs python-flint), progress: its progress (cells done, total, note)."""
+    Parameters
+    ----------
+    design : Design
+        The design to verify.
+    eps : float, optional
+        Theorem 3's ε; by default the best ε is searched.
+    flights : {"all", "nominal", "none"}
+        Which scenarios are flown for the design's duration.
+    generated : Path, optional
+        The design's generated folder, when it was just written.
+    flying : Future, optional
+        Those flights already started (``scenario_flights.start_flights``).
+    prove : bool
+        Also prove the steady nominal flight in ball arithmetic (``verification.proof``;
+        needs python-flint): the report's ``sampled.proof`` and its check.
+    progress : callable, optional
+        Told of the proof's progress: ``progress(cells done, total, note)``.
+
+    Returns
+    -------
+    VerificationReport
+        Its ``as_json()`` is ``verify --json``'s document; numerical warnings raised while
+        computing it are listed under "warnings" and fail the "numerics" check.
+
+    Raises
+    ------
+    DesignError
+        For an `eps` or `flights` out of range, or a reference that cannot be built.
+    """
     scenario_names(design, flights)  # an unknown choice is refused before any work
     if prove:
         proof.require()

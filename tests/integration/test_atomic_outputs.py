@@ -22,7 +22,7 @@ def test_an_unwritable_out_exits_2_before_any_work(design_path, tmp_path, capsys
         module = {"render": "hovercraft_codegen.emit.codegen",
                   "simulate": "hovercraft_codegen.simulation.sim",
                   "sampling_table": "hovercraft_codegen.simulation.compare",
-                  "search": "hovercraft_codegen.tuning.search"}[name]
+                  "search": "hovercraft_codegen.tuning.refine"}[name]
         monkeypatch.setattr(f"{module}.{name}", lambda *a, **k: pytest.fail("ran before --out was checked"))
     (tmp_path / "a_file").write_text("x")
     out = tmp_path / "a_file" / "out" if where == "below a file" else Path("/proc/hovercraft/out")
@@ -36,7 +36,7 @@ def test_an_unwritable_out_exits_2_before_any_work(design_path, tmp_path, capsys
                                              ("tune", "a folder"), ("generate", "a file")])
 def test_an_out_of_the_wrong_kind_exits_2_before_any_work(design_path, tmp_path, capsys, monkeypatch,
                                                           command, target):
-    monkeypatch.setattr("hovercraft_codegen.tuning.search.search",
+    monkeypatch.setattr("hovercraft_codegen.tuning.refine.search",
                         lambda *a, **k: pytest.fail("the search ran before --out was checked"))
     out = tmp_path / "out"
     if target == "a file":

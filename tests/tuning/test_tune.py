@@ -20,6 +20,7 @@ from hovercraft_codegen.tuning import select as selection
 from hovercraft_codegen.tuning.executor import LocalStart, Serial, cluster
 from hovercraft_codegen.tuning.front import HV_REFERENCE, hypervolume, knee, pareto_front, ranked
 from hovercraft_codegen.tuning.optimise import optimise
+from hovercraft_codegen.tuning.refine import search
 from hovercraft_codegen.tuning.search import (
     SEARCHED,
     Candidate,
@@ -27,7 +28,6 @@ from hovercraft_codegen.tuning.search import (
     CandidateFlight,
     evaluate,
     screen_values,
-    search,
 )
 
 BUDGET = 16
@@ -132,7 +132,7 @@ def test_a_local_cluster_that_would_not_pay_is_not_started_and_says_so(design, s
         result = optimise(design, budget=BUDGET, seed=1, client=client)
         assert client.ready() is None and client.on_cluster == 0
     assert [c.gains for c in result.candidates] == [c.gains for c in serial.candidates]
-    assert result.executor.startswith("serial: the local cluster was not started")
+    assert result.executor == "serial: the local cluster was not started (its note says why)"
     assert result.note.startswith("the local cluster was not used (not started: measured")
 
 
@@ -274,7 +274,9 @@ def test_the_outputs_list_every_candidate_and_the_front(tuned):
     assert float(winner[0]["min_rate_hz"]) <= 0.5 * 45.0
     for name in ("tuned_pareto.png", "tuned_hypervolume.png"):
         assert out.with_name(name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "Objective `tracking`" in out.with_name("tuned_report.md").read_text()
+    report = out.with_name("tuned_report.md").read_text()
+    assert "Objective `tracking`" in report
+    assert not re.search(r"see (above|below)", report)  # it refers to nothing it lacks
 
 
 WAYPOINTS = """
@@ -365,3 +367,47 @@ def test_tune_says_on_stderr_why_a_local_cluster_was_not_used(design_path, tmp_p
     out, err = capsys.readouterr()
     assert code in (0, 1), err
     assert "tune: the local cluster was not used (not started: measured" in err
+
+
+def test_select_refuses_an_unknown_objective_at_its_boundary(design):
+    from hovercraft_codegen.design import DesignError
+    from hovercraft_codegen.tuning.select import select
+
+    with pytest.raises(DesignError, match="objective = 'speed': must be one of \"tracking\", \"bound\""):
+        select(design, [], objective="speed")
+    assert select(design, [], objective="balanced").winner is None  # known: nothing to choose from
+
+
+def test_dask_logs_nothing_to_stderr_while_tune_runs():
+    """Inside quiet_dask (cluster() runs the search in it) no distributed logger emits and no
+    warning of distributed's is shown, and worker processes inherit a critical log level;
+    outside it, as before."""
+    import logging
+    import os
+    import warnings
+
+    from hovercraft_codegen.tuning.executor import quiet_dask
+
+    pytest.importorskip("distributed")
+    emitted = []
+    handler = logging.Handler()
+    handler.emit = emitted.append
+    worker = logging.getLogger("distributed.worker")
+    worker.addHandler(handler)
+    before = os.environ.get("DASK_LOGGING__DISTRIBUTED")
+    try:
+        with warnings.catch_warnings(record=True) as shown:
+            warnings.simplefilter("always")
+            with quiet_dask():
+                worker.error("CommClosedError in a heartbeat")
+                warnings.warn_explicit("port in use", UserWarning, "distributed/node.py", 1,
+                                       module="distributed.node")
+                warnings.warn_explicit("ours", UserWarning, "hovercraft_codegen/x.py", 1,
+                                       module="hovercraft_codegen.x")
+                assert os.environ["DASK_LOGGING__DISTRIBUTED"] == "critical"
+        assert emitted == [] and [str(w.message) for w in shown] == ["ours"]
+        assert os.environ.get("DASK_LOGGING__DISTRIBUTED") == before
+        worker.error("after the search")
+        assert [r.getMessage() for r in emitted] == ["after the search"]
+    finally:
+        worker.removeHandler(handler)
