@@ -23,7 +23,9 @@ class BuildConfig:
     benchmark: the timing build of the C step;
     fmu: the shared library inside the FMU (only the FMI entry points exported);
     flight: the simulation's C flight loop, an extension whose runs OpenMP spreads over
-    the cores.
+    the cores;
+    analysis: added to `strict` (host) and `embedded` (Cortex-M4F) by `make check-c`
+    (hovercraft_codegen.quality), with gcc's static analyser.
     """
 
     compiler: str = "gcc"
@@ -36,6 +38,8 @@ class BuildConfig:
     fmu: tuple[str, ...] = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall",
                             "-Wextra", "-Werror")
     flight: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-Wall", "-fopenmp")
+    analysis: tuple[str, ...] = ("-Wconversion", "-Wshadow", "-Wcast-qual", "-Wstrict-prototypes",
+                                 "-Wmissing-prototypes", "-Wfloat-equal", "-Wundef", "-fanalyzer")
 
     def flags(self, name: str) -> tuple[str, ...]:
         """One set of flags by name (FLAG_SETS); `embedded` is strict + cortex_m4."""
@@ -50,4 +54,5 @@ class BuildConfig:
                 for key, value in asdict(self).items()}
 
 
-FLAG_SETS = ("strict", "extension", "cortex_m4", "benchmark", "fmu", "flight", "embedded")
+FLAG_SETS = ("strict", "extension", "cortex_m4", "benchmark", "fmu", "flight", "analysis",
+             "embedded")
