@@ -81,7 +81,7 @@ def test_an_added_field_moves_sizes_and_indices(extended):
 
 
 def test_an_added_field_reaches_the_header(extended):
-    header = render_template("api.h", **template_values(extended))
+    header = render_template("api.h.jinja", **template_values(extended))
     observer = re.search(r"typedef struct \{\n(.*?)\} hc_observer;", header, re.S).group(1)
     assert observer.splitlines()[-1] == "    hc_real bias_hat;"
     assert "    hc_real speed;\n} hc_measurement;" in header
@@ -91,9 +91,9 @@ def test_an_added_field_reaches_the_header(extended):
 
 def test_an_added_field_reaches_the_finiteness_tests_and_the_binding(extended):
     values = template_values(extended)
-    source = render_template("api.c", **values)
+    source = render_template("api.c.jinja", **values)
     assert "isfinite(observer->bias_hat)" in source and "isfinite(y->speed)" in source
-    binding = render_template("python_module.c", **values)
+    binding = render_template("python_module.c.jinja", **values)
     nx, ny = OBSERVER.size + 1, MEASUREMENT.size + 1
     assert f"widths[] = {{{ny}, {nx}, 8, 2}};" in binding          # control_law_batch
     assert f"widths[] = {{{nx}, {ny}, 8, 2, 1}};" in binding       # step_batch
@@ -103,7 +103,7 @@ def test_an_added_field_reaches_the_finiteness_tests_and_the_binding(extended):
 
 def test_the_binding_of_the_table_compiles_to_the_checked_in_text():
     """The checked-in binding is what the table gives (no hand-kept copy)."""
-    binding = render_template("python_module.c", **template_values(LAYOUT))
+    binding = render_template("python_module.c.jinja", **template_values(LAYOUT))
     assert "static const Py_ssize_t column_widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};" in binding
     assert "control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, \"\n" in binding
 

@@ -127,14 +127,14 @@ def normalise(text: str, variant: Variant) -> str:
 
 
 def _inline_floor(text: str, variant: Variant) -> str:
-    """Replace the libm floor by an inline one (templates/floor.c): x86-64 before SSE4.1
+    """Replace the libm floor by an inline one (templates/floor.c.jinja): x86-64 before SSE4.1
     and the Cortex-M4 have no rounding instruction, and the call was a sixth of the step."""
     call = "floorf(" if variant.single else "floor("
     anchor = f"#define casadi_real {variant.real}\n#endif\n"
     if call not in text or anchor not in text:
         return text
     helper = render_template(
-        "floor.c", prefix=variant.prefix, real=variant.real, bits=23 if variant.single else 52,
+        "floor.c.jinja", prefix=variant.prefix, real=variant.real, bits=23 if variant.single else 52,
         integral="8388608.0F" if variant.single else "4503599627370496.0",
         cast="long" if variant.single else "long long", fabs="fabsf" if variant.single else "fabs")
     text = text.replace(call, f"{variant.prefix}_floor(")

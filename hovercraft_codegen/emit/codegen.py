@@ -245,11 +245,11 @@ def _variant_files(design: Design, kernels: Kernels, variant: Variant, config: E
         prefix=variant.prefix, PREFIX=variant.prefix.upper(), real=variant.real,
         single=variant.single, guard=f"{variant.prefix.upper()}_H", module=variant.module,
         format=variant.buffer_format, kernels=_casadi_kernels(kernels, variant, config))
-    values["buffers"] = render_template("buffers.c", **values)
-    files = {f"{variant.prefix}.h": render_template("api.h", **values),
-             f"{variant.prefix}.c": render_template("api.c", **values)}
+    values["buffers"] = render_template("buffers.c.jinja", **values)
+    files = {f"{variant.prefix}.h": render_template("api.h.jinja", **values),
+             f"{variant.prefix}.c": render_template("api.c.jinja", **values)}
     if config.binding:
-        files[f"{variant.prefix}_python.c"] = render_template("python_module.c", **values)
+        files[f"{variant.prefix}_python.c"] = render_template("python_module.c.jinja", **values)
     return files
 
 

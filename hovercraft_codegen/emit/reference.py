@@ -165,7 +165,7 @@ def _u64(value: int) -> str:
 
 
 def reference_context(tables: ReferenceTables) -> dict:
-    """The values `templates/reference.c` reads (as `reference`)."""
+    """The values `templates/reference.c.jinja` reads (as `reference`)."""
     context: dict = {"form": tables.form, "closed": tables.closed, "phases": len(tables.phases),
                      "phase_per_tick": [_u64(p.per_tick) for p in tables.phases],
                      "phase_per_second": [p.per_second for p in tables.phases],

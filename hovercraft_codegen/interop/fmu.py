@@ -1,7 +1,7 @@
 """An FMI 2.0 co-simulation FMU of the generated controller (double precision).
 
 The FMU holds `modelDescription.xml`, the sources (the generated `hovercraft.c`/`.h`, the
-wrapper `templates/fmu.c` and the standard's FMI 2.0 headers, which FMPy ships under its
+wrapper `templates/fmu.c.jinja` and the standard's FMI 2.0 headers, which FMPy ships under its
 `c-code` folder) and the linux64 binary built from them. Inputs: the measurement p_x, p_y,
 ψ, ω; outputs: T, τ and the status flags; the reference comes from the FMU's own time.
 """
@@ -117,7 +117,7 @@ def _guid(design: Design) -> str:
 
 def _wrapper(design: Design, guid: str) -> str:
     """fmu.c: the value references, and switches over the layout's reals."""
-    return environment(__package__).get_template("fmu.c").render(
+    return environment(__package__).get_template("fmu.c.jinja").render(
         digest=design.digest, guid=guid, value_references=_value_references().items(),
         inputs=INPUTS, outputs=OUTPUTS, estimates=ESTIMATES, reference=REFERENCE_SHOWN,
         period_text=f'"1/{design.loop.rate_hz:g}"')

@@ -71,7 +71,7 @@ def generated_loop(folder: Path, prefix: str = "hovercraft") -> LoopController:
 
     def sources() -> dict[str, str]:
         return {path.name: path.read_text() for path in files} | {
-            "flight_controller.h": template("controller_generated.h").render(prefix=prefix)}
+            "flight_controller.h": template("controller_generated.h.jinja").render(prefix=prefix)}
 
     return LoopController(digest.hexdigest()[:16], sources)
 
@@ -80,7 +80,7 @@ def _config(substeps: int, params: int) -> str:
     """flight_config.h: the sizes and indices of the loop, from the layout table."""
     sizes = {"plant": PLANT, "observer": OBSERVER, "estimate": ESTIMATE, "measurement": MEASUREMENT,
              "reference": REFERENCE, "command": COMMAND}
-    return template("flight_config.h").render(
+    return template("flight_config.h.jinja").render(
         substeps=substeps, params=params, sizes=[(n, s.size) for n, s in sizes.items()],
         measured=LAYOUT.measured, heading=MEASUREMENT.offset("psi"), rates=RATES)
 

@@ -102,7 +102,7 @@ def load_plant(substeps: int, period: float) -> Plant:
                         f"{substeps} s */", module="_plant", format="d", real="double",
                   substeps=substeps, disturbance_width=3 * (2 * substeps + 1), nx=PLANT.size,
                   nu=COMMAND.size)
-    values["buffers"] = render_template("buffers.c", **values)
-    files = kernels | {"plant_python.c": render_template("plant_module.c", **values)}
+    values["buffers"] = render_template("buffers.c.jinja", **values)
+    files = kernels | {"plant_python.c": render_template("plant_module.c.jinja", **values)}
     library = build_extension_from(files, "_plant", PLANT_ROOT)
     return Plant(load_extension(library, "_plant"), substeps, period)

@@ -205,7 +205,7 @@ def tuning_sources(design: Design) -> dict[str, str]:
     source, header = emit_casadi([_tuning_step(design)], "tuning_kernels", _TUNING_VARIANT)
     saturation = [{"index": COMMAND.offset(flag.saturates), "bit": flag.bit}
                   for flag in LAYOUT.saturation_flags]
-    adapter = flight_template("controller_tuning.h").render(saturation=saturation)
+    adapter = flight_template("controller_tuning.h.jinja").render(saturation=saturation)
     return {"tuning_kernels.c": source, "tuning_kernels.h": header,
             "flight_controller.h": adapter}
 

@@ -112,7 +112,7 @@ def fly(substeps: int, loop: str, state: np.ndarray, reference: np.ndarray, para
 
 
 def _template() -> str:
-    return resources.files(__package__).joinpath("templates", "flights_module.c").read_text()
+    return resources.files(__package__).joinpath("templates", "flights_module.c.jinja").read_text()
 
 
 def _casadi_version() -> str:
@@ -184,8 +184,8 @@ def _sources(substeps: int) -> dict[str, str]:
                   module=MODULE, format="d", real="double", core=CORE, measured=len(MEASURED),
                   parameters=PARAMETERS, outputs=OUTPUTS,
                   loops=[dict(name=name, reference=width) for name, (_, width) in LOOPS.items()])
-    values["buffers"] = render_template("buffers.c", **values)
-    module = environment(__package__).get_template("flights_module.c").render(**values)
+    values["buffers"] = render_template("buffers.c.jinja", **values)
+    module = environment(__package__).get_template("flights_module.c.jinja").render(**values)
     return {"loop_kernels.c": source, "loop_kernels.h": header, "loops_module.c": module}
 
 
