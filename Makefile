@@ -11,7 +11,7 @@ QEMU := qemu-system-arm
 # the venv exists, hence `=`).
 FLAGS = $(shell $(BIN)/python -m hovercraft_codegen.runtime.build --flags $(1))
 
-.PHONY: all verify generate build simulate-demo test bench toolchain pil clean
+.PHONY: all verify generate build simulate-demo test check-c bench toolchain pil clean
 
 all: verify generate build simulate-demo
 
@@ -21,8 +21,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-# Debian's cross compiler for the float32 Cortex-M4F build and QEMU for the processor in the
-# loop (installed once, as root). Without QEMU the PIL test skips and says so.
+# Debian's cross compiler for the float32 Cortex-M4F build, QEMU for the processor in the
+# loop, cppcheck (MISRA C:2012 addon) and clang-tidy for check-c (installed once, as root).
+# Without QEMU the PIL test skips and says so; without an analyser check-c skips it and says so.
 toolchain:
 	@command -v $(ARM_CC) >/dev/null 2>&1 || { \
 	  echo "installing gcc-arm-none-eabi"; \
@@ -33,6 +34,11 @@ toolchain:
 	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 	    qemu-system-arm gcc-arm-none-eabi libnewlib-arm-none-eabi >/dev/null; } || \
 	  echo "qemu-system-arm could not be installed: the processor-in-the-loop test will skip"; }
+	@command -v cppcheck >/dev/null 2>&1 && command -v clang-tidy >/dev/null 2>&1 || { \
+	  echo "installing cppcheck and clang-tidy"; \
+	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	    cppcheck clang-tidy >/dev/null; } || \
+	  echo "cppcheck or clang-tidy could not be installed: check-c will skip them"; }
 
 # A failing condition of the design is a finding (exit 1), not a make error; exit 2 is.
 verify: $(STAMP)
@@ -55,7 +61,12 @@ simulate-demo: $(STAMP)
 pil: $(STAMP) toolchain generate
 	$(CLI) pil $(DESIGN) --scenario nominal --duration 60 --out out/pil
 
-test: $(STAMP) toolchain
+# Static analysis of every C file the project emits against quality/deviations.toml
+# (hovercraft_codegen.quality): exit 1 names each new finding's file, line and rule.
+check-c: $(STAMP) toolchain
+	$(BIN)/python -m hovercraft_codegen.quality generated $(DESIGN)
+
+test: $(STAMP) toolchain check-c
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 

@@ -3,6 +3,7 @@
 #include "hovercraft_f32.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <string.h>
 
 /* ---- kernels: CasADi's code generator, from the symbolic derivation ---- */
@@ -635,14 +636,14 @@ static int hovercraft_f32_kernel_reference(const casadi_real** arg, casadi_real*
 
 typedef hovercraft_f32_real real;
 
-static int measurement_finite(const hovercraft_f32_measurement *y) {
+static bool measurement_finite(const hovercraft_f32_measurement *y) {
     return isfinite(y->p[0]) &&
            isfinite(y->p[1]) &&
            isfinite(y->psi) &&
            isfinite(y->omega);
 }
 
-static int observer_finite(const hovercraft_f32_observer *observer) {
+static bool observer_finite(const hovercraft_f32_observer *observer) {
     return isfinite(observer->p_hat[0]) &&
            isfinite(observer->p_hat[1]) &&
            isfinite(observer->v_hat[0]) &&
@@ -668,43 +669,52 @@ static void safe_command(hovercraft_f32_command *command) {
 }
 
 hovercraft_f32_status hovercraft_f32_init(hovercraft_f32_observer *observer, const hovercraft_f32_measurement *y) {
-    if (y == NULL || !measurement_finite(y)) {
-        memset(observer, 0, sizeof *observer);
-        return HOVERCRAFT_F32_INVALID_INPUT;
+    hovercraft_f32_status status = HOVERCRAFT_F32_OK;
+    if ((y == NULL) || !measurement_finite(y)) {
+        (void)memset(observer, 0, sizeof *observer);
+        status = HOVERCRAFT_F32_INVALID_INPUT;
+    } else {
+        const real *arg[3];
+        real *res[6];
+        arg[0] = y->p;
+        arg[1] = &y->psi;
+        arg[2] = &y->omega;
+        res[0] = observer->p_hat;
+        res[1] = observer->v_hat;
+        res[2] = observer->fv_hat;
+        res[3] = &observer->psi_hat;
+        res[4] = &observer->omega_hat;
+        res[5] = &observer->fomega_hat;
+        (void)hovercraft_f32_kernel_init(arg, res, NULL, NULL, 0);
+        observer->missed = 0.0F;
     }
-    const real *arg[3];
-    real *res[6];
-    arg[0] = y->p;
-    arg[1] = &y->psi;
-    arg[2] = &y->omega;
-    res[0] = observer->p_hat;
-    res[1] = observer->v_hat;
-    res[2] = observer->fv_hat;
-    res[3] = &observer->psi_hat;
-    res[4] = &observer->omega_hat;
-    res[5] = &observer->fomega_hat;
-    hovercraft_f32_kernel_init(arg, res, NULL, NULL, 0);
-    observer->missed = 0.0F;
-    return HOVERCRAFT_F32_OK;
+    return status;
 }
 
 /* The gate: a measured position farther than INNOVATION_GATE from the estimate is refused,
  * unless MAX_COAST ticks have gone without a measurement (then any is accepted, so that
  * a real jump, which the gate refuses, is taken after MAX_COAST ticks of coasting). */
-static int refused(const hovercraft_f32_observer *observer, const hovercraft_f32_measurement *y) {
-    const real dx = y->p[0] - observer->p_hat[0], dy = y->p[1] - observer->p_hat[1];
-    return HOVERCRAFT_F32_INNOVATION_GATE > 0 && observer->missed < HOVERCRAFT_F32_MAX_COAST &&
-           dx * dx + dy * dy > HOVERCRAFT_F32_INNOVATION_GATE * HOVERCRAFT_F32_INNOVATION_GATE;
+static bool refused(const hovercraft_f32_observer *observer, const hovercraft_f32_measurement *y) {
+    bool far = false;
+    if ((HOVERCRAFT_F32_INNOVATION_GATE > 0.0F) && (observer->missed < HOVERCRAFT_F32_MAX_COAST)) {
+        const real dx = y->p[0] - observer->p_hat[0];
+        const real dy = y->p[1] - observer->p_hat[1];
+        far = ((dx * dx) + (dy * dy)) > (HOVERCRAFT_F32_INNOVATION_GATE * HOVERCRAFT_F32_INNOVATION_GATE);
+    }
+    return far;
 }
 
 hovercraft_f32_status hovercraft_f32_step(hovercraft_f32_observer *observer, const hovercraft_f32_measurement *y,
                         const hovercraft_f32_reference *ref, hovercraft_f32_command *command) {
-    real u[2], applied[2];
-    hovercraft_f32_observer next_estimate, *next = &next_estimate;
+    real u[2] = {0};
+    real applied[2] = {0};
+    hovercraft_f32_observer next_estimate = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0, 0};
+    hovercraft_f32_observer *next = &next_estimate;
     hovercraft_f32_status status = HOVERCRAFT_F32_OK;
-    int measured = y != NULL && measurement_finite(y);
+    bool measured = (y != NULL) && measurement_finite(y);
+    bool computed = false;  /* a kernel wrote u, applied and next */
     if (measured && refused(observer, y)) {
-        measured = 0;
+        measured = false;
         status |= HOVERCRAFT_F32_GATED;
     }
     if (measured) {
@@ -731,8 +741,9 @@ hovercraft_f32_status hovercraft_f32_step(hovercraft_f32_observer *observer, con
         res[5] = &next->psi_hat;
         res[6] = &next->omega_hat;
         res[7] = &next->fomega_hat;
-        hovercraft_f32_kernel_step(arg, res, NULL, NULL, 0);
+        (void)hovercraft_f32_kernel_step(arg, res, NULL, NULL, 0);
         next->missed = 0.0F;
+        computed = true;
     } else if (observer->missed < HOVERCRAFT_F32_MAX_COAST) {
         const real *arg[10];
         real *res[8];
@@ -754,35 +765,41 @@ hovercraft_f32_status hovercraft_f32_step(hovercraft_f32_observer *observer, con
         res[5] = &next->psi_hat;
         res[6] = &next->omega_hat;
         res[7] = &next->fomega_hat;
-        hovercraft_f32_kernel_coast(arg, res, NULL, NULL, 0);
+        (void)hovercraft_f32_kernel_coast(arg, res, NULL, NULL, 0);
         next->missed = observer->missed + 1.0F;
         status |= HOVERCRAFT_F32_COASTING;
+        computed = true;
     } else {
-        safe_command(command);
-        return status | HOVERCRAFT_F32_SAFE;
+        status |= HOVERCRAFT_F32_SAFE;
     }
     /* Any input not tested above reaches u or next through operations that carry NaN and
      * infinities (shown at generation), so a non-finite input is caught here, before the
      * state is written. */
-    if (!(isfinite(u[0]) && isfinite(u[1]) && observer_finite(next))) {
+    if (computed && !(isfinite(u[0]) && isfinite(u[1]) && observer_finite(next))) {
+        status = HOVERCRAFT_F32_INVALID_INPUT;
+        computed = false;
+    }
+    if (computed) {
+        /* saturated: the kernel's clipped command differs from its unclipped one (both
+         * finite here), told without an equality test of floats */
+        if ((applied[0] < u[0]) || (applied[0] > u[0])) {
+            status |= HOVERCRAFT_F32_THRUST_SATURATED;
+        }
+        if ((applied[1] < u[1]) || (applied[1] > u[1])) {
+            status |= HOVERCRAFT_F32_TORQUE_SATURATED;
+        }
+        command->thrust = applied[0];
+        command->torque = applied[1];
+        *observer = next_estimate;
+    } else {
         safe_command(command);
-        return HOVERCRAFT_F32_INVALID_INPUT;
     }
-    if (applied[0] != u[0]) {
-        status |= HOVERCRAFT_F32_THRUST_SATURATED;
-    }
-    if (applied[1] != u[1]) {
-        status |= HOVERCRAFT_F32_TORQUE_SATURATED;
-    }
-    command->thrust = applied[0];
-    command->torque = applied[1];
-    *observer = next_estimate;
     return status;
 }
 
 void hovercraft_f32_control_law(const hovercraft_f32_measurement *y, const hovercraft_f32_observer *observer,
                         const hovercraft_f32_reference *ref, hovercraft_f32_command *command) {
-    real u[2];
+    real u[2] = {0};
     const real *arg[13];
     real *res[1];
     arg[0] = y->p;
@@ -799,7 +816,7 @@ void hovercraft_f32_control_law(const hovercraft_f32_measurement *y, const hover
     arg[11] = ref->pd2;
     arg[12] = ref->pd3;
     res[0] = u;
-    hovercraft_f32_kernel_control_law(arg, res, NULL, NULL, 0);
+    (void)hovercraft_f32_kernel_control_law(arg, res, NULL, NULL, 0);
     command->thrust = u[0];
     command->torque = u[1];
 }
@@ -813,88 +830,93 @@ typedef unsigned long long turns64; /* a fraction of one turn (or one loop): 2^6
 
 /* t as whole ticks and an offset in [0, 1/rate); 0 when t->offset is not finite or
  * beyond OFFSET_LIMIT (the ticks may then overflow). */
-static int normalised_time(const hovercraft_f32_time *t, long *ticks, real *offset) {
-    real shift;
-    long whole;
-    if (!(fabsf(t->offset) < OFFSET_LIMIT)) {
-        return 0;
+static bool normalised_time(const hovercraft_f32_time *t, long *ticks, real *offset) {
+    const bool usable = fabsf(t->offset) < OFFSET_LIMIT;
+    if (usable) {
+        const real shift = t->offset * HOVERCRAFT_F32_RATE_HZ;
+        long whole = (long)shift;
+        if ((real)whole > shift) {
+            whole -= 1L;
+        }
+        *ticks = t->ticks + whole;
+        *offset = t->offset - ((real)whole * TICK_PERIOD);
+        if (*offset < 0.0F) {
+            *offset = 0.0F;
+        }
     }
-    shift = t->offset * HOVERCRAFT_F32_RATE_HZ;
-    whole = (long)shift;
-    if ((real)whole > shift) {
-        whole -= 1;
-    }
-    *ticks = t->ticks + whole;
-    *offset = t->offset - (real)whole * TICK_PERIOD;
-    if (*offset < 0.0F) {
-        *offset = 0.0F;
-    }
-    return 1;
+    return usable;
 }
 
 /* x - floor(x) as a fraction of a turn (|x| < 2^31) */
 static turns64 fraction_turns(real x) {
-    real f, high;
-    unsigned long hi, lo;
-    if (!(fabsf(x) < 2147483648.0F)) {
-        return 0;
+    turns64 turns = 0U;
+    if (fabsf(x) < 2147483648.0F) {
+        const long whole = (long)x;
+        real f = x - (real)whole;
+        real high;
+        real low;
+        unsigned long hi;
+        unsigned long lo;
+        if (f < 0.0F) {
+            f += 1.0F;
+        }
+        if (!(f < 1.0F)) {
+            f = 0.0F;
+        }
+        high = f * 4294967296.0F;
+        hi = (unsigned long)high;  /* exact: high is a whole number from 2^24 on */
+        low = (high - (real)hi) * 4294967296.0F;
+        lo = (unsigned long)low;
+        turns = ((turns64)hi << 32U) | (turns64)lo;
     }
-    f = x - (real)(long)x;
-    if (f < 0.0F) {
-        f += 1.0F;
-    }
-    if (!(f < 1.0F)) {
-        f = 0.0F;
-    }
-    high = f * 4294967296.0F;
-    hi = (unsigned long)high;  /* exact: high is a whole number from 2^24 on */
-    lo = (unsigned long)((high - (real)hi) * 4294967296.0F);
-    return ((turns64)hi << 32) | lo;
+    return turns;
 }
 
 /* ticks × per_tick (modulo one turn, exactly) plus the offset's part */
 static turns64 turns_at(long ticks, real offset, turns64 per_tick, real per_second) {
-    return (turns64)ticks * per_tick + fraction_turns(offset * per_second);
+    return ((turns64)ticks * per_tick) + fraction_turns(offset * per_second);
 }
 
 /* the phases θ_i = ω_i t (mod 2π) in turns: per tick (of 2^64) and per second */
-static const turns64 PHASE_PER_TICK[1] = { 0x00e7c943750e99b8ULL };
-static const real PHASE_PER_SECOND[1] = { 0.15915494309189535F };
-
 static void reference_derivatives(long ticks, real offset, real derivatives[10]) {
     real theta[1];
-    size_t i;
-    for (i = 0; i < 1; ++i) {
-        turns64 turns = turns_at(ticks, offset, PHASE_PER_TICK[i], PHASE_PER_SECOND[i]);
-        theta[i] = (real)turns * 3.4061215800865545e-19F;
-    }
+    theta[0] = (real)turns_at(ticks, offset, 0x00e7c943750e99b8ULL, 0.15915494309189535F) * 3.4061215800865545e-19F;
     const real *arg[1];
     real *res[1];
     arg[0] = theta;
     res[0] = derivatives;
-    hovercraft_f32_kernel_reference(arg, res, NULL, NULL, 0);
+    (void)hovercraft_f32_kernel_reference(arg, res, NULL, NULL, 0);
 }
 
 void hovercraft_f32_reference_at_time(const hovercraft_f32_time *t, hovercraft_f32_reference *ref, real pd4[2]) {
-    real derivatives[10];
-    long ticks;
-    real offset;
-    size_t i;
+    real derivatives[10] = {0};
+    long ticks = 0L;
+    real offset = 0.0F;
     if (normalised_time(t, &ticks, &offset)) {
         reference_derivatives(ticks, offset, derivatives);
     } else {
-        for (i = 0; i < 10; ++i) {
-            derivatives[i] = NAN;
-        }
+        derivatives[0] = NAN;
+        derivatives[1] = NAN;
+        derivatives[2] = NAN;
+        derivatives[3] = NAN;
+        derivatives[4] = NAN;
+        derivatives[5] = NAN;
+        derivatives[6] = NAN;
+        derivatives[7] = NAN;
+        derivatives[8] = NAN;
+        derivatives[9] = NAN;
     }
-    for (i = 0; i < 2; ++i) {
-        ref->pd[i] = derivatives[i];
-        ref->pd1[i] = derivatives[2 + i];
-        ref->pd2[i] = derivatives[4 + i];
-        ref->pd3[i] = derivatives[6 + i];
-        if (pd4 != NULL) {
-            pd4[i] = derivatives[8 + i];
-        }
+    ref->pd[0] = derivatives[0];
+    ref->pd1[0] = derivatives[2];
+    ref->pd2[0] = derivatives[4];
+    ref->pd3[0] = derivatives[6];
+    ref->pd[1] = derivatives[1];
+    ref->pd1[1] = derivatives[3];
+    ref->pd2[1] = derivatives[5];
+    ref->pd3[1] = derivatives[7];
+    if (pd4 != NULL) {
+        pd4[0] = derivatives[8];
+        pd4[1] = derivatives[9];
     }
 }
 
@@ -929,6 +951,6 @@ void hovercraft_f32_control_law_batch(size_t n, const hovercraft_f32_measurement
 void hovercraft_f32_reference_batch(size_t n, const real *t, hovercraft_f32_reference *ref, real (*pd4)[2]) {
     size_t i;
     for (i = 0; i < n; ++i) {
-        hovercraft_f32_reference_at(t[i], &ref[i], pd4 != NULL ? pd4[i] : NULL);
+        hovercraft_f32_reference_at(t[i], &ref[i], (pd4 != NULL) ? pd4[i] : NULL);
     }
 }

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from fractions import Fraction
-from math import factorial
 
 import casadi as ca
 import mpmath
@@ -41,6 +40,7 @@ from .casadi_bridge import to_casadi
 
 __all__ = ["ReferenceTables", "reference_tables", "PhaseCount", "turns_per_tick",
            "midpoint_coefficients", "reference_function", "reference_context", "reference_casadi",
+           "horner_rows",
            "common_period"]
 
 TURN = 2**64  # one turn (or one loop period) as a 64-bit fraction
@@ -164,6 +164,28 @@ def _u64(value: int) -> str:
     return f"0x{value:016x}ULL"
 
 
+def horner_rows(coefficients: np.ndarray) -> tuple[list[list[float]], list[tuple[int, str]]]:
+    """The C pieces in Horner form: per piece one row of the power-basis coefficients of
+    every derivative d = 0 .. REFERENCE_ORDER - 1 of each axis (derivative_coefficients of the
+    midpoint polynomials), and for each output 2 d + axis its Horner expression in the row
+    `c` and `sigma`, highest power first."""
+    pieces = coefficients.shape[0]
+    rows: list[list[float]] = [[] for _ in range(pieces)]
+    horner: list[tuple[int, str]] = []
+    for order in range(REFERENCE_ORDER):
+        scaled = derivative_coefficients(coefficients, order)  # (M, 2, n - order)
+        for axis in range(2):
+            first = len(rows[0])
+            for k in range(pieces):
+                rows[k] += [float(c) for c in scaled[k, axis]]
+            indices = range(first + scaled.shape[2] - 1, first - 1, -1)
+            expression = f"c[{indices[0]}]"
+            for index in indices[1:]:
+                expression = f"(({expression} * sigma) + c[{index}])"
+            horner.append((2 * order + axis, expression))
+    return rows, horner
+
+
 def reference_context(tables: ReferenceTables) -> dict:
     """The values `templates/reference.c.jinja` reads (as `reference`)."""
     context: dict = {"form": tables.form, "closed": tables.closed, "phases": len(tables.phases),
@@ -172,11 +194,8 @@ def reference_context(tables: ReferenceTables) -> dict:
                      "values": list(tables.first)}
     if tables.form != "pieces":
         return context
-    c = tables.coefficients
-    context |= {"pieces": c.shape[0], "terms": c.shape[2], "orders": REFERENCE_ORDER,
-                "coefficients": c.tolist(),
-                "falling": [[factorial(i) / factorial(i - d) if i >= d else 0.0
-                             for i in range(c.shape[2])] for d in range(REFERENCE_ORDER)]}
+    rows, horner = horner_rows(tables.coefficients)
+    context |= {"pieces": len(rows), "row": len(rows[0]), "rows": rows, "horner": horner}
     if tables.closed:
         return context | {
             "period": f"{tables.seconds_per_turn * TURN:g}", "loop_per_tick": _u64(tables.loop.per_tick),

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["BRANCH_REFILL", "FLASH_WAIT_STATES", "cycles", "TraceCost", "parse_trace"]
+__all__ = ["BRANCH_REFILL", "FLASH_WAIT_STATES", "cycles", "TraceCost", "Watched", "parse_trace"]
 
 BRANCH_REFILL = 2
 FLASH_WAIT_STATES = 5
@@ -88,6 +88,7 @@ class TraceCost:
     instructions: dict[str, list[int]] = field(default_factory=dict)
     cycles: dict[str, list[int]] = field(default_factory=dict)
     flash_cycles: dict[str, list[int]] = field(default_factory=dict)
+    library: dict[str, list[list[int]]] = field(default_factory=dict)  # [instructions, cycles]
 
     def _open(self, name: str) -> None:
         for series in (self.instructions, self.cycles, self.flash_cycles):
@@ -149,16 +150,30 @@ class _BlockCost:
                    -(-executed // FLASH_LINE_BYTES) * FLASH_WAIT_STATES)
 
 
-def parse_trace(lines, entries: dict[int, str]) -> TraceCost:
+@dataclass(frozen=True)
+class Watched:
+    """Library routines whose calls are costed one by one: entry address → name; a call
+    lasts until the execution is back in `ours` (the controller's address ranges)."""
+
+    entries: dict[int, str]
+    ours: tuple[tuple[int, int], ...]
+
+    def returned(self, pc: int) -> bool:
+        return any(start <= pc < start + size for start, size in self.ours)
+
+
+def parse_trace(lines, entries: dict[int, str], watched: Watched | None = None) -> TraceCost:
     """Cost of every call in a QEMU `in_asm,exec,nochain` log; `entries` maps an entry
-    point's address to its name: a block starting there opens a new call."""
+    point's address to its name: a block starting there opens a new call. The calls of
+    `watched` routines are costed one by one too (`TraceCost.library`)."""
     blocks, runs = _blocks(lines)
     costed = {pointer: _BlockCost.of(block) for pointer, block in blocks.items() if block}
-    cost, name = TraceCost(), None
+    cost, name, inside = TraceCost(), None, None
     for i, (pointer, pc) in enumerate(runs):
         if pc in entries:
             name = entries[pc]
             cost._open(name)
+        inside = _library_call(cost, watched, inside, pc)
         block = costed.get(pointer)
         if name is None or block is None:
             continue
@@ -167,4 +182,21 @@ def parse_trace(lines, entries: dict[int, str]) -> TraceCost:
         cost.instructions[name][-1] += block.instructions
         cost.cycles[name][-1] += total
         cost.flash_cycles[name][-1] += total + block.flash_wait
+        if inside is not None:
+            cost.library[inside][-1][0] += block.instructions
+            cost.library[inside][-1][1] += total
     return cost
+
+
+def _library_call(cost: TraceCost, watched: Watched | None, inside: str | None,
+                  pc: int) -> str | None:
+    """The watched routine whose call the block at `pc` belongs to, opening a call at its
+    entry and closing it when the execution is back in the controller."""
+    if watched is None:
+        return None
+    if inside is None and pc in watched.entries:
+        inside = watched.entries[pc]
+        cost.library.setdefault(inside, []).append([0, 0])
+    elif inside is not None and watched.returned(pc):
+        inside = None
+    return inside

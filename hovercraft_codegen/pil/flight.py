@@ -9,7 +9,8 @@ accumulation through the observer, a few thousand units in the last place of the
 The two closed loops drift apart (a chaotic or slowly contracting flight amplifies the first
 rounding difference); their differences are reported beside it, as information.
 It also fails for a soft-double routine reachable from the controller, the worst cycle
-estimate (flash bound) beyond the loop period, or the stack beyond its reserve.
+estimate (flash bound) beyond the loop period, the stack beyond its reserve, no worst-case
+bound (wcet.py) or a bound below a measured call, or a bounded tick beyond the period.
 """
 
 from __future__ import annotations
@@ -25,11 +26,13 @@ from ..design import Design, DesignError
 from ..layout import COASTING, SAFE
 from ..simulation.controller import controller_for, generated_for
 from ..simulation.sim import SimulationResult, run
-from .cost import TraceCost, parse_trace
+from .cost import TraceCost, Watched, parse_trace
 from .firmware import build_firmware
 from .image import ENTRY_POINTS, Image
 from .link import LinkMismatch, TargetSession
 from .target import TargetController
+from .wcet import ENTRIES, bound_failures, library_watch, measured_calls
+from .wcet import summary as worst_case_summary
 
 __all__ = ["PilResult", "fly", "REPLAY_TOLERANCE", "replay_tolerance", "CLOCK_HZ",
            "TRACE_AGREEMENT"]
@@ -122,6 +125,17 @@ def _cycles(trace: TraceCost, period: float) -> dict:
             "period_share_max_flash_bound": float(flash.max() / budget)}
 
 
+def _worst_case(image: Image, trace: TraceCost, period: float) -> dict:
+    """The worst-case bound of the entry points (wcet.py) and the code bytes of each function
+    the controller reaches, largest first."""
+    worst = worst_case_summary(image, image.controller_functions(), measured_calls(trace.library),
+                               CLOCK_HZ, period)
+    sizes = sorted(((image.symbols[n][1], n) for n in image.reachable() if n in image.symbols),
+                   reverse=True)
+    return {"worst_case": worst, "worst_case_cycles": worst.get("worst_case_cycles"),
+            "function_bytes": {name: size for size, name in sizes}}
+
+
 def _agreement(trace: TraceCost, reference: np.ndarray, step: np.ndarray) -> int:
     """Largest gap between the trace's instructions per call and SysTick's (the call
     sequence in the loop); the cycle model stands on the trace, so a larger gap is an error."""
@@ -181,6 +195,7 @@ def _fly_target(design: Design, scenario, duration: float, seed: int, image: Ima
     functions = image.reachable()
     ranges = [image.symbols[name] for name in sorted(functions)]
     entries = {image.symbols[name][0]: name for name in ENTRY_POINTS}
+    watched = Watched(*library_watch(image, image.controller_functions(), ENTRY_POINTS))
     with tempfile.TemporaryDirectory() as folder:
         log = Path(folder) / "trace.log"
         with TargetSession(image.elf, log, ranges) as session:
@@ -190,7 +205,7 @@ def _fly_target(design: Design, scenario, duration: float, seed: int, image: Ima
             stack, ticks = session.end()
             reserved = session.hello.stack_size
         with log.open() as lines:
-            trace = parse_trace(lines, entries)
+            trace = parse_trace(lines, entries, watched)
     if ticks != len(target.step_counts):
         raise LinkMismatch(f"the target ran {ticks} ticks, the host sent "
                            f"{len(target.step_counts)}")
@@ -232,7 +247,10 @@ def fly(design: Design, *, scenario: str = "nominal", duration: float = 60.0,
                "soft_double_calls": soft_double,
                "target_finite": bool(target.summary["finite"]),
                "host_finite": bool(host_result.summary["finite"])}
-    failures = _verdict(summary, soft_double)
+    summary |= _worst_case(image, trace, host.period)
+    failures = _verdict(summary, soft_double) + bound_failures(
+        summary["worst_case"], {key: tuple(int(a.max()) for a in trace.arrays(name)[:2])
+                                for key, name in ENTRIES.items()})
     summary |= {"verdict": "fail" if failures else "pass", "failures": failures}
     return PilResult(target, host_result, replayed, reference, step, trace, image, stack, reserved,
                      soft_double, summary)

@@ -101,6 +101,19 @@ class Image:
                         callees.add(owner or f"<0x{target.group(1)}>")
         return graph
 
+    def controller_functions(self, prefix: str = "hovercraft_f32", source: str = "hovercraft_f32.c"
+                             ) -> set[str]:
+        """The controller's own functions: its external ones (named by `prefix`) and the
+        static ones the symbol table lists after `source`'s file symbol."""
+        ours, current = {n for n in self.symbols if n.startswith(prefix + "_")}, None
+        for line in _tool("arm-none-eabi-objdump", "-t", str(self.elf)).splitlines():
+            parts = line.split()
+            if len(parts) >= 2 and parts[-2:-1] == ["00000000"] and " df " in line:
+                current = parts[-1]
+            elif current == source and " F .text" in line:
+                ours.add(parts[-1])
+        return ours & set(self.disassembly)
+
     def function_at(self, address: int) -> str | None:
         """The function whose code holds `address`."""
         for name, (start, size) in self.symbols.items():

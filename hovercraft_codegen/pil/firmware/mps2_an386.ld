@@ -29,27 +29,27 @@ SECTIONS
     } > FLASH
 
     .data : ALIGN(4) {
-        _sdata = .;
+        pil_data_start = .;
         *(.data*)
         . = ALIGN(4);
-        _edata = .;
+        pil_data_end = .;
     } > RAM AT > FLASH
-    _sidata = LOADADDR(.data);      /* where the startup copies .data from */
+    pil_data_load = LOADADDR(.data);      /* where the startup copies .data from */
 
     .bss (NOLOAD) : ALIGN(4) {
-        _sbss = .;
+        pil_bss_start = .;
         *(.bss*)
         *(COMMON)
         . = ALIGN(4);
-        _ebss = .;
+        pil_bss_end = .;
     } > RAM
 
     .stack (NOLOAD) : ALIGN(8) {    /* full-descending, 8-byte aligned as the AAPCS requires */
-        _stack_bottom = .;
+        pil_stack_bottom = .;
         . += STACK_SIZE;
-        _estack = .;
+        pil_stack_top = .;
     } > RAM
 
     /DISCARD/ : { *(.ARM.attributes.discard) }
 }
-ASSERT(_estack <= ORIGIN(RAM) + LENGTH(RAM), "data, bss and stack exceed the RAM")
+ASSERT(pil_stack_top <= ORIGIN(RAM) + LENGTH(RAM), "data, bss and stack exceed the RAM")

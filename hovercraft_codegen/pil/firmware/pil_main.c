@@ -31,7 +31,7 @@
 
 /* Startup checks: a .data word that only the copy from flash sets, a .bss word only the
  * zeroing clears (the loader leaves RAM as QEMU found it, a real part leaves it random). */
-static volatile uint32_t data_marker = 0x2545F491u;
+volatile uint32_t pil_data_marker = 0x2545F491u;  /* external: no analyser assumes its value */
 static volatile uint32_t bss_marker;
 
 INLINE void uart_init(void) {
@@ -82,7 +82,7 @@ INLINE uint32_t counts_between(uint32_t before, uint32_t after) {
 }
 
 INLINE uint32_t checks(void) {
-    return (data_marker == 0x2545F491u ? PIL_CHECK_DATA : 0u)
+    return (pil_data_marker == 0x2545F491u ? PIL_CHECK_DATA : 0u)
          | (bss_marker == 0u ? PIL_CHECK_BSS : 0u)
          | (pil_fpu_enabled() ? PIL_CHECK_FPU : 0u);
 }
@@ -119,17 +119,17 @@ INLINE void put_observer(uint8_t *at, const hovercraft_f32_observer *x) {
 }
 
 /* Paint from the bottom of the stack up to `top` word by word (no library call). */
-INLINE void paint(uint32_t *top) {
-    extern uint32_t _stack_bottom[];
-    volatile uint32_t *word = _stack_bottom;
+INLINE void paint(const uint32_t *top) {
+    extern uint32_t pil_stack_bottom[];
+    volatile uint32_t *word = pil_stack_bottom;
     while (word < top) {
         *word++ = PIL_STACK_PAINT;
     }
 }
 
 INLINE uint32_t unpainted_below(const uint32_t *top) {
-    extern uint32_t _stack_bottom[];
-    const volatile uint32_t *word = _stack_bottom;
+    extern uint32_t pil_stack_bottom[];
+    const volatile uint32_t *word = pil_stack_bottom;
     while (word < top && *word == PIL_STACK_PAINT) {
         ++word;
     }
@@ -141,7 +141,7 @@ int main(void) {
     hovercraft_f32_measurement y;
     hovercraft_f32_reference ref;
     hovercraft_f32_command command;
-    uint8_t in[PIL_STEP_BYTES], out[PIL_COMMAND_BYTES];
+    uint8_t in[PIL_STEP_BYTES] = {0}, out[PIL_COMMAND_BYTES] = {0};
     uint32_t *top, ticks = 0, tick, before, middle, after;
     hovercraft_f32_status status;
 

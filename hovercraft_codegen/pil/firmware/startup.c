@@ -7,7 +7,9 @@
 
 #include "pil_target.h"
 
-extern uint32_t _sidata[], _sdata[], _edata[], _sbss[], _ebss[], _stack_bottom[], _estack[];
+/* The linker script's symbols (mps2_an386.ld). */
+extern uint32_t pil_data_load[], pil_data_start[], pil_data_end[], pil_bss_start[], pil_bss_end[];
+extern uint32_t pil_stack_bottom[], pil_stack_top[];
 
 int main(void);
 void pil_reset(void);
@@ -19,7 +21,7 @@ void pil_fault(void);
 /* The 16 system vectors; the board's peripheral interrupts stay disabled. */
 __attribute__((section(".isr_vector"), used))
 void (*const pil_vectors[16])(void) = {
-    (void (*)(void))(uintptr_t)_estack,  /* initial main stack pointer */
+    (void (*)(void))(uintptr_t)pil_stack_top,  /* initial main stack pointer */
     pil_reset,                           /* reset */
     pil_fault, pil_fault, pil_fault,     /* NMI, HardFault, MemManage */
     pil_fault, pil_fault,                /* BusFault, UsageFault */
@@ -56,8 +58,8 @@ static void fill_words(uint32_t *to, const uint32_t *end, uint32_t value) {
 __attribute__((noreturn, used)) void pil_start(void);
 
 __attribute__((noreturn, used)) void pil_start(void) {
-    copy_words(_sdata, _sidata, _edata);
-    fill_words(_sbss, _ebss, 0u);
+    copy_words(pil_data_start, pil_data_load, pil_data_end);
+    fill_words(pil_bss_start, pil_bss_end, 0u);
     pil_exit(main());
 }
 
@@ -66,7 +68,7 @@ uint32_t pil_fpu_enabled(void) {
 }
 
 uint32_t pil_stack_size(void) {
-    return (uint32_t)((uint8_t *)_estack - (uint8_t *)_stack_bottom);
+    return (uint32_t)((uintptr_t)pil_stack_top - (uintptr_t)pil_stack_bottom);  /* two symbols */
 }
 
 /* Semihosting SYS_EXIT_EXTENDED: QEMU exits with `code`. */
