@@ -35,10 +35,12 @@ extern "C" {
 
 /* floor(x): beyond 2^52 every double is integral, and a non-finite x is returned as it is */
 static casadi_real hovercraft_floor(casadi_real x) {
-  casadi_real t;
-  if (!(fabs(x) < 4503599627370496.0)) return x;
-  t = (casadi_real)(long long)x;
-  return t > x ? t - 1 : t;
+  casadi_real result = x;
+  if (fabs(x) < 4503599627370496.0) {
+    const casadi_real t = (casadi_real)(long long)x;
+    result = (t > x) ? (t - 1.0) : t;
+  }
+  return result;
 }
 
 #ifndef casadi_int

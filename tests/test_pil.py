@@ -219,3 +219,42 @@ def test_the_pil_verdict_is_the_same_for_every_seed(design, path):
     for seed in range(1, 11):
         s = fly(design, scenario="experiment", duration=4.0, seed=seed).summary
         assert s["verdict"] == "pass", (seed, s["failures"])
+
+
+HOVER = '[reference]\nkind = "point"\nposition = [0.5, -0.3]\n'
+
+
+def _bound_holds(result):
+    """The worst-case bound (from the disassembly) against every call the trace measured."""
+    s = result.summary
+    worst = s["worst_case"]
+    assert "unbounded" not in worst, worst
+    for key, name in (("step", "hovercraft_f32_step"), ("reference", "hovercraft_f32_reference_at")):
+        instructions, cycles_ = result.trace.arrays(name)[:2]
+        assert len(instructions) == s["calls"]
+        assert worst["worst_case_instructions"][key] >= instructions.max()
+        assert s["worst_case_cycles"][key] >= cycles_.max() >= instructions.max()
+    assert 0 < worst["worst_case_period_share"] < 0.01
+    assert set(worst["measured_library_calls"]) <= {"sinf", "cosf"}
+
+
+@needs_qemu
+def test_the_worst_case_bound_holds_on_the_ellipse(flight):
+    _bound_holds(flight)
+    assert flight.summary["function_bytes"]["hovercraft_f32_step"] > 1000
+
+
+@needs_qemu
+@pytest.mark.parametrize("path", ["six waypoints", "hover"])
+def test_the_worst_case_bound_holds_on_a_waypoint_path_and_a_hover(design, path):
+    import tomllib
+
+    from hovercraft_codegen.design import parse_design
+
+    data = tomllib.loads(Path(design.source).read_text())
+    data |= tomllib.loads(SIX_WAYPOINTS if path != "hover" else HOVER)
+    result = fly(parse_design(data, f"{path}.toml"), scenario="experiment", duration=4.0)
+    assert result.summary["verdict"] == "pass", result.summary["failures"]
+    _bound_holds(result)
+    if path != "hover":  # the Horner reference costs less than the cheapest step
+        assert result.reference_instructions.max() <= result.step_instructions.min()

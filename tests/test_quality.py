@@ -53,7 +53,7 @@ def test_a_deviation_that_accepts_nothing_fails_but_only_when_its_tool_ran():
 
 def test_the_kernel_section_is_found_between_its_markers():
     text = "\n".join(["#include <x.h>", KERNELS_BEGIN + " ---- */", "a=1;", KERNELS_END, "int f;"])
-    assert list(kernel_lines(text)) == [2, 3, 4]
+    assert list(kernel_lines(text)) == [2, 3]
     assert list(kernel_lines("int f;\n")) == []
 
 

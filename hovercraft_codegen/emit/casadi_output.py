@@ -136,6 +136,7 @@ def _inline_floor(text: str, variant: Variant) -> str:
     helper = render_template(
         "floor.c.jinja", prefix=variant.prefix, real=variant.real, bits=23 if variant.single else 52,
         integral="8388608.0F" if variant.single else "4503599627370496.0",
-        cast="long" if variant.single else "long long", fabs="fabsf" if variant.single else "fabs")
+        cast="long" if variant.single else "long long", fabs="fabsf" if variant.single else "fabs",
+        one="1.0F" if variant.single else "1.0")
     text = text.replace(call, f"{variant.prefix}_floor(")
     return text.replace(anchor, anchor + helper, 1)

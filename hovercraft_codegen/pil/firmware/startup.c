@@ -12,6 +12,9 @@ extern uint32_t pil_data_load[], pil_data_start[], pil_data_end[], pil_bss_start
 extern uint32_t pil_stack_bottom[], pil_stack_top[];
 
 int main(void);
+
+/* A .data word that only the copy from flash sets (checked by pil_main.c's HELLO). */
+volatile uint32_t pil_data_marker = 0x2545F491u;
 void pil_reset(void);
 void pil_fault(void);
 
@@ -19,6 +22,7 @@ void pil_fault(void);
 #define CPACR_CP10_CP11_FULL (0xFu << 20)
 
 /* The 16 system vectors; the board's peripheral interrupts stay disabled. */
+extern void (*const pil_vectors[16])(void);
 __attribute__((section(".isr_vector"), used))
 void (*const pil_vectors[16])(void) = {
     (void (*)(void))(uintptr_t)pil_stack_top,  /* initial main stack pointer */
@@ -44,14 +48,20 @@ __attribute__((naked, noreturn)) void pil_reset(void) {
 }
 
 static void copy_words(uint32_t *to, const uint32_t *from, const uint32_t *end) {
-    while (to < end) {
-        *to++ = *from++;
+    const uint32_t *source = from;
+    uint32_t *word = to;
+    while (word < end) {
+        *word = *source;
+        ++word;
+        ++source;
     }
 }
 
 static void fill_words(uint32_t *to, const uint32_t *end, uint32_t value) {
-    while (to < end) {
-        *to++ = value;
+    uint32_t *word = to;
+    while (word < end) {
+        *word = value;
+        ++word;
     }
 }
 

@@ -26,10 +26,12 @@ extern "C" {
 
 /* floor(x): beyond 2^23 every float is integral, and a non-finite x is returned as it is */
 static casadi_real hovercraft_f32_floor(casadi_real x) {
-  casadi_real t;
-  if (!(fabsf(x) < 8388608.0F)) return x;
-  t = (casadi_real)(long)x;
-  return t > x ? t - 1 : t;
+  casadi_real result = x;
+  if (fabsf(x) < 8388608.0F) {
+    const casadi_real t = (casadi_real)(long)x;
+    result = (t > x) ? (t - 1.0F) : t;
+  }
+  return result;
 }
 
 #ifndef casadi_int
