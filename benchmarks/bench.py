@@ -24,6 +24,7 @@ import numpy as np
 from bench_import import import_rows
 from bench_link import link_rows
 from bench_sim import simulation_rows
+from bench_target import target_rows
 from bench_tune import tune_rows
 from bench_verify import verify_rows
 from bench_wrapper import wrapper_rows
@@ -244,7 +245,8 @@ SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
                                                  "tuning search": tune_rows,
                                                  "import": import_rows,
                                                  "verify": verify_rows,
-                                                 "radio link": lambda: link_rows(c_timings)}
+                                                 "radio link": lambda: link_rows(c_timings),
+                                                 "target": target_rows}
 
 
 # --- output -----------------------------------------------------------------------------

@@ -38,7 +38,10 @@ static casadi_real hovercraft_floor(casadi_real x) {
   casadi_real result = x;
   if (fabs(x) < 4503599627370496.0) {
     const casadi_real t = (casadi_real)(long long)x;
-    result = (t > x) ? (t - 1.0) : t;
+    result = t;
+    if (t > x) {
+      result = t - 1.0;
+    }
   }
   return result;
 }

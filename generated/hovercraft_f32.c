@@ -38,7 +38,10 @@ static casadi_real hovercraft_f32_floor(casadi_real x) {
   casadi_real result = x;
   if (fabsf(x) < 8388608.0F) {
     const casadi_real t = (casadi_real)(long)x;
-    result = (t > x) ? (t - 1.0F) : t;
+    result = t;
+    if (t > x) {
+      result = t - 1.0F;
+    }
   }
   return result;
 }

@@ -80,9 +80,14 @@ def test_the_tools_output_is_read():
                                "'!=' is unsafe"), ("c.c", 9, "error", "expected ';' before '}' token")]
 
 
-def test_the_checked_in_deviations_are_the_kernels_and_each_has_its_reason():
+def test_the_generators_own_c_deviates_only_the_rules_of_a_single_unit_analysis():
+    """The API's C satisfies what it can: only its external functions and header macros,
+    whose callers are other translation units, are deviated; each deviation has its reason."""
     deviations = load_deviations(DEVIATIONS)
-    assert deviations and all(d.scope == "kernels" for d in deviations)
+    by_scope = {scope: {d.rule for d in deviations if d.scope == scope}
+                for scope in ("kernels", "generator")}
+    assert by_scope["generator"] == {"misra-c2012-2.5", "misra-c2012-8.7"}
+    assert "uninitvar" not in by_scope["kernels"] and "misra-c2012-15.5" not in by_scope["kernels"]
     assert all(len(d.reason.split()) >= 6 for d in deviations)
 
 

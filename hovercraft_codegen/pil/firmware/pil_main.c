@@ -80,9 +80,8 @@ INLINE uint32_t counts_between(uint32_t before, uint32_t after) {
 /* Startup checks: a .data word that only the copy from flash sets, a .bss word only the
  * zeroing clears (the loader leaves RAM as QEMU found it, a real part leaves it random). */
 INLINE uint32_t checks(void) {
-    static volatile uint32_t bss_marker = 0u;  /* zero-initialised: in .bss all the same */
     return ((pil_data_marker == 0x2545F491u) ? PIL_CHECK_DATA : 0u)
-         | ((bss_marker == 0u) ? PIL_CHECK_BSS : 0u)
+         | ((pil_bss_marker == 0u) ? PIL_CHECK_BSS : 0u)
          | ((pil_fpu_enabled() != 0u) ? PIL_CHECK_FPU : 0u);
 }
 

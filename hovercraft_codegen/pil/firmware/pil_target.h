@@ -38,8 +38,10 @@
 #define PIL_EXIT_FAULT 3
 #define PIL_EXIT_PROTOCOL 2
 
-/* A .data word that only the copy from flash sets (startup.c). */
+/* A .data word that only the copy from flash sets, a .bss word only the zeroing clears
+ * (startup.c). */
 extern volatile uint32_t pil_data_marker;
+extern volatile uint32_t pil_bss_marker;
 
 void pil_exit(int code) __attribute__((noreturn));
 void pil_report_fault(uint32_t exception, uint32_t pc);

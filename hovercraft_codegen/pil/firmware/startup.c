@@ -13,8 +13,10 @@ extern uint32_t pil_stack_bottom[], pil_stack_top[];
 
 int main(void);
 
-/* A .data word that only the copy from flash sets (checked by pil_main.c's HELLO). */
+/* A .data word that only the copy from flash sets, a .bss word only the zeroing clears
+ * (checked by pil_main.c's HELLO). */
 volatile uint32_t pil_data_marker = 0x2545F491u;
+volatile uint32_t pil_bss_marker;
 void pil_reset(void);
 void pil_fault(void);
 
