@@ -73,7 +73,8 @@ def check(generated: Path, design: Design, waypoints: Design,
     start, skipped = time.monotonic(), tuple(missing_tools())
     with tempfile.TemporaryDirectory(prefix="check-c-") as folder:
         staging = Path(folder)
-        every = jobs(units(generated.resolve(), design, waypoints, staging), skipped)
+        every = jobs(units(generated.resolve(), design, waypoints, staging), staging / "tools",
+                     skipped)
         found = [f for job, rows in run_jobs(every) for f in findings_of(job, rows, staging)]
     ran = {job.tool for job in every}
     verdict = judge(found, deviations, ran)

@@ -55,9 +55,13 @@ def _arm_system_includes() -> list[str]:
     return [f"-isystem{own}", f"-isystem{newlib}"]
 
 
-def _cppcheck(unit: Unit) -> Job:
+def _cppcheck(unit: Unit, build: Path) -> Job:
+    """cppcheck with the MISRA addon; its dump in a folder of its own (`build`): beside the
+    source, two jobs in one folder would read each other's dumps."""
+    build.mkdir(parents=True, exist_ok=True)
     return Job("cppcheck", unit, (
         "cppcheck", "--addon=misra", "--enable=warning,style,performance,portability",
+        f"--cppcheck-build-dir={build}",
         "--std=c99", "--quiet", "--template={file}:{line}:{id}:{message}",
         "--suppress=missingIncludeSystem", "--suppress=*:*fmi2*", *_includes(unit),
         str(unit.path)), parse_cppcheck)
@@ -88,12 +92,13 @@ def missing_tools() -> list[str]:
     return [tool for tool in TOOLS if shutil.which(_executable(tool)) is None]
 
 
-def jobs(units: Sequence[Unit], skipped: Sequence[str] = ()) -> list[Job]:
-    """Every tool on every unit it applies to, but for the `skipped` tools."""
+def jobs(units: Sequence[Unit], scratch: Path, skipped: Sequence[str] = ()) -> list[Job]:
+    """Every tool on every unit it applies to, but for the `skipped` tools; `scratch`, a
+    folder for the tools' own files."""
     arm_includes = _arm_system_includes() if "clang-tidy" not in skipped else []
     every = []
-    for unit in units:
-        every += [_cppcheck(unit), _clang_tidy(unit, arm_includes)]
+    for index, unit in enumerate(units):
+        every += [_cppcheck(unit, scratch / f"cppcheck-{index}"), _clang_tidy(unit, arm_includes)]
         every += [_gcc(unit, cross=False)] if unit.host else []
         every += [_gcc(unit, cross=True)] if unit.arm else []
     return [job for job in every if job.tool not in skipped]
