@@ -25,6 +25,7 @@ from bench_import import import_rows
 from bench_link import link_rows
 from bench_prove import prove_rows
 from bench_sim import simulation_rows
+from bench_target import target_rows
 from bench_tune import tune_rows
 from bench_verify import verify_rows
 from bench_wrapper import wrapper_rows
@@ -246,7 +247,7 @@ SECTIONS: dict[str, Callable[[], list[Row]]] = {"code generation": codegen_rows,
                                                  "import": import_rows,
                                                  "verify": verify_rows,
                                                  "radio link": lambda: link_rows(c_timings),
-                                                 "prove": prove_rows}
+                                                 "prove": prove_rows, "target": target_rows}
 
 
 # --- output -----------------------------------------------------------------------------

@@ -7,9 +7,16 @@
 
 #include "pil_target.h"
 
-extern uint32_t _sidata[], _sdata[], _edata[], _sbss[], _ebss[], _stack_bottom[], _estack[];
+/* The linker script's symbols (mps2_an386.ld). */
+extern uint32_t pil_data_load[], pil_data_start[], pil_data_end[], pil_bss_start[], pil_bss_end[];
+extern uint32_t pil_stack_bottom[], pil_stack_top[];
 
 int main(void);
+
+/* A .data word that only the copy from flash sets, a .bss word only the zeroing clears
+ * (checked by pil_main.c's HELLO). */
+volatile uint32_t pil_data_marker = 0x2545F491u;
+volatile uint32_t pil_bss_marker;
 void pil_reset(void);
 void pil_fault(void);
 
@@ -17,9 +24,10 @@ void pil_fault(void);
 #define CPACR_CP10_CP11_FULL (0xFu << 20)
 
 /* The 16 system vectors; the board's peripheral interrupts stay disabled. */
+extern void (*const pil_vectors[16])(void);
 __attribute__((section(".isr_vector"), used))
 void (*const pil_vectors[16])(void) = {
-    (void (*)(void))(uintptr_t)_estack,  /* initial main stack pointer */
+    (void (*)(void))(uintptr_t)pil_stack_top,  /* initial main stack pointer */
     pil_reset,                           /* reset */
     pil_fault, pil_fault, pil_fault,     /* NMI, HardFault, MemManage */
     pil_fault, pil_fault,                /* BusFault, UsageFault */
@@ -42,22 +50,28 @@ __attribute__((naked, noreturn)) void pil_reset(void) {
 }
 
 static void copy_words(uint32_t *to, const uint32_t *from, const uint32_t *end) {
-    while (to < end) {
-        *to++ = *from++;
+    const uint32_t *source = from;
+    uint32_t *word = to;
+    while (word < end) {
+        *word = *source;
+        ++word;
+        ++source;
     }
 }
 
 static void fill_words(uint32_t *to, const uint32_t *end, uint32_t value) {
-    while (to < end) {
-        *to++ = value;
+    uint32_t *word = to;
+    while (word < end) {
+        *word = value;
+        ++word;
     }
 }
 
 __attribute__((noreturn, used)) void pil_start(void);
 
 __attribute__((noreturn, used)) void pil_start(void) {
-    copy_words(_sdata, _sidata, _edata);
-    fill_words(_sbss, _ebss, 0u);
+    copy_words(pil_data_start, pil_data_load, pil_data_end);
+    fill_words(pil_bss_start, pil_bss_end, 0u);
     pil_exit(main());
 }
 
@@ -66,7 +80,7 @@ uint32_t pil_fpu_enabled(void) {
 }
 
 uint32_t pil_stack_size(void) {
-    return (uint32_t)((uint8_t *)_estack - (uint8_t *)_stack_bottom);
+    return (uint32_t)((uintptr_t)pil_stack_top - (uintptr_t)pil_stack_bottom);  /* two symbols */
 }
 
 /* Semihosting SYS_EXIT_EXTENDED: QEMU exits with `code`. */
