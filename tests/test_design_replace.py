@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from hovercraft_codegen.design import DesignError, key_rows, markdown_table, ranges
+from hovercraft_codegen.design import DesignError
 
 
 def test_design_replace_validates_as_the_loader_does(design):

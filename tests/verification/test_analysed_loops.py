@@ -103,7 +103,7 @@ def test_the_compiled_continuous_loop_is_the_casadi_loop(design, functions):
 def test_a_wrong_size_is_refused(design):
     with pytest.raises(ValueError, match="wrong size"):
         analysed_loops.compiled(design.simulation.substeps).fly(
-            0, np.zeros(CORE), np.zeros(3), np.zeros(8), np.zeros(flights.PARAMETERS),
+            0, np.zeros(CORE), np.zeros(3), np.zeros(8), np.zeros(analysed_loops.PARAMETERS),
             np.zeros(3), np.empty(0), np.empty(0), 0)
 
 
