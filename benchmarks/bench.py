@@ -12,6 +12,7 @@ import argparse
 import functools
 import math
 import os
+import platform
 import subprocess
 import sys
 import tempfile
@@ -277,13 +278,55 @@ def format_table(sections: dict[str, list[Row]]) -> str:
     return "\n".join(lines)
 
 
+def markdown_table(sections: dict[str, list[Row]]) -> str:
+    """The same tables in Markdown, one per section."""
+    lines = []
+    for title, rows in sections.items():
+        lines += [f"### {title}", "", "| measurement | value | unit | floor | × floor | target | result |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, value, unit, target, passed, *rest in rows:
+            floor = rest[0] if rest else None
+            cells = [name.strip().replace("|", "\\|"), _value(value), unit,
+                     "" if floor is None else _value(floor),
+                     "" if not floor else f"{value / floor:.1f}", (target or "").replace("|", "\\|"),
+                     "" if passed is None else ("pass" if passed else "**missed**")]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def machine() -> str:
+    """The machine a run measured: processor, cores, load at the start, Python, date."""
+    cpu = next((line.split(":", 1)[1].strip() for line in
+                Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")),
+               platform.processor() or platform.machine()) if Path("/proc/cpuinfo").exists() \
+        else platform.processor()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (f"{cpu}, {os.cpu_count()} cores, load {load:.2f} at the start; Python "
+            f"{platform.python_version()}, {platform.system()} {platform.release()}; "
+            f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+
+
+def write_page(path: Path, results: dict[str, list[Row]], seconds: float, where: str) -> None:
+    """The run as a page of the documentation: its machine and date, its tables."""
+    missed = [r[0].strip() for rows in results.values() for r in rows if r[4] is False]
+    text = ["# Benchmark run", "", "Written by `benchmarks/bench.py --page` (this page is its "
+            "output, not typed by hand).", "", f"Machine: {where}.", "",
+            f"Sections: {', '.join(results)}; {seconds:.0f} s in all. Targets missed: "
+            + ("; ".join(missed) if missed else "none") + ".", "", markdown_table(results)]
+    path.write_text("\n".join(text), encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--section", choices=list(SECTIONS), action="append",
                         help="only these sections (default: all)")
     parser.add_argument("--report-only", action="store_true",
                         help="exit 0 even when a target is missed (default: exit 1)")
+    parser.add_argument("--page", type=Path, metavar="FILE.md",
+                        help="also write the run as a Markdown page (docs/benchmark-run.md)")
     args = parser.parse_args(argv)
+    where = machine()
     start = time.perf_counter()
     results = {name: SECTIONS[name]() for name in (args.section or SECTIONS)}
     print(format_table(results))
@@ -291,6 +334,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{sum(verdicts)} of {len(verdicts)} targets met; timings are the best of "
           f"{C_RUNS} × {C_REPEATS} (C, {C_STEPS:,} calls each, one core) or {REPEATS}+ (Python) "
           f"repeats on {os.cpu_count()} cores; {time.perf_counter() - start:.0f} s in all")
+    if args.page is not None:
+        write_page(args.page, results, time.perf_counter() - start, where)
     missed = [r[0] for rows in results.values() for r in rows if r[4] is False]
     if missed:
         print("missed: " + "; ".join(missed))

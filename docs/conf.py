@@ -18,6 +18,7 @@ extensions = [
     "sphinx.ext.autodoc",     # the API page reads the docstrings
     "numpydoc",               # ... written in numpydoc form
     "design_reference",       # design-reference.md, written from the design's schema
+    "cli_reference",          # cli-reference.md, written from the command line's parser
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build"]

@@ -14,7 +14,7 @@ from ..tuning import MIN_BUDGET, STRATEGIES
 from ..verification.scenario_flights import FLIGHTS
 from .commands import PROG
 
-__all__ = ["build_parser"]
+__all__ = ["build_parser", "subcommands"]
 
 Command = Callable[[argparse.Namespace], int]
 
@@ -272,3 +272,9 @@ def build_parser(commands: dict[str, Command]) -> argparse.ArgumentParser:
                            [shared[p] for p in parents])
         flags(command)
     return parser
+
+
+def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """The commands of a parser `build_parser` made, by name, in their order."""
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)

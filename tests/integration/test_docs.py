@@ -74,15 +74,100 @@ def test_a_broken_link_fails_the_build(root, tmp_path, link, fails):
     shutil.copytree(root / "docs" / "_ext", source / "_ext")
     shutil.copy(root / "docs" / "conf.py", source)
     (source / "index.md").write_text("# Index\n\n```{toctree}\ngetting-started\ndesign-reference\n"
-                                     "```\n")
+                                     "cli-reference\n```\n")
     (source / "getting-started.md").write_text(f"# Start\n\nSee [the page]({link}).\n")
     result = build(source, tmp_path / "out")
     assert (result.returncode != 0) == fails, result.stderr
     assert ("no-such-page.md" in result.stderr) == fails
 
 
+@pytest.mark.slow
+def test_the_cli_reference_is_the_parsers_help(root, site):
+    """The generated page has a section for every command holding each of its flags, as
+    the parser defines them (no flag typed by hand, none missing)."""
+    from hovercraft_codegen.cli import COMMANDS, build_parser
+    from hovercraft_codegen.cli.parser import subcommands
+
+    _, html_dir = site
+    page = (root / "docs" / "cli-reference.md").read_text(encoding="utf-8")
+    sections = dict(re.findall(r"\n## `(\w+)`\n\n```text\n(.*?)```", page, re.S))
+    commands = subcommands(build_parser(COMMANDS))
+    assert list(sections) == list(commands) and set(commands) == set(COMMANDS)
+    for name, command in commands.items():
+        flags = {o for a in command._actions for o in a.option_strings}
+        assert flags and all(flag in sections[name] for flag in flags), name
+    assert (html_dir / "cli-reference.html").is_file()
+
+
+def shell_commands(text: str) -> list[str]:
+    """Each `hovercraft-codegen ...` command of the page's shell blocks and inline code (from
+    the venv's bin too), comments cut."""
+    lines = [line.split("  #")[0].strip() for block in re.findall(r"```(?:sh|console|bash)\n(.*?)```",
+                                                                   text, re.S)
+             for line in block.splitlines()]
+    lines += re.findall(r"(?<!`)`((?:\.venv/bin/)?hovercraft-codegen [^`]+)`(?!`)", text)  # inline
+    commands = [line.removeprefix("$ ").removeprefix(".venv/bin/") for line in lines]
+    return [line for line in commands if line.startswith("hovercraft-codegen ")
+            and not set("[|<") & set(line) and " / " not in line  # a synopsis, not a command
+            and len(line.split()) > 2]  # more than a command's name
+
+
+def test_every_command_on_the_pages_parses(root):
+    """Every `hovercraft-codegen` command shown in the docs and the README is one the
+    parser accepts (a renamed or dropped flag in the text fails here)."""
+    import shlex
+
+    from hovercraft_codegen.cli import COMMANDS, build_parser
+
+    parser = build_parser(COMMANDS)
+    pages = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    commands = [(page.name, line) for page in pages for line in shell_commands(page.read_text())]
+    assert len(commands) > 15 and len({line.split()[1] for _, line in commands}) >= 6
+    for page, line in commands:
+        argv = shlex.split(line)[1:]
+        if {"--help", "-h", "--version"} & set(argv):
+            continue
+        try:
+            parser.parse_args(argv)
+        except SystemExit:
+            pytest.fail(f"{page}: {line}")
+
+
+def test_the_command_check_sees_a_wrong_flag():
+    from hovercraft_codegen.cli import COMMANDS, build_parser
+
+    parser = build_parser(COMMANDS)
+    text = "```sh\nhovercraft-codegen simulate --no-such-flag 1\n```\n"
+    (line,) = shell_commands(text)
+    with pytest.raises(SystemExit):
+        parser.parse_args(line.split()[1:])
+
+
 def python_blocks(text: str) -> list[str]:
     return re.findall(r"```python\n(.*?)```", text, re.S)
+
+
+# The pages' Python blocks and the test that runs each (a new block needs one).
+RUN_BY = {"README.md": "test_the_readmes_example_is_the_python_api_pages",
+          "python-api.md": "tests/integration/test_api.py::test_python_api_example_runs",
+          "interop.md": "tests/interop/test_iosys.py", "generate.md": "test_the_generated_functions_block_runs"}
+
+
+def test_every_python_block_of_the_pages_is_run(root):
+    pages = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    assert {page.name for page in pages if python_blocks(page.read_text())} == set(RUN_BY)
+
+
+def test_the_generated_functions_block_runs(root):
+    """generate.md's block, on one vehicle's sample inputs (its names are the arguments)."""
+    import math
+
+    (block,) = python_blocks((root / "docs" / "generate.md").read_text())
+    names = dict(nan=math.nan, p=[0.1, -0.2], psi=0.3, omega=0.05, v_hat=[0.2, 0.0],
+                 fv_hat=[0.0, 0.0], fomega_hat=0.0, pd=[0.0, 0.0], pd1=[0.1, 0.0],
+                 pd2=[0.0, 0.1], pd3=[0.0, 0.0], t=1.5)
+    exec(compile(block, "generate.md", "exec"), names)  # noqa: S102 - the page's own example
+    assert math.isfinite(names["T"]) and math.isfinite(names["tau"]) and names["status"] >= 0
 
 
 def test_the_readmes_example_is_the_python_api_pages(root):
