@@ -282,7 +282,7 @@ def markdown_table(sections: dict[str, list[Row]]) -> str:
     """The same tables in Markdown, one per section."""
     lines = []
     for title, rows in sections.items():
-        lines += [f"### {title}", "", "| measurement | value | unit | floor | × floor | target | result |",
+        lines += [f"## {title}", "", "| measurement | value | unit | floor | × floor | target | result |",
                   "|---|---|---|---|---|---|---|"]
         for name, value, unit, target, passed, *rest in rows:
             floor = rest[0] if rest else None
