@@ -76,9 +76,13 @@ def _grid(plt, rows: int, spans: _Spans, title: str):
     fig, axes = plt.subplots(rows, columns, figsize=(8.5 + 4 * (columns - 1), 1.9 * rows + 1),
                              dpi=DPI, sharex="col", squeeze=False,
                              gridspec_kw={"width_ratios": ratios})
+    from matplotlib.ticker import MaxNLocator
+
     for column, (label, _, _) in enumerate(spans.columns):
         axes[0, column].set_title(label, fontsize=9)
         axes[-1, column].set_xlabel("time (s)")
+        # whole seconds, few of them: a late window's labels (3580 … 3600 s) stay apart
+        axes[-1, column].xaxis.set_major_locator(MaxNLocator(nbins=5, integer=True))
     fig.suptitle(title)
     return fig, axes
 
