@@ -31,7 +31,7 @@ from bench_tune import tune_rows
 from bench_verify import verify_rows
 from bench_wrapper import wrapper_rows
 
-from hovercraft_codegen.layout import LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE
+from hovercraft_codegen.layout import ESTIMATE, LAW_INPUTS, MEASUREMENT, OBSERVER, REFERENCE
 from hovercraft_codegen.runtime.build import BuildConfig
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -203,7 +203,8 @@ def codegen_rows() -> list[Row]:
     rows.append(row(f"wrapper step, batch of {BATCH:,}", step_s * 1e9, "ns/sample"))
 
     kernel = build_kernels(design).control_law
-    y, xhat, r = (rows[0] for rows in packed)
+    y, observer, r = (rows[0] for rows in packed)
+    xhat = observer[:ESTIMATE.size]  # the kernel's estimate: the observer struct's derived part
     casadi_s = best_of(lambda: kernel(y, xhat, r), number=2_000)
     rows.append(row("CasADi Function call (numpy arrays)", casadi_s * 1e6, "µs"))
     import casadi as ca
