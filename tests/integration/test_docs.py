@@ -177,10 +177,13 @@ def test_the_readmes_example_is_the_python_api_pages(root):
     assert readme_block == docs_block
 
 
+GENERATED_PAGES = ("docs/design-reference.md", "docs/cli-reference.md")  # written at build time
+
+
 def test_the_readme_is_a_front_door(root):
     readme = (root / "README.md").read_text()
     assert len(readme.splitlines()) <= 150
     assert "make        # main job" in readme and "make test   # the test suite (about 9 minutes" in readme
     for link in re.findall(r"\]\((docs/[^)#]+)", readme):
         target = root / link
-        assert target.exists() or link == "docs/design-reference.md", link
+        assert target.exists() or link in GENERATED_PAGES, link
