@@ -23,16 +23,15 @@ import warnings
 
 from ..design import Design, check_argument, one_of
 from . import STRATEGIES
-from .executor import Executor, Serial
+from .executor import Executor
 from .refine import search
 from .search import (
-    SEARCHED,
     Candidate,
     TuneResult,
-    check_search,
     current_gains,
     evaluate_all,
     screened,
+    start_search,
 )
 
 __all__ = ["optimise", "STRATEGIES", "BATCH", "objectives", "violations"]
@@ -138,10 +137,7 @@ def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] 
     check_argument("strategy", strategy, one_of(*STRATEGIES))
     if strategy == "refine":
         return search(design, budget=budget, fix=fix, seed=seed, client=client, progress=progress)
-    check_search(budget=budget, fix=fix, seed=seed)
-    free = [g for g in SEARCHED if g not in fix]
-    client = client or Serial()
-    client.budget = budget
+    free, client = start_search(budget=budget, fix=fix, seed=seed, client=client)
     if not free:
         return TuneResult(evaluate_all(design, [current_gains(design)], client, progress), free,
                           client.executor, client.note)

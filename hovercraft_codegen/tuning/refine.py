@@ -10,15 +10,14 @@ from collections.abc import Callable
 import numpy as np
 
 from ..design import Design
-from .executor import Executor, Serial
+from .executor import Executor
 from .search import (
-    SEARCHED,
     Candidate,
     TuneResult,
-    check_search,
     current_gains,
     evaluate_all,
     screened,
+    start_search,
 )
 
 __all__ = ["search"]
@@ -74,10 +73,7 @@ def search(design: Design, *, budget: int = 200, fix: tuple[str, ...] = (), seed
     DesignError
         For a budget, gain name or seed out of range.
     """
-    check_search(budget=budget, fix=fix, seed=seed)
-    free = [g for g in SEARCHED if g not in fix]
-    client = client or Serial()
-    client.budget = budget
+    free, client = start_search(budget=budget, fix=fix, seed=seed, client=client)
     if not free:
         candidates = evaluate_all(design, [current_gains(design)], client, progress)
     else:

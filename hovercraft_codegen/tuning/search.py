@@ -43,11 +43,11 @@ from ..simulation.c_loop import template as flight_template
 from ..simulation.sim import SimulationResult, run
 from ..simulation.summary import FlightSummary
 from ..simulation.tracking import error_gains
-from .executor import Executor, chunks
+from .executor import Executor, Serial, chunks
 
 __all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "CandidateBatch",
            "candidate_design", "TuneResult", "check_search", "fly_candidates", "screened",
-           "evaluate_all", "check_tuning"]
+           "evaluate_all", "check_tuning", "start_search"]
 
 SEARCHED = TUNED_GAINS
 BOUNDS = {name: Tuning().box(name) for name in SEARCHED}  # the default searched box
@@ -389,6 +389,16 @@ def check_search(*, budget: int, fix: tuple[str, ...], seed: int) -> None:
                           value=shown(','.join(unknown)), problem=problem)
     check_argument("budget", budget, BUDGET)
     check_argument("seed", seed, SEED)
+
+
+def start_search(*, budget: int, fix: tuple[str, ...], seed: int,
+                 client: Executor | None) -> tuple[list[str], Executor]:
+    """A search's free gains and its executor (serial by default), told the budget; the
+    arguments checked first."""
+    check_search(budget=budget, fix=fix, seed=seed)
+    client = client or Serial()
+    client.budget = budget
+    return [g for g in SEARCHED if g not in fix], client
 
 
 def check_tuning(design: Design) -> None:
