@@ -4,7 +4,8 @@ parser (`hovercraft_codegen.cli.build_parser`) when a build starts: never typed 
 from __future__ import annotations
 
 import os
-from pathlib import Path
+
+from generated_page import connect
 
 PAGE = "cli-reference.md"
 WIDTH = "100"  # argparse wraps the help at $COLUMNS
@@ -40,14 +41,5 @@ def page_text() -> str:
     return "".join(parts)
 
 
-def write_page(app) -> None:
-    """Write the page into the source folder, only when its text changed."""
-    path = Path(app.srcdir) / PAGE
-    text = page_text()
-    if not path.is_file() or path.read_text(encoding="utf-8") != text:
-        path.write_text(text, encoding="utf-8")
-
-
 def setup(app) -> dict:
-    app.connect("builder-inited", write_page)
-    return {"parallel_read_safe": True, "parallel_write_safe": True}
+    return connect(app, PAGE, page_text)

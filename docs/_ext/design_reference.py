@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from generated_page import connect
 
 PAGE = "design-reference.md"
 
@@ -25,14 +25,5 @@ def page_text() -> str:
     return HEADER + markdown_table() + "\n"
 
 
-def write_page(app) -> None:
-    """Write the page into the source folder, only when its text changed."""
-    path = Path(app.srcdir) / PAGE
-    text = page_text()
-    if not path.is_file() or path.read_text(encoding="utf-8") != text:
-        path.write_text(text, encoding="utf-8")
-
-
 def setup(app) -> dict:
-    app.connect("builder-inited", write_page)
-    return {"parallel_read_safe": True, "parallel_write_safe": True}
+    return connect(app, PAGE, page_text)

@@ -7,13 +7,9 @@ import pytest
 
 from hovercraft_codegen import __version__
 from hovercraft_codegen.cli import COMMANDS, build_parser, main
+from hovercraft_codegen.cli.parser import subcommands
 from hovercraft_codegen.reports.progress import Progress
 from hovercraft_codegen.tuning import MIN_BUDGET
-
-
-def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
-    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return action.choices
 
 
 def test_top_level_help_lists_every_command_with_examples(capsys):
@@ -29,7 +25,7 @@ def test_top_level_help_lists_every_command_with_examples(capsys):
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_every_argument_shows_its_default(command):
-    sub = _subparsers(build_parser(COMMANDS))[command]
+    sub = subcommands(build_parser(COMMANDS))[command]
     text = sub.format_help()
     for action in sub._actions:
         if isinstance(action, argparse._HelpAction):
@@ -42,7 +38,7 @@ def test_every_argument_shows_its_default(command):
 
 
 def test_scenario_help_lists_the_names():
-    text = _subparsers(build_parser(COMMANDS))["simulate"].format_help()
+    text = subcommands(build_parser(COMMANDS))["simulate"].format_help()
     flat = " ".join(text.split())
     assert "nominal, experiment, constant, random, offset, mismatch" in flat
 
