@@ -73,11 +73,28 @@ class LinkFaults:
         """(ticks, runs): whether each tick's measurement is lost, the chain carried on."""
         enter, leave = switch_probabilities(self.scenario.loss, self.scenario.loss_burst)
         draws = self._rngs["loss"].random((ticks, self.runs))
-        lost = np.empty((ticks, self.runs), bool)
-        for j in range(ticks):
-            self._lost = np.where(self._lost, draws[j] >= leave, draws[j] < enter)
-            lost[j] = self._lost
+        lost = chain_states(self._lost, draws >= leave, draws < enter)
+        if ticks:
+            self._lost = lost[-1]
         return lost
+
+
+def chain_states(start: np.ndarray, stays: np.ndarray, enters: np.ndarray) -> np.ndarray:
+    """(ticks, runs) states of the two-state chain s_j = stays_j if s_{j-1} else enters_j,
+    from `start` (runs,), without a loop over the ticks.
+
+    Where stays_j = enters_j the state is set whatever it was; where only enters_j holds it
+    flips; otherwise it holds. So each state is the value of the last setting tick (or
+    `start`) flipped once per flip since."""
+    ticks = stays.shape[0]
+    sets = np.vstack([np.ones_like(start, bool), stays == enters])
+    values = np.vstack([start, stays])
+    flips = np.cumsum(np.vstack([np.zeros_like(start, bool), enters & ~stays]), axis=0)
+    rows = np.arange(ticks + 1)[:, None] * np.ones(start.shape, int)
+    last = np.maximum.accumulate(np.where(sets, rows, 0), axis=0)
+    columns = np.arange(start.size)[None, :]
+    states = values[last, columns] ^ ((flips - flips[last, columns]) % 2 == 1)
+    return states[1:]
 
 
 def lag_factors(scenario: Scenario, period: float) -> np.ndarray | None:

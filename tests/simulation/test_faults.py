@@ -148,3 +148,28 @@ def test_the_gilbert_elliott_chain_loses_what_it_is_asked_in_bursts_of_its_lengt
     starts = np.count_nonzero(lost[1:] & ~lost[:-1]) + lost[0]
     assert lost.mean() == pytest.approx(0.1, abs=0.006)
     assert lost.sum() / starts == pytest.approx(3.0, rel=0.04)
+
+
+def _chain_by_ticks(start, stays, enters):
+    """The chain's definition, one tick at a time: the oracle of `chain_states`."""
+    state, states = start.copy(), np.empty(stays.shape, bool)
+    for j in range(stays.shape[0]):
+        state = np.where(state, stays[j], enters[j])
+        states[j] = state
+    return states
+
+
+def test_the_chain_without_a_loop_is_the_chain_tick_by_tick():
+    """Every case of a tick (set, flip, hold) from both states, on a literal and on random
+    draws of several runs, chunk sizes 0 and 1 included."""
+    from hovercraft_codegen.simulation.faults import chain_states
+
+    stays = np.array([[1], [0], [0], [1], [1], [0], [0]], bool)
+    enters = np.array([[0], [1], [0], [1], [0], [1], [1]], bool)
+    got = chain_states(np.array([True]), stays, enters)[:, 0]
+    assert got.tolist() == [True, False, False, True, True, False, True]
+    rng = np.random.default_rng(7)
+    for ticks in (0, 1, 2, 40):
+        draws, start = rng.random((ticks, 3)), rng.random(3) < 0.5
+        expected = _chain_by_ticks(start, draws >= 0.4, draws < 0.6)
+        assert (chain_states(start, draws >= 0.4, draws < 0.6) == expected).all()
