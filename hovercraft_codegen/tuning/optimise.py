@@ -1,19 +1,22 @@
-"""The constrained multi-objective gain search of `tune`, on Optuna's ask-and-tell
-interface: a batch of trials is asked, flown together in one C loop (`search.evaluate`,
-chunks on Dask when a client is given), and told two objectives (worst-scenario steady
-RMSE ‖z1‖ and log10 of the certified bound; the steady peaks |T| and |τ|, the other two
-objectives, are reported, not searched: told them too, the sampler spread its trials over
-four dimensions and tracked worse) and its three cheap constraints (Theorem 3 feasible,
-sampled observer stable, every tuning flight passes; each a number ≤ 0 when it holds,
-larger the worse it fails). The design's own gains are the first trial, screened
-Latin-hypercube points (Theorem 3's vectorised screen) the rest of the start-up.
-Deterministic for a seed: the sampler is seeded, the batches are told in order, and a
-batch's results do not depend on where it was evaluated.
+"""The gain search of `tune`, in two stages on the same budget.
 
-Sampler: multi-objective TPE with constraints (default; on the paper's design, seed 0,
-500 evaluations: best screened RMSE 0.033 m, hypervolume 0.227), NSGA-II with SBX
-crossover (0.051 m, 0.209), or the earlier hand-written search (`refine`: 0.051 m, 0.216)
-for comparison.
+Exploration: a constrained multi-objective search on Optuna's ask-and-tell interface. A
+batch of trials is asked, flown together in one C loop (`search.evaluate`, chunks on Dask
+when a client is given), and told two objectives (worst-scenario steady RMSE ‖z1‖ and
+log10 of the certified bound; the steady peaks |T| and |τ|, the other two objectives, are
+reported, not searched: told them too, the sampler spread its trials over four dimensions
+and tracked worse) and its three cheap constraints (Theorem 3 feasible, sampled observer
+stable, every flight passes, the tuning scenarios' and the other scenarios' guards; each a
+number ≤ 0 when it holds, larger the worse it fails). The design's own gains are the first
+trial, screened Latin-hypercube points (Theorem 3's vectorised screen) the rest of the
+start-up. It flies `explored(budget)` candidates: EXPLORE_FRACTION of the budget.
+
+Focus: CMA-ES on the winner's objective from the exploration's best (`tuning.focus`), the
+rest of the budget. When the exploration screened nothing, it goes on instead.
+
+Deterministic for a seed: the samplers are seeded, the batches are told in order, and a
+batch's results do not depend on where it was evaluated. The earlier hand-written search
+(`refine`) stays for comparison; `benchmarks/bench_tune.py` sets them side by side.
 """
 
 from __future__ import annotations
@@ -21,9 +24,10 @@ from __future__ import annotations
 import math
 import warnings
 
-from ..design import Design, check_argument, one_of
+from ..design import OBJECTIVES, Design, check_argument, one_of
 from . import STRATEGIES
 from .executor import Executor
+from .focus import EXPLORE_FRACTION, focus
 from .refine import search
 from .search import (
     Candidate,
@@ -34,7 +38,7 @@ from .search import (
     start_search,
 )
 
-__all__ = ["optimise", "STRATEGIES", "BATCH", "objectives", "violations"]
+__all__ = ["optimise", "explored", "STRATEGIES", "BATCH", "objectives", "violations"]
 
 BATCH = 25     # trials asked, flown and told together (NSGA-II: its population)
 STARTUP = 100  # the first trials: the design's gains and screened points
@@ -56,10 +60,11 @@ def searched(c: Candidate) -> list[float]:
 
 def violations(c: Candidate) -> list[float]:
     """Theorem 3 (how far min ϑ_i is below 0, squashed to (0, 1)), the observer (spectral
-    radius - 1), the flights (how many fail; 0 for a candidate not flown, whom the first
-    two rule out): ≤ 0 each when it holds."""
+    radius - 1), the flights (how many fail, the tuning scenarios' and the guards'; 0 for a
+    candidate not flown, whom the first two rule out): ≤ 0 each when it holds."""
     theta = -c.min_theta / (1 + abs(c.min_theta)) if math.isfinite(c.min_theta) else 1.0
-    failed = sum(not f.passed for f in c.simulated.values())
+    failed = sum(not f.passed for f in c.simulated.values()) + sum(
+        v != "pass" for v in c.guards.values())
     return [theta if not c.feasible else -1.0, c.spectral_radius - 1.0,
             float(failed) if failed else -1.0]
 
@@ -101,10 +106,31 @@ def _ask(design: Design, study, free: list[str], n: int) -> tuple[list, list[dic
     return trials, points
 
 
+def _explore(design: Design, study, free: list[str], candidates: list[Candidate], until: int,
+             client: Executor, progress) -> list[Candidate]:
+    """The study's trials asked, flown and told a batch at a time, up to `until` candidates."""
+    while len(candidates) < until:
+        trials, points = _ask(design, study, free, min(BATCH, until - len(candidates)))
+        batch = evaluate_all(design, points, client, progress)
+        for trial, c in zip(trials, batch):
+            for name, value in zip(("theorem3", "observer", "flights"), violations(c)):
+                trial.set_constraint(name, value)
+            study.tell(trial, searched(c))
+        candidates = candidates + batch
+    return candidates
+
+
+def explored(budget: int) -> int:
+    """How many of the budget's candidates the exploration flies before the focus stage:
+    EXPLORE_FRACTION of it, at least the start-up trials and a batch."""
+    return min(budget, max(STARTUP + BATCH, round(EXPLORE_FRACTION * budget)))
+
+
 def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] = (),
-             seed: int = 0, strategy: str = "tpe", client: Executor | None = None,
-             progress=lambda n: None) -> TuneResult:
-    """The candidates of ``tune``'s constrained multi-objective search.
+             seed: int = 0, strategy: str = "tpe", objective: str | None = None,
+             client: Executor | None = None, progress=lambda n: None) -> TuneResult:
+    """The candidates of ``tune``'s search: a constrained multi-objective exploration, then
+    CMA-ES focused on the winner's objective (``tuning.focus``).
 
     Parameters
     ----------
@@ -115,9 +141,12 @@ def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] 
     fix : tuple of str
         Gains held at the design's values.
     seed : int
-        Seed of the sampler; the search is deterministic for a seed.
+        Seed of the samplers; the search is deterministic for a seed.
     strategy : {"tpe", "nsga2", "refine"}
-        Optuna's TPE or NSGA-II sampler, or the hand-written search.
+        The exploration: Optuna's TPE or NSGA-II sampler (then the focus stage), or the
+        hand-written search alone.
+    objective : {"tracking", "bound", "balanced"}, optional
+        What the focus stage improves; by default ``[tuning] objective``.
     client : Executor, optional
         Where the candidates fly; by default in this process.
     progress : callable
@@ -131,23 +160,23 @@ def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] 
     Raises
     ------
     DesignError
-        For a budget, gain name, seed or strategy out of range.
+        For a budget, gain name, seed, strategy or objective out of range.
     """
     budget = design.tuning.budget if budget is None else budget
     check_argument("strategy", strategy, one_of(*STRATEGIES))
+    objective = design.tuning.objective if objective is None else objective
+    check_argument("objective", objective, one_of(*OBJECTIVES))
     if strategy == "refine":
         return search(design, budget=budget, fix=fix, seed=seed, client=client, progress=progress)
     free, client = start_search(budget=budget, fix=fix, seed=seed, client=client)
     if not free:
         return TuneResult(evaluate_all(design, [current_gains(design)], client, progress), free,
                           client.executor, client.note)
-    study, candidates = _study(design, strategy, free, seed), []
-    while len(candidates) < budget:
-        trials, points = _ask(design, study, free, min(BATCH, budget - len(candidates)))
-        batch = evaluate_all(design, points, client, progress)
-        for trial, c in zip(trials, batch):
-            for name, value in zip(("theorem3", "observer", "flights"), violations(c)):
-                trial.set_constraint(name, value)
-            study.tell(trial, searched(c))
-        candidates += batch
+    study = _study(design, strategy, free, seed)
+    candidates = _explore(design, study, free, [], explored(budget), client, progress)
+    candidates += focus(design, candidates, free, budget - len(candidates), objective=objective,
+                        seed=seed, population=BATCH, client=client, violations=violations,
+                        progress=progress)
+    # nothing screened to focus from: the exploration goes on
+    candidates = _explore(design, study, free, candidates, budget, client, progress)
     return TuneResult(candidates, free, client.executor, client.note)

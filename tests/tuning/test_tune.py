@@ -1,6 +1,7 @@
 """Certified gain tuning: the search, the winner's choice and re-check, the outputs."""
 
 import csv
+import dataclasses
 import json
 import re
 import tomllib
@@ -194,6 +195,18 @@ def test_the_knee_is_the_point_nearest_the_scaled_ideal_point():
     assert ranked(front, "tracking")[0] is front[2] and ranked(front, "bound")[0] is front[0]
 
 
+def test_a_failed_guard_violates_the_flights_constraint_the_sampler_is_told():
+    """The sampler is told a failed flight of a scenario outside the tuning ones (a guard,
+    which `verify` flies too) as a violation: one failure 1, two 2, none -1 (holds)."""
+    from hovercraft_codegen.tuning.optimise import violations
+
+    flies = _point(0.05, 10.0)
+    guarded = dataclasses.replace(flies, guards={"random": "fail", "offset": "pass"})
+    both = dataclasses.replace(flies, guards={"random": "fail", "offset": "fail"})
+    assert [violations(c)[2] for c in (flies, guarded, both)] == [-1.0, 1.0, 2.0]
+    assert not guarded.screened and flies.screened
+
+
 def test_a_failed_recheck_falls_back_to_the_next_best(design, monkeypatch):
     """The best by tracking fails its full-duration re-check: the next is taken, and the
     first is listed as passed over, with why."""
@@ -223,7 +236,7 @@ def test_the_winner_on_the_papers_design_verifies_and_tracks_better(tuned, desig
     assert main(["verify", str(out)]) == 0
     flight = simulate(load_design(out), scenario="experiment").summary  # 400 s
     assert flight["verdict"] == "pass" and flight["duration_s"] == 400.0
-    assert flight["rmse_z1"] < 2 * PAPER_EXPERIMENT_RMSE
+    assert flight["rmse_z1"] < PAPER_EXPERIMENT_RMSE  # tracks better than the paper's gains
     tuned_design = parse_design(tomllib.loads(out.read_text()), str(out))
     assert tuned_design.controller.delta == load_design(design_path).controller.delta
 
