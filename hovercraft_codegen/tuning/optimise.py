@@ -129,8 +129,10 @@ def explored(budget: int) -> int:
 def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] = (),
              seed: int = 0, strategy: str = "tpe", objective: str | None = None,
              client: Executor | None = None, progress=lambda n: None) -> TuneResult:
-    """The candidates of ``tune``'s search: a constrained multi-objective exploration, then
-    CMA-ES focused on the winner's objective (``tuning.focus``).
+    """The candidates of ``tune``'s search: exploration, then the focus stage.
+
+    The exploration is a constrained multi-objective search; the focus stage, CMA-ES on
+    the winner's objective (``tuning.focus``).
 
     Parameters
     ----------
