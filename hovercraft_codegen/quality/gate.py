@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..design import Design
 from .findings import Deviation, Finding, Verdict, judge, kernel_lines
-from .sources import Unit, units
+from .sources import Unit, programs
 from .tools import Job, jobs, missing_tools, run_jobs
 
 __all__ = ["DEVIATIONS", "Report", "check", "findings_of", "scope_of"]
@@ -35,13 +35,16 @@ def _kernels(path: Path) -> range:
     return kernel_lines(path.read_text(encoding="utf-8"))
 
 
-def scope_of(unit: Unit, path: Path, line: int) -> str | None:
-    """Where a finding at `path`:`line` lies: None in the FMI standard's headers (not ours)."""
+def scope_of(units: Sequence[Unit], path: Path, line: int) -> str | None:
+    """Where a finding at `path`:`line` of a job on `units` lies: None in the FMI standard's
+    headers (not ours); in a controller by its line; else the scope of the unit at `path`,
+    or for a header the scope of the job's first unit that is not a controller."""
     if path.name.startswith("fmi2"):
         return None
     if path.name.startswith("hovercraft"):
         return "kernels" if path.suffix == ".c" and line in _kernels(path) else "generator"
-    return "generator" if unit.scope == "controller" else unit.scope
+    own = [u for u in units if u.path == path] or [u for u in units if u.scope != "controller"]
+    return own[0].scope if own else "generator"
 
 
 def _shown(path: Path, staging: Path) -> str:
@@ -60,7 +63,7 @@ def findings_of(job: Job, rows: Sequence[tuple[str, int, str, str]], staging: Pa
     for file, line, rule, message in rows:
         path = Path(file) if Path(file).is_absolute() else (Path.cwd() / file)
         path = path.resolve()
-        scope = scope_of(job.unit, path, line)
+        scope = scope_of(job.units, path, line)
         if scope is not None:
             found.append(Finding(job.tool, rule, _shown(path, staging.resolve()), line, scope,
                                  message))
@@ -73,7 +76,7 @@ def check(generated: Path, design: Design, waypoints: Design,
     start, skipped = time.monotonic(), tuple(missing_tools())
     with tempfile.TemporaryDirectory(prefix="check-c-") as folder:
         staging = Path(folder)
-        every = jobs(units(generated.resolve(), design, waypoints, staging), staging / "tools",
+        every = jobs(programs(generated.resolve(), design, waypoints, staging), staging / "tools",
                      skipped)
         found = [f for job, rows in run_jobs(every) for f in findings_of(job, rows, staging)]
     ran = {job.tool for job in every}

@@ -1,11 +1,16 @@
-"""The C the project emits, as translation units for the analysers.
+"""The C the project emits, as translation units for the analysers, grouped in the programs
+they are linked into:
 
-- the controller of `generated/` in both precisions (host, and the float variant for the
-  Cortex-M4F too), analysed where it is;
-- the same controller rendered for a design of waypoints (the pieces form of the reference,
-  which the checked-in design does not emit), in the staging folder;
-- the FMU's wrapper `fmu.c` beside the FMI headers and the double controller's header;
-- the PIL firmware (`pil_main.c`, `startup.c`) around generated/hovercraft_f32.h.
+- the FMU's library: the double controller of `generated/` (analysed where it is) and the
+  FMU's wrapper `fmu.c`, staged beside the FMI headers;
+- the PIL firmware: the float controller of `generated/` (host, and the Cortex-M4F too) with
+  `startup.c` and `pil_main.c`;
+- the same two programs around the controller rendered for a design of waypoints (the
+  pieces form of the reference, which the checked-in design does not emit), in the staging
+  folder.
+
+cppcheck analyses each program in one run, so that its MISRA addon's rules across units
+(2.3-2.5, 5.6-5.9, 8.5-8.7) see every caller of the API; the other tools take each unit once.
 
 The CPython bindings (`*_python.c`) are host glue around the Python C API and are not
 analysed (their macros are CPython's).
@@ -21,7 +26,7 @@ from ..emit.codegen import EmitConfig, render
 from ..interop.fmu import _guid, _wrapper, fmi_headers
 from ..pil.firmware import FIRMWARE_SOURCES, TARGET_SOURCES
 
-__all__ = ["Unit", "units", "CONTROLLERS"]
+__all__ = ["Unit", "Program", "programs", "CONTROLLERS"]
 
 CONTROLLERS = ("hovercraft.c", "hovercraft_f32.c")
 FLOAT_CONTROLLER = "hovercraft_f32.c"
@@ -39,9 +44,16 @@ class Unit:
     scope: str  # "controller" (kernels and generator), "fmu" or "firmware"
 
 
-def _controllers(folder: Path) -> list[Unit]:
-    return [Unit(folder / name, (folder,), True, name == FLOAT_CONTROLLER, "controller")
-            for name in CONTROLLERS]
+@dataclass(frozen=True)
+class Program:
+    """The units linked into one binary, named for the report."""
+
+    name: str
+    units: tuple[Unit, ...]
+
+
+def _controller(folder: Path, name: str) -> Unit:
+    return Unit(folder / name, (folder,), True, name == FLOAT_CONTROLLER, "controller")
 
 
 def _write(folder: Path, files: dict[str, str]) -> Path:
@@ -51,15 +63,28 @@ def _write(folder: Path, files: dict[str, str]) -> Path:
     return folder
 
 
-def units(generated: Path, design: Design, waypoints: Design, staging: Path) -> list[Unit]:
-    """Every unit analysed: `generated` is the checked-in folder (of `design`), `waypoints`
-    a design of waypoints rendered into `staging`, where the FMU's sources go too."""
+def _fmu(design: Design, controllers: Path, folder: Path) -> Program:
+    """The FMU's library: the double controller of `controllers` and the wrapper, staged in
+    `folder` with the standard's headers."""
+    fmu = _write(folder, {"fmu.c": _wrapper(design, _guid(design)), **fmi_headers()})
+    return Program(f"fmu ({controllers.name})", (
+        _controller(controllers, "hovercraft.c"),
+        Unit(fmu / "fmu.c", (fmu, controllers), True, False, "fmu")))
+
+
+def _firmware(controllers: Path) -> Program:
+    """The PIL firmware around the float controller of `controllers`."""
+    return Program(f"firmware ({controllers.name})", (
+        _controller(controllers, FLOAT_CONTROLLER),
+        *(Unit(FIRMWARE_SOURCES / name, (controllers, FIRMWARE_SOURCES), False, True,
+               "firmware") for name in TARGET_SOURCES)))
+
+
+def programs(generated: Path, design: Design, waypoints: Design, staging: Path) -> list[Program]:
+    """Every program analysed: `generated` is the checked-in folder (of `design`), `waypoints`
+    a design of waypoints rendered into `staging`, where the FMUs' sources go too."""
     pieces = {k: v for k, v in render(waypoints, EmitConfig(binding=False)).items()
               if k.endswith((".c", ".h"))}
     rendered = _write(staging / "waypoints", pieces)
-    fmu = _write(staging / "fmu", {"fmu.c": _wrapper(design, _guid(design)), **fmi_headers(),
-                                   "hovercraft.h": (generated / "hovercraft.h").read_text()})
-    firmware = [Unit(FIRMWARE_SOURCES / name, (generated, FIRMWARE_SOURCES), False, True,
-                     "firmware") for name in TARGET_SOURCES]
-    return [*_controllers(generated), *_controllers(rendered),
-            Unit(fmu / "fmu.c", (fmu,), True, False, "fmu"), *firmware]
+    return [_fmu(design, generated, staging / "fmu"), _firmware(generated),
+            _fmu(waypoints, rendered, staging / "waypoints-fmu"), _firmware(rendered)]

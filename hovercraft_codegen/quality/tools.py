@@ -2,8 +2,10 @@
 
 cppcheck with its MISRA C:2012 addon, clang-tidy (bugprone-*, cert-*, clang-analyzer-*), and
 gcc's analyser under the strict flags plus `BuildConfig.analysis`, on the host and (for the
-float controller and the firmware) with the cross compiler under the embedded flags. The
-jobs run two at a time; a tool that is not installed is skipped and named.
+float controller and the firmware) with the cross compiler under the embedded flags.
+cppcheck takes a program's units in one run (its cross-unit rules see every caller), the
+others each unit once. The jobs run two at a time; a tool that is not installed is skipped
+and named.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from pathlib import Path
 
 from ..toolchain import BuildConfig
 from .findings import TOOLS, parse_clang_tidy, parse_cppcheck, parse_gcc
-from .sources import Unit
+from .sources import Program, Unit
 
 __all__ = ["Job", "jobs", "run_jobs", "missing_tools", "ToolFailure", "CLANG_TIDY_CHECKS"]
 
@@ -32,16 +34,18 @@ class ToolFailure(RuntimeError):
 
 @dataclass(frozen=True)
 class Job:
-    """One tool on one unit: its command and how its output is read."""
+    """One tool on one unit (cppcheck: on a program's units): its command and how its output
+    is read."""
 
     tool: str
-    unit: Unit
+    units: tuple[Unit, ...]
     command: tuple[str, ...]
     parse: Callable[[str], list[tuple[str, int, str, str]]]
 
 
-def _includes(unit: Unit) -> list[str]:
-    return [f"-I{folder}" for folder in unit.include]
+def _includes(*units: Unit) -> list[str]:
+    folders = dict.fromkeys(folder for unit in units for folder in unit.include)
+    return [f"-I{folder}" for folder in folders]
 
 
 def _arm_system_includes() -> list[str]:
@@ -55,22 +59,22 @@ def _arm_system_includes() -> list[str]:
     return [f"-isystem{own}", f"-isystem{newlib}"]
 
 
-def _cppcheck(unit: Unit, build: Path) -> Job:
-    """cppcheck with the MISRA addon; its dump in a folder of its own (`build`): beside the
-    source, two jobs in one folder would read each other's dumps."""
+def _cppcheck(program: Program, build: Path) -> Job:
+    """cppcheck with the MISRA addon on a program's units together; its dumps in a folder of
+    their own (`build`): beside the sources, two jobs in one folder would read each other's."""
     build.mkdir(parents=True, exist_ok=True)
-    return Job("cppcheck", unit, (
+    return Job("cppcheck", program.units, (
         "cppcheck", "--addon=misra", "--enable=warning,style,performance,portability",
         f"--cppcheck-build-dir={build}",
         "--std=c99", "--quiet", "--template={file}:{line}:{id}:{message}",
-        "--suppress=missingIncludeSystem", "--suppress=*:*fmi2*", *_includes(unit),
-        str(unit.path)), parse_cppcheck)
+        "--suppress=missingIncludeSystem", "--suppress=*:*fmi2*", *_includes(*program.units),
+        *(str(unit.path) for unit in program.units)), parse_cppcheck)
 
 
 def _clang_tidy(unit: Unit, arm_includes: Sequence[str]) -> Job:
     target = ("--target=arm-none-eabi", "-mcpu=cortex-m4", "-mfloat-abi=hard",
               "-mfpu=fpv4-sp-d16", *arm_includes) if not unit.host else ()
-    return Job("clang-tidy", unit, (
+    return Job("clang-tidy", (unit,), (
         "clang-tidy", "--quiet", f"-checks={CLANG_TIDY_CHECKS}", str(unit.path), "--",
         "-std=c99", *_includes(unit), *target), parse_clang_tidy)
 
@@ -79,7 +83,7 @@ def _gcc(unit: Unit, cross: bool) -> Job:
     compiler, flags = ((BUILD.cross_compiler, BUILD.flags("embedded")) if cross
                        else (BUILD.compiler, BUILD.strict))
     tool = "arm-none-eabi-gcc" if cross else "gcc"
-    return Job(tool, unit, (compiler, *flags, *BUILD.analysis, *_includes(unit), "-c",
+    return Job(tool, (unit,), (compiler, *flags, *BUILD.analysis, *_includes(unit), "-c",
                             str(unit.path), "-o", "/dev/null"), parse_gcc)
 
 
@@ -92,15 +96,18 @@ def missing_tools() -> list[str]:
     return [tool for tool in TOOLS if shutil.which(_executable(tool)) is None]
 
 
-def jobs(units: Sequence[Unit], scratch: Path, skipped: Sequence[str] = ()) -> list[Job]:
-    """Every tool on every unit it applies to, but for the `skipped` tools; `scratch`, a
-    folder for the tools' own files."""
+def jobs(programs: Sequence[Program], scratch: Path, skipped: Sequence[str] = ()) -> list[Job]:
+    """cppcheck on every program, the other tools on every unit they apply to (a unit in two
+    programs once), but for the `skipped` tools; `scratch`, a folder for the tools' files."""
     arm_includes = _arm_system_includes() if "clang-tidy" not in skipped else []
-    every = []
-    for index, unit in enumerate(units):
-        every += [_cppcheck(unit, scratch / f"cppcheck-{index}"), _clang_tidy(unit, arm_includes)]
-        every += [_gcc(unit, cross=False)] if unit.host else []
-        every += [_gcc(unit, cross=True)] if unit.arm else []
+    every, seen = [], set()
+    for index, program in enumerate(programs):
+        every.append(_cppcheck(program, scratch / f"cppcheck-{index}"))
+        for unit in (u for u in program.units if u.path not in seen):
+            seen.add(unit.path)
+            every.append(_clang_tidy(unit, arm_includes))
+            every += [_gcc(unit, cross=False)] if unit.host else []
+            every += [_gcc(unit, cross=True)] if unit.arm else []
     return [job for job in every if job.tool not in skipped]
 
 
@@ -112,7 +119,7 @@ def _run(job: Job) -> tuple[Job, list[tuple[str, int, str, str]]]:
     said = result.stdout + result.stderr
     rows = job.parse(said)
     if result.returncode != 0 and not rows:
-        raise ToolFailure(f"{job.tool} failed on {job.unit.path} (exit {result.returncode}) "
+        raise ToolFailure(f"{job.tool} failed on {', '.join(str(u.path) for u in job.units)} (exit {result.returncode}) "
                           f"without a diagnostic:\n{' '.join(job.command)}\n{said.strip()[:2000]}")
     return job, rows
 

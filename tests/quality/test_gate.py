@@ -61,11 +61,14 @@ def test_a_finding_takes_the_scope_of_its_line(tmp_path):
     source = tmp_path / "hovercraft_f32.c"
     source.write_text("\n".join(["/* stamp */", KERNELS_BEGIN + " */", "k;", KERNELS_END, "api;"]))
     unit = Unit(source, (tmp_path,), True, True, "controller")
-    assert scope_of(unit, source, 3) == "kernels"
-    assert scope_of(unit, source, 5) == "generator"
-    assert scope_of(unit, tmp_path / "hovercraft_f32.h", 3) == "generator"
-    assert scope_of(unit, tmp_path / "fmi2Functions.h", 3) is None
-    assert scope_of(Unit(source, (), False, True, "firmware"), tmp_path / "pil_main.c", 3) == "firmware"
+    firmware = Unit(tmp_path / "pil_main.c", (), False, True, "firmware")
+    assert scope_of([unit], source, 3) == "kernels"
+    assert scope_of([unit], source, 5) == "generator"
+    assert scope_of([unit], tmp_path / "hovercraft_f32.h", 3) == "generator"
+    assert scope_of([unit], tmp_path / "fmi2Functions.h", 3) is None
+    assert scope_of([unit, firmware], tmp_path / "pil_main.c", 3) == "firmware"
+    assert scope_of([unit, firmware], tmp_path / "pil_target.h", 3) == "firmware"
+    assert scope_of([unit, firmware], source, 5) == "generator"
 
 
 def test_the_tools_output_is_read():
