@@ -12,16 +12,32 @@ MEMORY
 STACK_SIZE = 8K;
 ENTRY(pil_reset)
 
+/* The registers the firmware uses, as objects at the addresses the board maps them to
+ * (pil_target.h declares their types). */
+pil_uart0 = 0x40004000;
+pil_systick = 0xE000E010;
+pil_nvic_iser0 = 0xE000E100;
+pil_nvic_icpr0 = 0xE000E280;
+pil_scb_cpacr = 0xE000ED88;
+
 SECTIONS
 {
     .isr_vector : ALIGN(4) {
-        KEEP(*(.isr_vector))        /* at address 0: initial SP, then the handlers */
+        LONG(pil_stack_top)         /* at address 0: the initial SP, */
+        KEEP(*(.isr_vector))        /* then the handlers */
     } > FLASH
 
     .text : ALIGN(4) {
         *(.text*)
         *(.rodata*)
         . = ALIGN(4);
+    } > FLASH
+
+    .pil_bounds : ALIGN(4) {        /* the sections' bounds for the startup (pil_target.h) */
+        pil_bounds = .;
+        LONG(pil_data_load) LONG(pil_data_start) LONG(pil_data_end)
+        LONG(pil_bss_start) LONG(pil_bss_end)
+        LONG(pil_stack_bottom) LONG(pil_stack_top - pil_stack_bottom)
     } > FLASH
 
     .ARM.exidx : {                  /* unwinding tables newlib's objects may carry */

@@ -10,47 +10,37 @@
 #include "hovercraft_f32.h"
 #include "pil_target.h"
 
-#define UART0_DATA (*(volatile uint32_t *)0x40004000u)
-#define UART0_STATE (*(volatile uint32_t *)0x40004004u)
-#define UART0_CTRL (*(volatile uint32_t *)0x40004008u)
-#define UART0_INTSTATUS (*(volatile uint32_t *)0x4000400Cu)
-#define UART0_BAUDDIV (*(volatile uint32_t *)0x40004010u)
 #define UART_TX_FULL 1u
 #define UART_RX_FULL 2u
 #define UART_TX_RX_ENABLE 3u
 #define UART_RX_INTERRUPT 8u
 #define UART0_RX_IRQ 0u
-#define NVIC_ISER0 (*(volatile uint32_t *)0xE000E100u)
-#define NVIC_ICPR0 (*(volatile uint32_t *)0xE000E280u)
-#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
-#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
-#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 #define SYST_ENABLE_CPU_CLOCK 5u
 #define SYST_MASK 0xFFFFFFu
 
 #define INLINE static inline __attribute__((always_inline))
 
 INLINE void uart_init(void) {
-    UART0_BAUDDIV = 16u;
-    UART0_CTRL = UART_TX_RX_ENABLE | UART_RX_INTERRUPT;
-    NVIC_ISER0 = 1u << UART0_RX_IRQ;  /* only to wake WFI: PRIMASK keeps the handler out */
+    pil_uart0.bauddiv = 16u;
+    pil_uart0.ctrl = UART_TX_RX_ENABLE | UART_RX_INTERRUPT;
+    pil_nvic_iser0 = 1u << UART0_RX_IRQ;  /* only to wake WFI: PRIMASK keeps the handler out */
 }
 
 INLINE void uart_put(uint8_t byte) {
-    while (UART0_STATE & UART_TX_FULL) {
+    while ((pil_uart0.state & UART_TX_FULL) != 0u) {
     }
-    UART0_DATA = byte;
+    pil_uart0.data = byte;
 }
 
 /* Sleep until a byte arrives: the emulator's instruction clock does not run while waiting. */
 INLINE uint8_t uart_get(void) {
     uint8_t byte;
-    while (!(UART0_STATE & UART_RX_FULL)) {
+    while ((pil_uart0.state & UART_RX_FULL) == 0u) {
         __asm__ volatile("wfi");
     }
-    byte = (uint8_t)UART0_DATA;
-    UART0_INTSTATUS = UART_RX_FULL;
-    NVIC_ICPR0 = 1u << UART0_RX_IRQ;
+    byte = (uint8_t)pil_uart0.data;
+    pil_uart0.intstatus = UART_RX_FULL;
+    pil_nvic_icpr0 = 1u << UART0_RX_IRQ;
     return byte;
 }
 
@@ -69,8 +59,36 @@ INLINE void receive(uint8_t *payload, uint32_t size) {
     }
 }
 
+/* The frames are little-endian: integers by shifts, reals by their bytes (a view as unsigned
+ * char, the one an object may be read or written through). */
 INLINE void put_u32(uint8_t *at, uint32_t value) {
-    (void)memcpy(at, &value, 4);
+    at[0] = (uint8_t)(value & 0xFFu);
+    at[1] = (uint8_t)((value >> 8) & 0xFFu);
+    at[2] = (uint8_t)((value >> 16) & 0xFFu);
+    at[3] = (uint8_t)((value >> 24) & 0xFFu);
+}
+
+INLINE uint32_t get_u32(const uint8_t *at) {
+    return (uint32_t)at[0] | ((uint32_t)at[1] << 8) | ((uint32_t)at[2] << 16)
+         | ((uint32_t)at[3] << 24);
+}
+
+INLINE void put_f32(uint8_t *at, float value) {
+    const unsigned char *bytes = (const unsigned char *)&value;
+    uint32_t i;
+    for (i = 0u; i < 4u; ++i) {
+        at[i] = bytes[i];
+    }
+}
+
+INLINE float get_f32(const uint8_t *at) {
+    float value = 0.0F;
+    unsigned char *bytes = (unsigned char *)&value;
+    uint32_t i;
+    for (i = 0u; i < 4u; ++i) {
+        bytes[i] = at[i];
+    }
+    return value;
 }
 
 INLINE uint32_t counts_between(uint32_t before, uint32_t after) {
@@ -92,10 +110,10 @@ INLINE void hello(void) {
     uint32_t c;
     put_u32(frame, PIL_VERSION);
     put_u32(&frame[4], checks());
-    a = SYST_CVR;
-    b = SYST_CVR;
-    __asm__ volatile(".rept 1000\n\tnop\n\t.endr");
-    c = SYST_CVR;
+    a = pil_systick.cvr;
+    b = pil_systick.cvr;
+    __asm__ volatile(".rept %c0\n\tnop\n\t.endr" : : "i"(PIL_CALIBRATION_NOPS));
+    c = pil_systick.cvr;
     put_u32(&frame[8], counts_between(a, b));
     put_u32(&frame[12], counts_between(b, c));
     put_u32(&frame[16], pil_stack_size());
@@ -103,41 +121,49 @@ INLINE void hello(void) {
 }
 
 INLINE void read_measurement(const uint8_t *payload, hovercraft_f32_measurement *y) {
-    (void)memcpy(y->p, payload, 8);
-    (void)memcpy(&y->psi, &payload[8], 4);
-    (void)memcpy(&y->omega, &payload[12], 4);
+    y->p[0] = get_f32(payload);
+    y->p[1] = get_f32(&payload[4]);
+    y->psi = get_f32(&payload[8]);
+    y->omega = get_f32(&payload[12]);
 }
 
 INLINE void put_observer(uint8_t *at, const hovercraft_f32_observer *x) {
-    (void)memcpy(at, x->p_hat, 8);
-    (void)memcpy(&at[8], x->v_hat, 8);
-    (void)memcpy(&at[16], x->fv_hat, 8);
-    (void)memcpy(&at[24], &x->psi_hat, 4);
-    (void)memcpy(&at[28], &x->omega_hat, 4);
-    (void)memcpy(&at[32], &x->fomega_hat, 4);
-    (void)memcpy(&at[36], &x->missed, 4);
+    put_f32(at, x->p_hat[0]);
+    put_f32(&at[4], x->p_hat[1]);
+    put_f32(&at[8], x->v_hat[0]);
+    put_f32(&at[12], x->v_hat[1]);
+    put_f32(&at[16], x->fv_hat[0]);
+    put_f32(&at[20], x->fv_hat[1]);
+    put_f32(&at[24], x->psi_hat);
+    put_f32(&at[28], x->omega_hat);
+    put_f32(&at[32], x->fomega_hat);
+    put_f32(&at[36], x->missed);
 }
 
-extern uint32_t pil_stack_bottom[];  /* the linker script's */
-
-/* Paint from the bottom of the stack up to `top` word by word (no library call). */
-INLINE void paint(const uint32_t *top) {
-    volatile uint32_t *word = pil_stack_bottom;
-    while (word < top) {
-        *word = PIL_STACK_PAINT;
-        ++word;
-    }
-}
-
-INLINE uint32_t unpainted_below(const uint32_t *top) {
-    const volatile uint32_t *word = pil_stack_bottom;
+/* Paint from the bottom of the stack up to `top` word by word (no library call); the
+ * number of words painted. */
+INLINE uint32_t paint(const uint32_t *top) {
+    volatile uint32_t *word = pil_bounds.stack_bottom;
     uint32_t painted = 0u;
-    while ((&word[painted] < top) && (word[painted] == PIL_STACK_PAINT)) {
+    while (&word[painted] < top) {
+        word[painted] = PIL_STACK_PAINT;
         ++painted;
     }
-    return (uint32_t)((uintptr_t)top - (uintptr_t)&word[painted]);
+    return painted;
 }
 
+/* The bytes of the `painted` words that the calls since have written (the stack grows
+ * down from the top: the paint still there is at the bottom). */
+INLINE uint32_t unpainted_below(uint32_t painted) {
+    const volatile uint32_t *word = pil_bounds.stack_bottom;
+    uint32_t intact = 0u;
+    while ((intact < painted) && (word[intact] == PIL_STACK_PAINT)) {
+        ++intact;
+    }
+    return (painted - intact) * 4u;
+}
+
+/* Serves the host's frames until END (exit 0) or an unexpected opcode (PIL_EXIT_PROTOCOL). */
 int main(void) {
     hovercraft_f32_observer observer;
     hovercraft_f32_measurement y;
@@ -146,22 +172,24 @@ int main(void) {
     uint8_t in[PIL_STEP_BYTES] = {0};
     uint8_t out[PIL_COMMAND_BYTES] = {0};
     uint32_t *top;
+    uint32_t painted;
     uint32_t ticks = 0u;
     uint32_t tick;
     uint32_t before;
     uint32_t middle;
     uint32_t after;
     hovercraft_f32_status status;
+    int exit_code = -1;  /* serving until END or an unexpected opcode */
 
     (void)memset(&observer, 0, sizeof observer);
     __asm__ volatile("mov %0, sp" : "=r"(top));
-    paint(top);
+    painted = paint(top);
     uart_init();
-    SYST_RVR = SYST_MASK;
-    SYST_CVR = 0u;
-    SYST_CSR = SYST_ENABLE_CPU_CLOCK;
+    pil_systick.rvr = SYST_MASK;
+    pil_systick.cvr = 0u;
+    pil_systick.csr = SYST_ENABLE_CPU_CLOCK;
     hello();
-    for (;;) {
+    while (exit_code < 0) {
         uint8_t opcode = uart_get();
         if (opcode == (uint8_t)PIL_OP_INIT) {
             receive(in, PIL_INIT_BYTES);
@@ -172,32 +200,34 @@ int main(void) {
             send(PIL_OP_OBSERVER, out, PIL_OBSERVER_BYTES);
         } else if (opcode == (uint8_t)PIL_OP_STEP) {
             receive(in, PIL_STEP_BYTES);
-            (void)memcpy(&tick, in, 4);
+            tick = get_u32(in);
             read_measurement(&in[4], &y);
-            before = SYST_CVR;
+            before = pil_systick.cvr;
             hovercraft_f32_reference_at((float)tick / HOVERCRAFT_F32_RATE_HZ, &ref, NULL);
-            middle = SYST_CVR;
+            middle = pil_systick.cvr;
             status = hovercraft_f32_step(&observer, &y, &ref, &command);
-            after = SYST_CVR;
+            after = pil_systick.cvr;
             put_u32(out, (uint32_t)status);
-            (void)memcpy(&out[4], &command.thrust, 4);
-            (void)memcpy(&out[8], &command.torque, 4);
+            put_f32(&out[4], command.thrust);
+            put_f32(&out[8], command.torque);
             put_observer(&out[12], &observer);
             put_u32(&out[52], counts_between(before, middle));
             put_u32(&out[56], counts_between(middle, after));
             send(PIL_OP_COMMAND, out, PIL_COMMAND_BYTES);
             ++ticks;
         } else if (opcode == (uint8_t)PIL_OP_END) {
-            put_u32(out, unpainted_below(top));
+            receive(in, PIL_END_BYTES);
+            put_u32(out, unpainted_below(painted));
             put_u32(&out[4], ticks);
             send(PIL_OP_REPORT, out, PIL_REPORT_BYTES);
-            return 0;
+            exit_code = 0;
         } else {
             put_u32(out, opcode);
             send(PIL_OP_ERROR, out, PIL_ERROR_BYTES);
-            return PIL_EXIT_PROTOCOL;
+            exit_code = PIL_EXIT_PROTOCOL;
         }
     }
+    return exit_code;
 }
 
 void pil_report_fault(uint32_t exception, uint32_t pc) {

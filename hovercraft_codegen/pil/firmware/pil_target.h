@@ -38,6 +38,40 @@
 #define PIL_EXIT_FAULT 3
 #define PIL_EXIT_PROTOCOL 2
 
+/* The sections' bounds, words the linker script writes (mps2_an386.ld, .pil_bounds). */
+typedef struct {
+    const uint32_t *data_load;  /* where .data's initial values are in flash */
+    uint32_t *data_start;
+    uint32_t *data_end;
+    uint32_t *bss_start;
+    uint32_t *bss_end;
+    uint32_t *stack_bottom;
+    uint32_t stack_bytes;
+} pil_section_bounds;
+
+extern const pil_section_bounds pil_bounds;
+
+/* The registers used, objects the linker script places at their addresses. */
+typedef struct {
+    volatile uint32_t data;
+    volatile uint32_t state;
+    volatile uint32_t ctrl;
+    volatile uint32_t intstatus;
+    volatile uint32_t bauddiv;
+} pil_uart_registers;
+
+typedef struct {
+    volatile uint32_t csr;  /* control and status */
+    volatile uint32_t rvr;  /* reload value */
+    volatile uint32_t cvr;  /* current value */
+} pil_systick_registers;
+
+extern pil_uart_registers pil_uart0;
+extern pil_systick_registers pil_systick;
+extern volatile uint32_t pil_nvic_iser0;  /* interrupt set-enable, IRQ 0-31 */
+extern volatile uint32_t pil_nvic_icpr0;  /* interrupt clear-pending, IRQ 0-31 */
+extern volatile uint32_t pil_scb_cpacr;   /* coprocessor access control */
+
 /* A .data word that only the copy from flash sets, a .bss word only the zeroing clears
  * (startup.c). */
 extern volatile uint32_t pil_data_marker;

@@ -7,10 +7,6 @@
 
 #include "pil_target.h"
 
-/* The linker script's symbols (mps2_an386.ld). */
-extern uint32_t pil_data_load[], pil_data_start[], pil_data_end[], pil_bss_start[], pil_bss_end[];
-extern uint32_t pil_stack_bottom[], pil_stack_top[];
-
 int main(void);
 
 /* A .data word that only the copy from flash sets, a .bss word only the zeroing clears
@@ -20,14 +16,13 @@ volatile uint32_t pil_bss_marker;
 void pil_reset(void);
 void pil_fault(void);
 
-#define SCB_CPACR (*(volatile uint32_t *)0xE000ED88u)
-#define CPACR_CP10_CP11_FULL (0xFu << 20)
+#define CPACR_CP10_CP11_FULL 0x00F00000u  /* CP10 and CP11: bits 20-23 */
 
-/* The 16 system vectors; the board's peripheral interrupts stay disabled. */
-extern void (*const pil_vectors[16])(void);
+/* The 15 system vectors after the initial stack pointer (the linker script writes that);
+ * the board's peripheral interrupts stay disabled. */
+extern void (*const pil_vectors[15])(void);
 __attribute__((section(".isr_vector"), used))
-void (*const pil_vectors[16])(void) = {
-    (void (*)(void))(uintptr_t)pil_stack_top,  /* initial main stack pointer */
+void (*const pil_vectors[15])(void) = {
     pil_reset,                           /* reset */
     pil_fault, pil_fault, pil_fault,     /* NMI, HardFault, MemManage */
     pil_fault, pil_fault,                /* BusFault, UsageFault */
@@ -40,7 +35,7 @@ void (*const pil_vectors[16])(void) = {
 __attribute__((naked, noreturn)) void pil_reset(void) {
     __asm__ volatile(
         "cpsid i\n"                      /* PRIMASK: no handler runs; WFI still wakes */
-        "ldr r0, =0xE000ED88\n"          /* CPACR: CP10, CP11 full access */
+        "ldr r0, =pil_scb_cpacr\n"       /* CPACR: CP10, CP11 full access */
         "ldr r1, [r0]\n"
         "orr r1, r1, #(0xF << 20)\n"
         "str r1, [r0]\n"
@@ -70,17 +65,19 @@ static void fill_words(uint32_t *to, const uint32_t *end, uint32_t value) {
 __attribute__((noreturn, used)) void pil_start(void);
 
 __attribute__((noreturn, used)) void pil_start(void) {
-    copy_words(pil_data_start, pil_data_load, pil_data_end);
-    fill_words(pil_bss_start, pil_bss_end, 0u);
+    uint32_t *data = pil_bounds.data_start;  /* the words written: not const, unlike the table */
+    uint32_t *bss = pil_bounds.bss_start;
+    copy_words(data, pil_bounds.data_load, pil_bounds.data_end);
+    fill_words(bss, pil_bounds.bss_end, 0u);
     pil_exit(main());
 }
 
 uint32_t pil_fpu_enabled(void) {
-    return (SCB_CPACR & CPACR_CP10_CP11_FULL) == CPACR_CP10_CP11_FULL;
+    return (pil_scb_cpacr & CPACR_CP10_CP11_FULL) == CPACR_CP10_CP11_FULL;
 }
 
 uint32_t pil_stack_size(void) {
-    return (uint32_t)((uintptr_t)pil_stack_top - (uintptr_t)pil_stack_bottom);  /* two symbols */
+    return pil_bounds.stack_bytes;
 }
 
 /* Semihosting SYS_EXIT_EXTENDED: QEMU exits with `code`. */
