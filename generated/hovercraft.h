@@ -75,7 +75,6 @@ typedef int hovercraft_status;
 #define HOVERCRAFT_RATE_HZ 45.0
 #define HOVERCRAFT_THRUST_MIN -2.0
 #define HOVERCRAFT_THRUST_MAX 2.0
-#define HOVERCRAFT_TORQUE_MAX 0.2
 #define HOVERCRAFT_MAX_COAST 22.0  /* ticks of coasting before SAFE */
 #define HOVERCRAFT_INNOVATION_GATE 0.15  /* m; 0: no gate */
 

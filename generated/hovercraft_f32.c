@@ -802,8 +802,10 @@ hovercraft_f32_status hovercraft_f32_step(hovercraft_f32_observer *observer, con
     return status;
 }
 
-void hovercraft_f32_control_law(const hovercraft_f32_measurement *y, const hovercraft_f32_observer *observer,
-                        const hovercraft_f32_reference *ref, hovercraft_f32_command *command) {
+/* The law's kernel, for control_law and its batch: the external entry point is for the
+ * callers outside this unit (the CPython binding, a C program), the batch calls this one. */
+static void unsaturated_law(const hovercraft_f32_measurement *y, const hovercraft_f32_observer *observer,
+                            const hovercraft_f32_reference *ref, hovercraft_f32_command *command) {
     real u[2] = {0};
     const real *arg[13];
     real *res[1];
@@ -824,6 +826,11 @@ void hovercraft_f32_control_law(const hovercraft_f32_measurement *y, const hover
     (void)hovercraft_f32_kernel_control_law(arg, res, NULL, NULL, 0);
     command->thrust = u[0];
     command->torque = u[1];
+}
+
+void hovercraft_f32_control_law(const hovercraft_f32_measurement *y, const hovercraft_f32_observer *observer,
+                        const hovercraft_f32_reference *ref, hovercraft_f32_command *command) {
+    unsaturated_law(y, observer, ref, command);
 }
 
 /* ---- reference: p_d .. p_d'''' at (ticks, offset), precise on long flights ---- */
@@ -893,7 +900,9 @@ static void reference_derivatives(long ticks, real offset, real derivatives[10])
     (void)hovercraft_f32_kernel_reference(arg, res, NULL, NULL, 0);
 }
 
-void hovercraft_f32_reference_at_time(const hovercraft_f32_time *t, hovercraft_f32_reference *ref, real pd4[2]) {
+/* The reference at (ticks, offset), for reference_at_time and reference_at: the external
+ * entry point is for the callers outside this unit (the CPython binding, a C program). */
+static void reference_at_ticks(const hovercraft_f32_time *t, hovercraft_f32_reference *ref, real pd4[2]) {
     real derivatives[10] = {0};
     long ticks = 0L;
     real offset = 0.0F;
@@ -925,11 +934,15 @@ void hovercraft_f32_reference_at_time(const hovercraft_f32_time *t, hovercraft_f
     }
 }
 
+void hovercraft_f32_reference_at_time(const hovercraft_f32_time *t, hovercraft_f32_reference *ref, real pd4[2]) {
+    reference_at_ticks(t, ref, pd4);
+}
+
 void hovercraft_f32_reference_at(real t, hovercraft_f32_reference *ref, real pd4[2]) {
     hovercraft_f32_time time;
     time.ticks = 0;
     time.offset = t;
-    hovercraft_f32_reference_at_time(&time, ref, pd4);
+    reference_at_ticks(&time, ref, pd4);
 }
 
 void hovercraft_f32_step_batch(size_t n, hovercraft_f32_observer *observer, const hovercraft_f32_measurement *y,
@@ -949,7 +962,7 @@ void hovercraft_f32_control_law_batch(size_t n, const hovercraft_f32_measurement
                         hovercraft_f32_command *command) {
     size_t i;
     for (i = 0; i < n; ++i) {
-        hovercraft_f32_control_law(&y[i], &observer[i], &ref[i], &command[i]);
+        unsaturated_law(&y[i], &observer[i], &ref[i], &command[i]);
     }
 }
 

@@ -75,7 +75,6 @@ typedef int hovercraft_f32_status;
 #define HOVERCRAFT_F32_RATE_HZ 45.0F
 #define HOVERCRAFT_F32_THRUST_MIN -2.0F
 #define HOVERCRAFT_F32_THRUST_MAX 2.0F
-#define HOVERCRAFT_F32_TORQUE_MAX 0.2F
 #define HOVERCRAFT_F32_MAX_COAST 22.0F  /* ticks of coasting before SAFE */
 #define HOVERCRAFT_F32_INNOVATION_GATE 0.15F  /* m; 0: no gate */
 

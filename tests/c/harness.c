@@ -4,9 +4,11 @@
  *
  *   gcc -std=c99 -g -fsanitize=address,undefined -fno-sanitize-recover=all -Igenerated \
  *       -DREF_DX=1.1 -DREF_DY=1.2 -DREF_RX=1.0 -DREF_RY=1.0 -DREF_CX=0.0 -DREF_CY=-0.2 \
- *       tests/c/harness.c generated/hovercraft.c -lm -pthread
+ *       -DTORQUE_LIMIT=0.2 tests/c/harness.c generated/hovercraft.c -lm -pthread
  *
- * The REF_* macros are the design's ellipse (defaults: design/hovercraft.toml).
+ * The REF_* macros are the design's ellipse (defaults: design/hovercraft.toml); TORQUE_LIMIT
+ * is the design's limits.torque_max (INFINITY for none), which the kernels clip the torque
+ * to: the header has no macro of it, as no program built from the generated C uses one.
  * Exit status 0 and nothing on stderr when every check passes; each failed check prints
  * one line on stderr and the exit status is 1.
  */
@@ -50,6 +52,11 @@ typedef API(reference) reference;
 typedef API(observer) observer;
 typedef API(command) command;
 typedef API(status) status_t;
+
+#ifndef TORQUE_LIMIT
+#error "TORQUE_LIMIT: the design's limits.torque_max (-DTORQUE_LIMIT=...)"
+#endif
+#define TORQUE_MAX ((real)(TORQUE_LIMIT)) /* in the variant's precision, as the kernels clip */
 
 #define N_MEASUREMENT 4
 #define N_REFERENCE 8
@@ -192,11 +199,11 @@ static void check_step(const measurement *y, const observer *before, const refer
     CHECK(finite_all(cmd, 2) && finite_all(after, N_OBSERVER), "non-finite result");
     CHECK(cmd->thrust >= FLAG(THRUST_MIN) && cmd->thrust <= FLAG(THRUST_MAX), "thrust %g",
           (double)cmd->thrust);
-    CHECK(fabs((double)cmd->torque) <= (double)FLAG(TORQUE_MAX), "torque %g",
+    CHECK(fabs((double)cmd->torque) <= (double)TORQUE_MAX, "torque %g",
           (double)cmd->torque);
     CHECK(cmd->thrust == clip(raw.thrust, FLAG(THRUST_MIN), FLAG(THRUST_MAX)),
           "thrust %g vs law %g", (double)cmd->thrust, (double)raw.thrust);
-    CHECK(cmd->torque == clip(raw.torque, -FLAG(TORQUE_MAX), FLAG(TORQUE_MAX)),
+    CHECK(cmd->torque == clip(raw.torque, -TORQUE_MAX, TORQUE_MAX),
           "torque %g vs law %g", (double)cmd->torque, (double)raw.torque);
     CHECK(!(status & FLAG(THRUST_SATURATED)) == (raw.thrust == cmd->thrust),
           "thrust flag %d, law %g applied %g", status, (double)raw.thrust, (double)cmd->thrust);

@@ -3,6 +3,7 @@ of the float variant, and a sanitized C harness of the API (tests/c/harness.c)."
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -124,6 +125,11 @@ def test_cortex_m4_float_build_is_single_precision(cortex_m4):
     assert not doubles, doubles
 
 
+def _literal(value: float) -> str:
+    """A C literal of `value`: its repr, or INFINITY (math.h) for an unlimited torque."""
+    return repr(value) if math.isfinite(value) else "INFINITY"
+
+
 @pytest.fixture(scope="module")
 def harness_binaries(tmp_path_factory, design, root, generated_dir):
     """The harness built against each variant with ASan and UBSan (compiled concurrently)."""
@@ -132,7 +138,7 @@ def harness_binaries(tmp_path_factory, design, root, generated_dir):
     ref = design.reference
     macros = [f"-DREF_DX={ref.dx!r}", f"-DREF_DY={ref.dy!r}", f"-DREF_RX={ref.rx!r}",
               f"-DREF_RY={ref.ry!r}", f"-DREF_CX={ref.center[0]!r}",
-              f"-DREF_CY=({ref.center[1]!r})"]
+              f"-DREF_CY=({ref.center[1]!r})", f"-DTORQUE_LIMIT={_literal(design.limits.torque_max)}"]
     harness = root / "tests" / "c" / "harness.c"
     jobs = {}
     for variant in VARIANTS:

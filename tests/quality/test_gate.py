@@ -83,13 +83,13 @@ def test_the_tools_output_is_read():
                                "'!=' is unsafe"), ("c.c", 9, "error", "expected ';' before '}' token")]
 
 
-def test_the_generators_own_c_deviates_only_the_rules_of_callers_outside_the_programs():
-    """The API's C satisfies what it can: only its external functions and header macros whose
-    callers are outside the analysed programs (the binding, the C harness) are deviated."""
+def test_the_generators_own_c_deviates_nothing():
+    """The API's C satisfies every rule: its external functions are called inside its unit
+    only through static helpers, and its header defines only macros the programs use."""
     deviations = load_deviations(DEVIATIONS)
     by_scope = {scope: {d.rule for d in deviations if d.scope == scope}
                 for scope in ("kernels", "generator")}
-    assert by_scope["generator"] == {"misra-c2012-2.5", "misra-c2012-8.7"}
+    assert by_scope["generator"] == set()
     assert "uninitvar" not in by_scope["kernels"] and "misra-c2012-15.5" not in by_scope["kernels"]
     outside = {d.rule for d in deviations if d.scope in ("fmu", "firmware")}
     assert outside == {"misra-c2012-5.5", "bugprone-easily-swappable-parameters"}
