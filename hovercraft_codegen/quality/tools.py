@@ -3,9 +3,9 @@
 cppcheck with its MISRA C:2012 addon, clang-tidy (bugprone-*, cert-*, clang-analyzer-*), and
 gcc's analyser under the strict flags plus `BuildConfig.analysis`, on the host and (for the
 float controller and the firmware) with the cross compiler under the embedded flags.
-cppcheck takes a program's units in one run (its cross-unit rules see every caller), the
-others each unit once. The jobs run two at a time; a tool that is not installed is skipped
-and named.
+cppcheck takes a program's units in one run (its cross-unit rules see every caller), in the
+one configuration the builds compile, the others each unit once. The jobs run two at a
+time, the longest first; a tool that is not installed is skipped and named.
 """
 
 from __future__ import annotations
@@ -61,11 +61,14 @@ def _arm_system_includes() -> list[str]:
 
 def _cppcheck(program: Program, build: Path) -> Job:
     """cppcheck with the MISRA addon on a program's units together; its dumps in a folder of
-    their own (`build`): beside the sources, two jobs in one folder would read each other's."""
+    their own (`build`): beside the sources, two jobs in one folder would read each other's.
+    One configuration, the one the builds compile (no project define): by default cppcheck
+    also checks the configurations of #ifdefs no build defines (CasADi's
+    CASADI_CODEGEN_PREFIX, the FMI header's _WIN32 and _MSC_VER), each unit again."""
     build.mkdir(parents=True, exist_ok=True)
     return Job("cppcheck", program.units, (
         "cppcheck", "--addon=misra", "--enable=warning,style,performance,portability",
-        f"--cppcheck-build-dir={build}",
+        f"--cppcheck-build-dir={build}", "--max-configs=1",
         "--std=c99", "--quiet", "--template={file}:{line}:{id}:{message}",
         "--suppress=missingIncludeSystem", "--suppress=*:*fmi2*", *_includes(*program.units),
         *(str(unit.path) for unit in program.units)), parse_cppcheck)
@@ -124,7 +127,18 @@ def _run(job: Job) -> tuple[Job, list[tuple[str, int, str, str]]]:
     return job, rows
 
 
+# seconds per byte of source, relative to gcc's analyser (measured on the controllers)
+_RELATIVE_COST = {"clang-tidy": 4, "cppcheck": 2}
+
+
+def _cost(job: Job) -> int:
+    """A job's expected time, to start the longest first: the bytes of its units' sources,
+    times its tool's relative cost."""
+    return _RELATIVE_COST.get(job.tool, 1) * sum(unit.path.stat().st_size for unit in job.units)
+
+
 def run_jobs(every: Sequence[Job]) -> list[tuple[Job, list[tuple[str, int, str, str]]]]:
-    """Each job's diagnostics as (file, line, rule, message), two jobs at a time."""
+    """Each job's diagnostics as (file, line, rule, message), two jobs at a time, the longest
+    first (so that no long job starts last while the other worker idles)."""
     with ThreadPoolExecutor(max_workers=WORKERS) as pool:
-        return list(pool.map(_run, every))
+        return list(pool.map(_run, sorted(every, key=_cost, reverse=True)))
