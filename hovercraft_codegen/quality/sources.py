@@ -12,8 +12,10 @@ they are linked into:
 cppcheck analyses each program in one run, so that its MISRA addon's rules across units
 (2.3-2.5, 5.6-5.9, 8.5-8.7) see every caller of the API; the other tools take each unit once.
 
-The CPython bindings (`*_python.c`) are host glue around the Python C API and are not
-analysed (their macros are CPython's).
+Not analysed yet: the CPython bindings (`*_python.c`) and the plant module, host glue
+around the Python C API (docs/quality.md counts what a MISRA run on them finds). The
+controller's external functions they call (`control_law`, `reference_at_time`) are not
+called inside the controller's unit, which calls static helpers.
 """
 
 from __future__ import annotations

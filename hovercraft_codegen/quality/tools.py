@@ -122,8 +122,9 @@ def _run(job: Job) -> tuple[Job, list[tuple[str, int, str, str]]]:
     said = result.stdout + result.stderr
     rows = job.parse(said)
     if result.returncode != 0 and not rows:
-        raise ToolFailure(f"{job.tool} failed on {', '.join(str(u.path) for u in job.units)} (exit {result.returncode}) "
-                          f"without a diagnostic:\n{' '.join(job.command)}\n{said.strip()[:2000]}")
+        units = ", ".join(str(u.path) for u in job.units)
+        raise ToolFailure(f"{job.tool} failed on {units} (exit {result.returncode}) without a "
+                          f"diagnostic:\n{' '.join(job.command)}\n{said.strip()[:2000]}")
     return job, rows
 
 
