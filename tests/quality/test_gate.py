@@ -61,11 +61,14 @@ def test_a_finding_takes_the_scope_of_its_line(tmp_path):
     source = tmp_path / "hovercraft_f32.c"
     source.write_text("\n".join(["/* stamp */", KERNELS_BEGIN + " */", "k;", KERNELS_END, "api;"]))
     unit = Unit(source, (tmp_path,), True, True, "controller")
-    assert scope_of(unit, source, 3) == "kernels"
-    assert scope_of(unit, source, 5) == "generator"
-    assert scope_of(unit, tmp_path / "hovercraft_f32.h", 3) == "generator"
-    assert scope_of(unit, tmp_path / "fmi2Functions.h", 3) is None
-    assert scope_of(Unit(source, (), False, True, "firmware"), tmp_path / "pil_main.c", 3) == "firmware"
+    firmware = Unit(tmp_path / "pil_main.c", (), False, True, "firmware")
+    assert scope_of([unit], source, 3) == "kernels"
+    assert scope_of([unit], source, 5) == "generator"
+    assert scope_of([unit], tmp_path / "hovercraft_f32.h", 3) == "generator"
+    assert scope_of([unit], tmp_path / "fmi2Functions.h", 3) is None
+    assert scope_of([unit, firmware], tmp_path / "pil_main.c", 3) == "firmware"
+    assert scope_of([unit, firmware], tmp_path / "pil_target.h", 3) == "firmware"
+    assert scope_of([unit, firmware], source, 5) == "generator"
 
 
 def test_the_tools_output_is_read():
@@ -80,14 +83,16 @@ def test_the_tools_output_is_read():
                                "'!=' is unsafe"), ("c.c", 9, "error", "expected ';' before '}' token")]
 
 
-def test_the_generators_own_c_deviates_only_the_rules_of_a_single_unit_analysis():
-    """The API's C satisfies what it can: only its external functions and header macros,
-    whose callers are other translation units, are deviated; each deviation has its reason."""
+def test_the_generators_own_c_deviates_nothing():
+    """The API's C satisfies every rule: its external functions are called inside its unit
+    only through static helpers, and its header defines only macros the programs use."""
     deviations = load_deviations(DEVIATIONS)
     by_scope = {scope: {d.rule for d in deviations if d.scope == scope}
                 for scope in ("kernels", "generator")}
-    assert by_scope["generator"] == {"misra-c2012-2.5", "misra-c2012-8.7"}
+    assert by_scope["generator"] == set()
     assert "uninitvar" not in by_scope["kernels"] and "misra-c2012-15.5" not in by_scope["kernels"]
+    outside = {d.rule for d in deviations if d.scope in ("fmu", "firmware")}
+    assert outside == {"misra-c2012-5.5", "bugprone-easily-swappable-parameters"}
     assert all(len(d.reason.split()) >= 6 for d in deviations)
 
 
