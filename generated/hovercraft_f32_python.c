@@ -2,156 +2,187 @@
  * DO NOT EDIT: regenerate with `make generate`. Instructions: init 22, control_law 87, step 204, coast 168, reference 37. */
 /* CPython binding of hovercraft_f32.h: the wrapper's entries (*_any) read floats, tuples and
  * arrays of float in place, for one vehicle or a batch; the batch calls take C-contiguous
- * buffers of float (numpy arrays) and loop in C. */
+ * buffers of float (numpy arrays) and loop in C. One exit per function: the result (NULL
+ * with a Python exception set) is kept in `result`. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
 #include <numpy/arrayobject.h>
 
+#include <stdbool.h>
+
 #include "hovercraft_f32.h"
 
-typedef hovercraft_f32_real real;
+typedef hovercraft_f32_real py_real;
 
-/* Shared by the generated CPython bindings: argument and buffer parsing. */
-static inline int read_pair(PyObject *obj, real out[2]) {
-    PyObject *seq = PySequence_Fast(obj, "expected a sequence of 2 numbers");
-    Py_ssize_t i;
-    if (seq == NULL) {
-        return -1;
+/* Shared by the generated CPython bindings: argument and buffer parsing. Each function has
+ * one exit; a status of 0 is success, -1 a Python exception set. */
+static inline int read_number(PyObject *obj, py_real *out) {
+    int status = -1;
+    const double value = PyFloat_AsDouble(obj);
+    if (PyErr_Occurred() == NULL) {
+        *out = (py_real)value;
+        status = 0;
     }
-    if (PySequence_Fast_GET_SIZE(seq) != 2) {
-        Py_DECREF(seq);
-        PyErr_SetString(PyExc_ValueError, "expected a sequence of 2 numbers");
-        return -1;
-    }
-    for (i = 0; i < 2; ++i) {
-        double value = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
-        if (value == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(seq);
-            return -1;
-        }
-        out[i] = (real)value;
-    }
-    Py_DECREF(seq);
-    return 0;
+    return status;
 }
 
-static inline int read_number(PyObject *obj, real *out) {
-    double value = PyFloat_AsDouble(obj);
-    if (value == -1.0 && PyErr_Occurred()) {
-        return -1;
+static inline int read_pair(PyObject *obj, py_real out[2]) {
+    int status = -1;
+    PyObject *seq = PySequence_Fast(obj, "expected a sequence of 2 numbers");
+    if (seq != NULL) {
+        if (PySequence_Fast_GET_SIZE(seq) != 2) {
+            PyErr_SetString(PyExc_ValueError, "expected a sequence of 2 numbers");
+        } else {
+            status = read_number(PySequence_Fast_GET_ITEM(seq, 0), &out[0]);
+            if (status == 0) {
+                status = read_number(PySequence_Fast_GET_ITEM(seq, 1), &out[1]);
+            }
+        }
+        Py_DECREF(seq);
     }
-    *out = (real)value;
-    return 0;
+    return status;
 }
 
 /* A C-contiguous buffer of `rows` x `width` reals; rows = -1 takes it from the buffer. */
-static inline int open_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t *rows, Py_ssize_t width,
-                       int writable) {
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    Py_ssize_t count;
-    if (PyObject_GetBuffer(obj, view, flags) != 0) {
-        return -1;
+static inline int open_buffer(PyObject *obj, Py_buffer *view, bool writable, Py_ssize_t *rows,
+                              Py_ssize_t width) {
+    int status = -1;
+    const int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) == 0) {
+        const Py_ssize_t count = view->len / (Py_ssize_t)sizeof(py_real);
+        if ((view->itemsize != (Py_ssize_t)sizeof(py_real)) || (view->format == NULL) ||
+            (view->format[0] != 'f') || (view->format[1] != '\0')) {
+            PyErr_SetString(PyExc_TypeError, "expected a contiguous array of float");
+        } else {
+            if ((*rows < 0) && ((count % width) == 0)) {
+                *rows = count / width;
+            }
+            if (count != (*rows * width)) {
+                PyErr_Format(PyExc_ValueError, "expected %zd x %zd values, found %zd", *rows,
+                             width, count);
+            } else {
+                status = 0;
+            }
+        }
+        if (status != 0) {
+            PyBuffer_Release(view);
+        }
     }
-    if (view->itemsize != (Py_ssize_t)sizeof(real) || view->format == NULL ||
-        view->format[0] != 'f' || view->format[1] != '\0') {
-        PyBuffer_Release(view);
-        PyErr_SetString(PyExc_TypeError, "expected a contiguous array of float");
-        return -1;
-    }
-    count = view->len / (Py_ssize_t)sizeof(real);
-    if (*rows < 0 && count % width == 0) {
-        *rows = count / width;
-    }
-    if (count != *rows * width) {
-        PyBuffer_Release(view);
-        PyErr_Format(PyExc_ValueError, "expected %zd x %zd values, found %zd", *rows, width, count);
-        return -1;
-    }
-    return 0;
+    return status;
 }
 
 /* The batch calls: buffers of N rows; the outputs are written in place. */
 static inline PyObject *run_batch(PyObject *const *args, Py_ssize_t nargs, const Py_ssize_t *widths,
-                           const int *writable, Py_ssize_t count,
-                           void (*body)(size_t, void **)) {
+                                  const bool *writable, Py_ssize_t count,
+                                  void (*body)(size_t, void **)) {
     Py_buffer views[6];
     void *bufs[6];
-    Py_ssize_t rows = -1, i;
-    if (nargs != count) {
+    PyObject *result = NULL;
+    Py_ssize_t rows = -1;
+    Py_ssize_t opened = 0;
+    Py_ssize_t i;
+    bool ok = nargs == count;
+    if (!ok) {
         PyErr_Format(PyExc_TypeError, "expected %zd arguments, found %zd", count, nargs);
-        return NULL;
     }
-    for (i = 0; i < count; ++i) {
-        if (open_buffer(args[i], &views[i], &rows, widths[i], writable[i])) {
-            while (i-- > 0) {
-                PyBuffer_Release(&views[i]);
-            }
-            return NULL;
+    for (i = 0; ok && (i < count); ++i) {
+        ok = open_buffer(args[i], &views[i], writable[i], &rows, widths[i]) == 0;
+        if (ok) {
+            bufs[i] = views[i].buf;
+            opened = i + 1;
         }
-        bufs[i] = views[i].buf;
     }
-    Py_BEGIN_ALLOW_THREADS
-    body((size_t)rows, bufs);
-    Py_END_ALLOW_THREADS
-    for (i = 0; i < count; ++i) {
+    if (ok) {
+        Py_BEGIN_ALLOW_THREADS
+        body((size_t)rows, bufs);
+        Py_END_ALLOW_THREADS
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+    for (i = 0; i < opened; ++i) {
         PyBuffer_Release(&views[i]);
     }
-    Py_RETURN_NONE;
+    return result;
 }
 
-
+/* control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3) -> (T, tau) */
 static PyObject *py_control_law(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     hovercraft_f32_measurement y;
-    hovercraft_f32_observer obs = {{0}, {0}, {0}, 0, 0, 0, 0};
-    hovercraft_f32_reference ref;
+    hovercraft_f32_observer obs = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0, 0};
+    hovercraft_f32_reference ref = {{0, 0}, {0, 0}, {0, 0}, {0, 0}};
     hovercraft_f32_command cmd;
+    PyObject *result = NULL;
+    int status = 0;
     (void)self;
     if (nargs != 10) {
         PyErr_SetString(PyExc_TypeError, "control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, "
                                          "pd, pd1, pd2, pd3) takes 10 arguments");
-        return NULL;
+        status = -1;
     }
-    if (read_pair(args[0], y.p) || read_number(args[1], &y.psi) ||
-        read_number(args[2], &y.omega) || read_pair(args[3], obs.v_hat) ||
-        read_pair(args[4], obs.fv_hat) || read_number(args[5], &obs.fomega_hat) ||
-        read_pair(args[6], ref.pd) || read_pair(args[7], ref.pd1) ||
-        read_pair(args[8], ref.pd2) || read_pair(args[9], ref.pd3)) {
-        return NULL;
+    if (status == 0) {
+        status = read_pair(args[0], y.p);
     }
-    hovercraft_f32_control_law(&y, &obs, &ref, &cmd);
-    return Py_BuildValue("(dd)", (double)cmd.thrust, (double)cmd.torque);
+    if (status == 0) {
+        status = read_number(args[1], &y.psi);
+    }
+    if (status == 0) {
+        status = read_number(args[2], &y.omega);
+    }
+    if (status == 0) {
+        status = read_pair(args[3], obs.v_hat);
+    }
+    if (status == 0) {
+        status = read_pair(args[4], obs.fv_hat);
+    }
+    if (status == 0) {
+        status = read_number(args[5], &obs.fomega_hat);
+    }
+    if (status == 0) {
+        status = read_pair(args[6], ref.pd);
+    }
+    if (status == 0) {
+        status = read_pair(args[7], ref.pd1);
+    }
+    if (status == 0) {
+        status = read_pair(args[8], ref.pd2);
+    }
+    if (status == 0) {
+        status = read_pair(args[9], ref.pd3);
+    }
+    if (status == 0) {
+        hovercraft_f32_control_law(&y, &obs, &ref, &cmd);
+        result = Py_BuildValue("(dd)", (double)cmd.thrust, (double)cmd.torque);
+    }
+    return result;
 }
 
 /* step(state[10], y[4], r[8]) -> (T, tau, status); state is updated in place. */
 static PyObject *py_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    Py_buffer state, y, r;
+    Py_buffer state;
+    Py_buffer y;
+    Py_buffer r;
     Py_ssize_t one = 1;
     hovercraft_f32_command cmd;
-    hovercraft_f32_status status;
+    PyObject *result = NULL;
     (void)self;
     if (nargs != 3) {
         PyErr_SetString(PyExc_TypeError, "step(state, y, r) takes 3 arguments");
-        return NULL;
-    }
-    if (open_buffer(args[0], &state, &one, 10, 1)) {
-        return NULL;
-    }
-    if (open_buffer(args[1], &y, &one, 4, 0)) {
+    } else if (open_buffer(args[0], &state, true, &one, 10) != 0) {
+        /* the exception is set */
+    } else if (open_buffer(args[1], &y, false, &one, 4) != 0) {
         PyBuffer_Release(&state);
-        return NULL;
-    }
-    if (open_buffer(args[2], &r, &one, 8, 0)) {
+    } else if (open_buffer(args[2], &r, false, &one, 8) != 0) {
         PyBuffer_Release(&state);
         PyBuffer_Release(&y);
-        return NULL;
+    } else {
+        const hovercraft_f32_status status = hovercraft_f32_step(state.buf, y.buf, r.buf, &cmd);
+        PyBuffer_Release(&state);
+        PyBuffer_Release(&y);
+        PyBuffer_Release(&r);
+        result = Py_BuildValue("(ddi)", (double)cmd.thrust, (double)cmd.torque, (int)status);
     }
-    status = hovercraft_f32_step((hovercraft_f32_observer *)state.buf, (const hovercraft_f32_measurement *)y.buf,
-                         (const hovercraft_f32_reference *)r.buf, &cmd);
-    PyBuffer_Release(&state);
-    PyBuffer_Release(&y);
-    PyBuffer_Release(&r);
-    return Py_BuildValue("(ddi)", (double)cmd.thrust, (double)cmd.torque, status);
+    return result;
 }
 
 static void control_law_body(size_t n, void **b) {
@@ -159,83 +190,110 @@ static void control_law_body(size_t n, void **b) {
 }
 
 static void step_body(size_t n, void **b) {
+    hovercraft_f32_observer *obs = b[0];
+    const hovercraft_f32_measurement *y = b[1];
+    const hovercraft_f32_reference *ref = b[2];
+    hovercraft_f32_command *cmd = b[3];
+    py_real *status = b[4];
     size_t i;
-    real *status = b[4];
-    hovercraft_f32_status s;
-    for (i = 0; i < n; ++i) {
-        s = hovercraft_f32_step((hovercraft_f32_observer *)b[0] + i, (const hovercraft_f32_measurement *)b[1] + i,
-                        (const hovercraft_f32_reference *)b[2] + i, (hovercraft_f32_command *)b[3] + i);
-        status[i] = (real)s;
+    for (i = 0U; i < n; ++i) {
+        status[i] = (py_real)hovercraft_f32_step(&obs[i], &y[i], &ref[i], &cmd[i]);
     }
 }
 
 static void init_body(size_t n, void **b) {
+    hovercraft_f32_observer *obs = b[0];
+    const hovercraft_f32_measurement *y = b[1];
+    py_real *status = b[2];
     size_t i;
-    real *status = b[2];
-    for (i = 0; i < n; ++i) {
-        status[i] = (real)hovercraft_f32_init((hovercraft_f32_observer *)b[0] + i,
-                                       (const hovercraft_f32_measurement *)b[1] + i);
+    for (i = 0U; i < n; ++i) {
+        status[i] = (py_real)hovercraft_f32_init(&obs[i], &y[i]);
     }
 }
 
 static void reference_body(size_t n, void **b) {
+    const py_real *t = b[0];
+    py_real *out = b[1];
     size_t i;
-    real *t = b[0], *out = b[1];
-    for (i = 0; i < n; ++i) {
-        hovercraft_f32_reference_at(t[i], (hovercraft_f32_reference *)(out + 10 * i), out + 10 * i + 8);
+    for (i = 0U; i < n; ++i) {
+        hovercraft_f32_reference ref;
+        hovercraft_f32_reference_at(t[i], &ref, &out[(10U * i) + 8U]);
+        out[10U * i] = ref.pd[0];
+        out[(10U * i) + 1U] = ref.pd[1];
+        out[(10U * i) + 2U] = ref.pd1[0];
+        out[(10U * i) + 3U] = ref.pd1[1];
+        out[(10U * i) + 4U] = ref.pd2[0];
+        out[(10U * i) + 5U] = ref.pd2[1];
+        out[(10U * i) + 6U] = ref.pd3[0];
+        out[(10U * i) + 7U] = ref.pd3[1];
+
     }
 }
 
 /* t (s, double) as (ticks, offset), split in double. */
 static hovercraft_f32_time time_of(double t) {
-    double whole = floor(t * 45.0);
+    const double whole = floor(t * 45.0);
     hovercraft_f32_time time;
-    time.ticks = fabs(whole) < 2147483648.0 ? (long)whole : 0;
-    time.offset = (real)(t - (double)time.ticks / 45.0);
+    time.ticks = (fabs(whole) < 2147483648.0) ? (long)whole : 0L;
+    time.offset = (hovercraft_f32_real)(t - ((double)time.ticks / 45.0));
     return time;
+}
+
+/* The references at times[0..rows-1] into out[rows,10], without the GIL. */
+static void reference_seconds(const double *times, Py_ssize_t rows, py_real *out) {
+    Py_ssize_t i;
+    Py_BEGIN_ALLOW_THREADS
+    for (i = 0; i < rows; ++i) {
+        const hovercraft_f32_time time = time_of(times[i]);
+        hovercraft_f32_reference ref;
+        hovercraft_f32_reference_at_time(&time, &ref, &out[(10 * i) + 8]);
+        out[10 * i] = ref.pd[0];
+        out[(10 * i) + 1] = ref.pd[1];
+        out[(10 * i) + 2] = ref.pd1[0];
+        out[(10 * i) + 3] = ref.pd1[1];
+        out[(10 * i) + 4] = ref.pd2[0];
+        out[(10 * i) + 5] = ref.pd2[1];
+        out[(10 * i) + 6] = ref.pd3[0];
+        out[(10 * i) + 7] = ref.pd3[1];
+
+    }
+    Py_END_ALLOW_THREADS
 }
 
 /* reference_seconds_batch(t[N] of double, out[N,10]): each t split in double into
  * (ticks, offset), so that a float32 reference is as precise as its time struct allows. */
 static PyObject *py_reference_seconds_batch(PyObject *self, PyObject *const *args,
                                             Py_ssize_t nargs) {
-    Py_buffer times, out;
-    Py_ssize_t rows, i;
+    Py_buffer times;
+    Py_buffer out;
+    PyObject *result = NULL;
     (void)self;
     if (nargs != 2) {
         PyErr_SetString(PyExc_TypeError, "reference_seconds_batch(t, out) takes 2 arguments");
-        return NULL;
-    }
-    if (PyObject_GetBuffer(args[0], &times, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
-        return NULL;
-    }
-    if (times.itemsize != (Py_ssize_t)sizeof(double) || times.format == NULL ||
-        times.format[0] != 'd' || times.format[1] != '\0') {
+    } else if (PyObject_GetBuffer(args[0], &times, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+        /* the exception is set */
+    } else {
+        if ((times.itemsize != (Py_ssize_t)sizeof(double)) || (times.format == NULL) ||
+            (times.format[0] != 'd') || (times.format[1] != '\0')) {
+            PyErr_SetString(PyExc_TypeError, "expected a contiguous array of double");
+        } else {
+            Py_ssize_t rows = times.len / (Py_ssize_t)sizeof(double);
+            if (open_buffer(args[1], &out, true, &rows, 10) == 0) {
+                reference_seconds(times.buf, rows, out.buf);
+                PyBuffer_Release(&out);
+                Py_INCREF(Py_None);
+                result = Py_None;
+            }
+        }
         PyBuffer_Release(&times);
-        PyErr_SetString(PyExc_TypeError, "expected a contiguous array of double");
-        return NULL;
     }
-    rows = times.len / (Py_ssize_t)sizeof(double);
-    if (open_buffer(args[1], &out, &rows, 10, 1)) {
-        PyBuffer_Release(&times);
-        return NULL;
-    }
-    Py_BEGIN_ALLOW_THREADS
-    for (i = 0; i < rows; ++i) {
-        hovercraft_f32_time time = time_of(((const double *)times.buf)[i]);
-        hovercraft_f32_reference_at_time(&time, (hovercraft_f32_reference *)((real *)out.buf + 10 * i),
-                                 (real *)out.buf + 10 * i + 8);
-    }
-    Py_END_ALLOW_THREADS
-    PyBuffer_Release(&times);
-    PyBuffer_Release(&out);
-    Py_RETURN_NONE;
+    return result;
 }
 
 /* control_law_batch(y[N,4], xhat[N,10], r[N,8], out[N,2]) */
 static PyObject *py_control_law_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     static const Py_ssize_t widths[] = {4, 10, 8, 2};
-    static const int writable[] = {0, 0, 0, 1};
+    static const bool writable[] = {false, false, false, true};
     (void)self;
     return run_batch(args, nargs, widths, writable, 4, control_law_body);
 }
@@ -243,7 +301,7 @@ static PyObject *py_control_law_batch(PyObject *self, PyObject *const *args, Py_
 /* step_batch(state[N,10], y[N,4], r[N,8], out[N,2], status[N]) */
 static PyObject *py_step_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     static const Py_ssize_t widths[] = {10, 4, 8, 2, 1};
-    static const int writable[] = {1, 0, 0, 1, 1};
+    static const bool writable[] = {true, false, false, true, true};
     (void)self;
     return run_batch(args, nargs, widths, writable, 5, step_body);
 }
@@ -251,7 +309,7 @@ static PyObject *py_step_batch(PyObject *self, PyObject *const *args, Py_ssize_t
 /* init_batch(state[N,10], y[N,4], status[N]) */
 static PyObject *py_init_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     static const Py_ssize_t widths[] = {10, 4, 1};
-    static const int writable[] = {1, 0, 1};
+    static const bool writable[] = {true, false, true};
     (void)self;
     return run_batch(args, nargs, widths, writable, 3, init_body);
 }
@@ -259,60 +317,40 @@ static PyObject *py_init_batch(PyObject *self, PyObject *const *args, Py_ssize_t
 /* reference_batch(t[N], out[N,10]) */
 static PyObject *py_reference_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     static const Py_ssize_t widths[] = {1, 10};
-    static const int writable[] = {0, 1};
+    static const bool writable[] = {false, true};
     (void)self;
     return run_batch(args, nargs, widths, writable, 2, reference_body);
 }
 
 /* Columns: each argument holds one row (broadcast to all N) or N rows of its width. */
 typedef struct {
-    const real *data;
+    const py_real *data;
     Py_ssize_t stride;
 } column;
 
 static int open_column(PyObject *obj, Py_buffer *view, Py_ssize_t rows, Py_ssize_t width,
                        column *col) {
     Py_ssize_t count = -1;
-    if (open_buffer(obj, view, &count, 1, 0)) {
-        return -1;
-    }
-    if (count != width && count != rows * width) {
-        PyBuffer_Release(view);
-        PyErr_Format(PyExc_ValueError, "expected %zd or %zd x %zd values, found %zd", width,
-                     rows, width, count);
-        return -1;
-    }
-    col->data = view->buf;
-    col->stride = count == width ? 0 : width;
-    return 0;
-}
-
-static const Py_ssize_t column_widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};
-#define COLUMNS 10
-
-/* control_law_columns(out[N,2], p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3) */
-static PyObject *py_control_law_columns(PyObject *self, PyObject *const *args,
-                                        Py_ssize_t nargs) {
-    Py_buffer out, views[COLUMNS];
-    column c[COLUMNS];
-    Py_ssize_t rows = -1, i, k;
-    (void)self;
-    if (nargs != 1 + COLUMNS) {
-        PyErr_SetString(PyExc_TypeError, "control_law_columns takes out and 10 columns");
-        return NULL;
-    }
-    if (open_buffer(args[0], &out, &rows, 2, 1)) {
-        return NULL;
-    }
-    for (k = 0; k < COLUMNS; ++k) {
-        if (open_column(args[1 + k], &views[k], rows, column_widths[k], &c[k])) {
-            while (k-- > 0) {
-                PyBuffer_Release(&views[k]);
-            }
-            PyBuffer_Release(&out);
-            return NULL;
+    int status = open_buffer(obj, view, false, &count, 1);
+    if (status == 0) {
+        if ((count != width) && (count != (rows * width))) {
+            PyBuffer_Release(view);
+            PyErr_Format(PyExc_ValueError, "expected %zd or %zd x %zd values, found %zd", width,
+                         rows, width, count);
+            status = -1;
+        } else {
+            col->data = view->buf;
+            col->stride = (count == width) ? 0 : width;
         }
     }
+    return status;
+}
+
+#define COLUMNS 10
+
+/* control_law over the rows of the columns `c` into out[rows,2], without the GIL. */
+static void control_law_rows(const column *c, Py_ssize_t rows, py_real *out) {
+    Py_ssize_t i;
     Py_BEGIN_ALLOW_THREADS
     for (i = 0; i < rows; ++i) {
         hovercraft_f32_measurement y;
@@ -320,32 +358,67 @@ static PyObject *py_control_law_columns(PyObject *self, PyObject *const *args,
         hovercraft_f32_reference ref;
         hovercraft_f32_command cmd;
         y.p[0] = c[0].data[i * c[0].stride];
-        y.p[1] = c[0].data[i * c[0].stride + 1];
+        y.p[1] = c[0].data[(i * c[0].stride) + 1];
         y.psi = c[1].data[i * c[1].stride];
         y.omega = c[2].data[i * c[2].stride];
         obs.v_hat[0] = c[3].data[i * c[3].stride];
-        obs.v_hat[1] = c[3].data[i * c[3].stride + 1];
+        obs.v_hat[1] = c[3].data[(i * c[3].stride) + 1];
         obs.fv_hat[0] = c[4].data[i * c[4].stride];
-        obs.fv_hat[1] = c[4].data[i * c[4].stride + 1];
+        obs.fv_hat[1] = c[4].data[(i * c[4].stride) + 1];
         obs.fomega_hat = c[5].data[i * c[5].stride];
         ref.pd[0] = c[6].data[i * c[6].stride];
-        ref.pd[1] = c[6].data[i * c[6].stride + 1];
+        ref.pd[1] = c[6].data[(i * c[6].stride) + 1];
         ref.pd1[0] = c[7].data[i * c[7].stride];
-        ref.pd1[1] = c[7].data[i * c[7].stride + 1];
+        ref.pd1[1] = c[7].data[(i * c[7].stride) + 1];
         ref.pd2[0] = c[8].data[i * c[8].stride];
-        ref.pd2[1] = c[8].data[i * c[8].stride + 1];
+        ref.pd2[1] = c[8].data[(i * c[8].stride) + 1];
         ref.pd3[0] = c[9].data[i * c[9].stride];
-        ref.pd3[1] = c[9].data[i * c[9].stride + 1];
+        ref.pd3[1] = c[9].data[(i * c[9].stride) + 1];
         hovercraft_f32_control_law(&y, &obs, &ref, &cmd);
-        ((real *)out.buf)[2 * i] = cmd.thrust;
-        ((real *)out.buf)[2 * i + 1] = cmd.torque;
+        out[2 * i] = cmd.thrust;
+        out[(2 * i) + 1] = cmd.torque;
     }
     Py_END_ALLOW_THREADS
-    for (k = 0; k < COLUMNS; ++k) {
+}
+
+/* control_law_columns(out[N,2], p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3) */
+static PyObject *py_control_law_columns(PyObject *self, PyObject *const *args,
+                                        Py_ssize_t nargs) {
+    static const Py_ssize_t widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};
+    Py_buffer out;
+    Py_buffer views[COLUMNS];
+    column c[COLUMNS];
+    Py_ssize_t rows = -1;
+    Py_ssize_t opened = 0;
+    Py_ssize_t k;
+    PyObject *result = NULL;
+    bool out_open = false;
+    bool ok = nargs == (1 + COLUMNS);
+    (void)self;
+    if (!ok) {
+        PyErr_SetString(PyExc_TypeError, "control_law_columns takes out and 10 columns");
+    } else {
+        out_open = open_buffer(args[0], &out, true, &rows, 2) == 0;
+        ok = out_open;
+    }
+    for (k = 0; ok && (k < COLUMNS); ++k) {
+        ok = open_column(args[1 + k], &views[k], rows, widths[k], &c[k]) == 0;
+        if (ok) {
+            opened = k + 1;
+        }
+    }
+    if (ok) {
+        control_law_rows(c, rows, out.buf);
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+    for (k = 0; k < opened; ++k) {
         PyBuffer_Release(&views[k]);
     }
-    PyBuffer_Release(&out);
-    Py_RETURN_NONE;
+    if (out_open) {
+        PyBuffer_Release(&out);
+    }
+    return result;
 }
 
 /* ---- entries: single or batch, read in place, anything else to the fallback ---- */
@@ -354,99 +427,145 @@ static PyObject *py_control_law_columns(PyObject *self, PyObject *const *args,
 
 /* One argument: a row (stride 0) or rows of `stride` reals from `data`. */
 typedef struct {
-    const real *data;
+    const py_real *data;
     Py_ssize_t stride;
-    real row[WIDTH_MAX];
+    py_real row[WIDTH_MAX];
 } view;
 
-static int is_real_array(PyObject *obj) {
-    PyArrayObject *a = (PyArrayObject *)obj;
-    return PyArray_CheckExact(obj) && PyArray_TYPE(a) == REAL_TYPE && PyArray_ISCARRAY_RO(a) &&
-           PyArray_ISNOTSWAPPED(a);
+/* `obj` is exactly a numpy array of `type`, C-contiguous and in native byte order. */
+static bool is_array_of(PyObject *obj, int type) {
+    bool array = false;
+    if (PyArray_CheckExact(obj) != 0) {
+        PyArrayObject *a = (PyArrayObject *)obj;
+        array = (PyArray_TYPE(a) == type) && (PyArray_ISCARRAY_RO(a) != 0) &&
+                (PyArray_ISNOTSWAPPED(a) != 0);
+    }
+    return array;
 }
 
-/* Rows of a batch given by `obj` (a 1-d array of reals), 0 for a single value (an exact
+/* Rows of a batch given by `obj` (a 1-d array of `type`), 0 for a single value (an exact
  * float or a 0-d array), -1 for anything else. */
-static Py_ssize_t batch_rows(PyObject *obj) {
-    if (PyFloat_Check(obj)) {
-        return 0;
+static Py_ssize_t rows_of(PyObject *obj, int type) {
+    Py_ssize_t rows = -1;
+    if (PyFloat_Check(obj) != 0) {
+        rows = 0;
+    } else if (is_array_of(obj, type)) {
+        PyArrayObject *a = (PyArrayObject *)obj;
+        if (PyArray_NDIM(a) == 0) {
+            rows = 0;
+        } else if (PyArray_NDIM(a) == 1) {
+            rows = PyArray_DIM(a, 0);
+        } else {
+            /* more than one dimension: not a batch */
+        }
+    } else {
+        /* neither a float nor an array of the type */
     }
-    if (!is_real_array(obj) || PyArray_NDIM((PyArrayObject *)obj) > 1) {
-        return -1;
-    }
-    return PyArray_NDIM((PyArrayObject *)obj) == 0 ? 0 : PyArray_DIM((PyArrayObject *)obj, 0);
+    return rows;
 }
 
-/* Like batch_rows for times, which are double in both variants. */
-static Py_ssize_t time_rows(PyObject *obj) {
+/* The `width` items of an exact tuple or list into `row`, if each is an exact float. */
+static bool read_floats(PyObject *seq, Py_ssize_t width, py_real *row) {
+    PyObject **items = PySequence_Fast_ITEMS(seq);
+    bool read = true;
+    Py_ssize_t j;
+    for (j = 0; read && (j < width); ++j) {
+        read = PyFloat_Check(items[j]) != 0;
+        if (read) {
+            row[j] = (py_real)PyFloat_AS_DOUBLE(items[j]);
+        }
+    }
+    return read;
+}
+
+/* An array of reals as one row of `width` (shape () or (width,)) or, for rows > 0, as rows
+ * of them (shape (rows,) or (rows, width)). */
+static bool read_array(PyObject *obj, Py_ssize_t width, Py_ssize_t rows, view *v) {
     PyArrayObject *a = (PyArrayObject *)obj;
-    if (PyFloat_Check(obj)) {
-        return 0;
+    const int nd = PyArray_NDIM(a);
+    const npy_intp *dims = PyArray_DIMS(a);
+    bool read;
+    v->data = PyArray_DATA(a);
+    if (width == 1) {
+        read = nd == 0;
+    } else {
+        read = (nd == 1) && (dims[0] == width);
     }
-    if (!PyArray_CheckExact(obj) || PyArray_TYPE(a) != NPY_DOUBLE || !PyArray_ISCARRAY_RO(a) ||
-        !PyArray_ISNOTSWAPPED(a) || PyArray_NDIM(a) > 1) {
-        return -1;
+    if (!read) {
+        v->stride = width;
+        if (width == 1) {
+            read = (rows > 0) && (nd == 1) && (dims[0] == rows);
+        } else {
+            read = (rows > 0) && (nd == 2) && (dims[0] == rows) && (dims[1] == width);
+        }
     }
-    return PyArray_NDIM(a) == 0 ? 0 : PyArray_DIM(a, 0);
+    return read;
 }
 
-/* 1 if `obj` is one row of `width` reals (a float, a tuple or list of floats, an array of
- * shape () or (width,)) or, for rows > 0, rows of them (shape (rows,) or (rows, width)). */
-static int read_view(PyObject *obj, Py_ssize_t width, Py_ssize_t rows, view *v) {
+/* True if `obj` is one row of `width` reals (a float, a tuple or list of floats, an array
+ * of shape () or (width,)) or, for rows > 0, rows of them (shape (rows,) or (rows, width)). */
+static bool read_view(PyObject *obj, Py_ssize_t width, Py_ssize_t rows, view *v) {
+    bool read = false;
     v->stride = 0;
     v->data = v->row;
-    if (width == 1 && PyFloat_Check(obj)) {
-        v->row[0] = (real)PyFloat_AS_DOUBLE(obj);
-        return 1;
+    if ((width == 1) && (PyFloat_Check(obj) != 0)) {
+        v->row[0] = (py_real)PyFloat_AS_DOUBLE(obj);
+        read = true;
+    } else if (((PyTuple_CheckExact(obj) != 0) || (PyList_CheckExact(obj) != 0)) &&
+               (width > 1) && (Py_SIZE(obj) == width)) {
+        read = read_floats(obj, width, v->row);
+    } else if (is_array_of(obj, REAL_TYPE)) {
+        read = read_array(obj, width, rows, v);
+    } else {
+        /* not a form read in place */
     }
-    if ((PyTuple_CheckExact(obj) || PyList_CheckExact(obj)) && width > 1 &&
-        Py_SIZE(obj) == width) {
-        PyObject **items = PySequence_Fast_ITEMS(obj);
-        Py_ssize_t j;
-        for (j = 0; j < width; ++j) {
-            if (!PyFloat_Check(items[j])) {
-                return 0;
-            }
-            v->row[j] = (real)PyFloat_AS_DOUBLE(items[j]);
-        }
-        return 1;
-    }
-    if (is_real_array(obj)) {
-        PyArrayObject *a = (PyArrayObject *)obj;
-        const int nd = PyArray_NDIM(a);
-        const npy_intp *dims = PyArray_DIMS(a);
-        v->data = PyArray_DATA(a);
-        if (width == 1 ? nd == 0 : nd == 1 && dims[0] == width) {
-            return 1;
-        }
-        v->stride = width;
-        return rows > 0 && (width == 1 ? nd == 1 && dims[0] == rows
-                                       : nd == 2 && dims[0] == rows && dims[1] == width);
-    }
-    return 0;
+    return read;
 }
 
-/* The arguments in the order of `names`, from positions and keywords; 0 if they are not
+/* read_view of in[first..count-1] into v[first..count-1], until one is not read. */
+static bool read_views(Py_ssize_t first, PyObject *const *in, Py_ssize_t count,
+                       const Py_ssize_t *widths, Py_ssize_t rows, view *v) {
+    bool read = true;
+    Py_ssize_t i;
+    for (i = first; read && (i < count); ++i) {
+        read = read_view(in[i], widths[i], rows, &v[i]);
+    }
+    return read;
+}
+
+/* The position of keyword `key` among names[first..count-1], count if none. */
+static Py_ssize_t keyword_index(Py_ssize_t first, PyObject *key, const char *const *names,
+                                Py_ssize_t count) {
+    Py_ssize_t at = count;
+    Py_ssize_t i;
+    for (i = count - 1; i >= first; --i) {
+        if (PyUnicode_CompareWithASCIIString(key, names[i]) == 0) {
+            at = i;
+        }
+    }
+    return at;
+}
+
+/* The arguments in the order of `names`, from positions and keywords; false if they are not
  * exactly these (the fallback then says what is wrong). */
-static int arguments(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
-                     const char *const *names, Py_ssize_t count, PyObject **out) {
-    Py_ssize_t i, k, keywords = kwnames ? PyTuple_GET_SIZE(kwnames) : 0;
-    if (nargs + keywords != count) {
-        return 0;
-    }
-    for (i = 0; i < count; ++i) {
-        out[i] = i < nargs ? args[i] : NULL;
-    }
-    for (k = 0; k < keywords; ++k) {
-        PyObject *key = PyTuple_GET_ITEM(kwnames, k);
-        for (i = nargs; i < count && PyUnicode_CompareWithASCIIString(key, names[i]) != 0; ++i) {
+static bool arguments(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
+                      const char *const *names, Py_ssize_t count, PyObject **out) {
+    const Py_ssize_t keywords = (kwnames != NULL) ? PyTuple_GET_SIZE(kwnames) : 0;
+    bool matched = (nargs + keywords) == count;
+    Py_ssize_t i;
+    if (matched) {
+        for (i = 0; i < count; ++i) {
+            out[i] = (i < nargs) ? args[i] : NULL;
         }
-        if (i == count || out[i] != NULL) {
-            return 0;
-        }
-        out[i] = args[nargs + k];
     }
-    return 1;
+    for (i = 0; matched && (i < keywords); ++i) {
+        const Py_ssize_t at = keyword_index(nargs, PyTuple_GET_ITEM(kwnames, i), names, count);
+        matched = (at < count) && (out[at] == NULL);
+        if (matched) {
+            out[at] = args[nargs + i];
+        }
+    }
+    return matched;
 }
 
 /* The call as the caller made it, to the fallback (the first item of the entry's self). */
@@ -455,25 +574,32 @@ static PyObject *to_fallback(PyObject *self, PyObject *const *args, Py_ssize_t n
     return PyObject_Vectorcall(PyTuple_GET_ITEM(self, 0), args, (size_t)nargs, kwnames);
 }
 
-static PyObject *new_reals(Py_ssize_t rows, Py_ssize_t width) {
-    npy_intp dims[2];
-    dims[0] = rows;
-    dims[1] = width;
-    return rows == 0 ? PyArray_SimpleNew(1, &dims[1], REAL_TYPE)
-                     : PyArray_SimpleNew(width == 1 ? 1 : 2, dims, REAL_TYPE);
+/* A new array of reals of shape {rows, width}: (width,) for rows 0, (rows,) for width 1. */
+static PyObject *new_reals(const npy_intp shape[2]) {
+    PyObject *array;
+    if (shape[0] == 0) {
+        array = PyArray_SimpleNew(1, &shape[1], REAL_TYPE);
+    } else if (shape[1] == 1) {
+        array = PyArray_SimpleNew(1, shape, REAL_TYPE);
+    } else {
+        array = PyArray_SimpleNew(2, shape, REAL_TYPE);
+    }
+    return array;
 }
 
 /* A tuple of `count` new references (stolen), NULL if one of them is. */
 static PyObject *tuple_of(PyObject **items, Py_ssize_t count) {
     PyObject *tuple = NULL;
+    bool complete = true;
     Py_ssize_t i;
     for (i = 0; i < count; ++i) {
         if (items[i] == NULL) {
-            goto done;
+            complete = false;
         }
     }
-    tuple = PyTuple_New(count);
-  done:
+    if (complete) {
+        tuple = PyTuple_New(count);
+    }
     for (i = 0; i < count; ++i) {
         if (tuple != NULL) {
             PyTuple_SET_ITEM(tuple, i, items[i]);
@@ -484,225 +610,330 @@ static PyObject *tuple_of(PyObject **items, Py_ssize_t count) {
     return tuple;
 }
 
-static const char *const law_names[] = {"p", "psi", "omega", "v_hat", "fv_hat", "fomega_hat", "pd", "pd1", "pd2", "pd3"};
-static const Py_ssize_t law_widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};
+/* control_law of the single row of `v`: (T, tau) as floats. */
+static PyObject *control_law_one(const view *v) {
+    const Py_ssize_t i = 0;
+    hovercraft_f32_measurement y;
+    hovercraft_f32_observer obs = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0, 0};
+    hovercraft_f32_reference ref;
+    hovercraft_f32_command cmd;
+    PyObject *out[2];
+    y.p[0] = v[0].data[i * v[0].stride];
+    y.p[1] = v[0].data[(i * v[0].stride) + 1];
+    y.psi = v[1].data[i * v[1].stride];
+    y.omega = v[2].data[i * v[2].stride];
+    obs.v_hat[0] = v[3].data[i * v[3].stride];
+    obs.v_hat[1] = v[3].data[(i * v[3].stride) + 1];
+    obs.fv_hat[0] = v[4].data[i * v[4].stride];
+    obs.fv_hat[1] = v[4].data[(i * v[4].stride) + 1];
+    obs.fomega_hat = v[5].data[i * v[5].stride];
+    ref.pd[0] = v[6].data[i * v[6].stride];
+    ref.pd[1] = v[6].data[(i * v[6].stride) + 1];
+    ref.pd1[0] = v[7].data[i * v[7].stride];
+    ref.pd1[1] = v[7].data[(i * v[7].stride) + 1];
+    ref.pd2[0] = v[8].data[i * v[8].stride];
+    ref.pd2[1] = v[8].data[(i * v[8].stride) + 1];
+    ref.pd3[0] = v[9].data[i * v[9].stride];
+    ref.pd3[1] = v[9].data[(i * v[9].stride) + 1];
+
+    hovercraft_f32_control_law(&y, &obs, &ref, &cmd);
+    out[0] = PyFloat_FromDouble((double)cmd.thrust);
+    out[1] = PyFloat_FromDouble((double)cmd.torque);
+    return tuple_of(out, 2);
+}
+
+/* control_law of `rows` rows of `v`: (T, tau) as arrays. */
+static PyObject *control_law_many(const view *v, Py_ssize_t rows) {
+    const npy_intp shape[2] = {rows, 1};
+    PyObject *out[2];
+    out[0] = new_reals(shape);
+    out[1] = new_reals(shape);
+    if ((out[0] != NULL) && (out[1] != NULL)) {
+        Py_ssize_t i;
+        py_real *thrust = PyArray_DATA((PyArrayObject *)out[0]);
+        py_real *torque = PyArray_DATA((PyArrayObject *)out[1]);
+        Py_BEGIN_ALLOW_THREADS  /* the arrays stay referenced by the call */
+        for (i = 0; i < rows; ++i) {
+            hovercraft_f32_measurement y;
+            hovercraft_f32_observer obs = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0, 0};
+            hovercraft_f32_reference ref;
+            hovercraft_f32_command cmd;
+            y.p[0] = v[0].data[i * v[0].stride];
+            y.p[1] = v[0].data[(i * v[0].stride) + 1];
+            y.psi = v[1].data[i * v[1].stride];
+            y.omega = v[2].data[i * v[2].stride];
+            obs.v_hat[0] = v[3].data[i * v[3].stride];
+            obs.v_hat[1] = v[3].data[(i * v[3].stride) + 1];
+            obs.fv_hat[0] = v[4].data[i * v[4].stride];
+            obs.fv_hat[1] = v[4].data[(i * v[4].stride) + 1];
+            obs.fomega_hat = v[5].data[i * v[5].stride];
+            ref.pd[0] = v[6].data[i * v[6].stride];
+            ref.pd[1] = v[6].data[(i * v[6].stride) + 1];
+            ref.pd1[0] = v[7].data[i * v[7].stride];
+            ref.pd1[1] = v[7].data[(i * v[7].stride) + 1];
+            ref.pd2[0] = v[8].data[i * v[8].stride];
+            ref.pd2[1] = v[8].data[(i * v[8].stride) + 1];
+            ref.pd3[0] = v[9].data[i * v[9].stride];
+            ref.pd3[1] = v[9].data[(i * v[9].stride) + 1];
+
+            hovercraft_f32_control_law(&y, &obs, &ref, &cmd);
+            thrust[i] = cmd.thrust;
+            torque[i] = cmd.torque;
+        }
+        Py_END_ALLOW_THREADS
+    }
+    return tuple_of(out, 2);
+}
 
 /* control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, pd, pd1, pd2, pd3) */
 static PyObject *py_control_law_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                                     PyObject *kwnames) {
-    PyObject *in[10], *out[2];
+    static const char *const names[] = {"p", "psi", "omega", "v_hat", "fv_hat", "fomega_hat", "pd", "pd1", "pd2", "pd3"};
+    static const Py_ssize_t widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};
+    PyObject *in[10];
     view v[10];
-    Py_ssize_t rows, i;
-    real *thrust, *torque;
-    if (!arguments(args, nargs, kwnames, law_names, 10, in) ||
-        (rows = batch_rows(in[1])) < 0) {
-        return to_fallback(self, args, nargs, kwnames);
+    Py_ssize_t rows = -1;
+    bool read = false;
+    PyObject *result;
+    if (arguments(args, nargs, kwnames, names, 10, in)) {
+        rows = rows_of(in[1], REAL_TYPE);
     }
-    for (i = 0; i < 10; ++i) {
-        if (!read_view(in[i], law_widths[i], rows, &v[i])) {
-            return to_fallback(self, args, nargs, kwnames);
-        }
+    if (rows >= 0) {
+        read = read_views(0, in, 10, widths, rows, v);
     }
-    if (rows == 0) {
-        hovercraft_f32_measurement y;
-        hovercraft_f32_observer obs = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0, 0};
-        hovercraft_f32_reference ref;
-        hovercraft_f32_command cmd;
-        i = 0;
-            y.p[0] = v[0].data[i * v[0].stride];
-            y.p[1] = v[0].data[i * v[0].stride + 1];
-            y.psi = v[1].data[i * v[1].stride];
-            y.omega = v[2].data[i * v[2].stride];
-            obs.v_hat[0] = v[3].data[i * v[3].stride];
-            obs.v_hat[1] = v[3].data[i * v[3].stride + 1];
-            obs.fv_hat[0] = v[4].data[i * v[4].stride];
-            obs.fv_hat[1] = v[4].data[i * v[4].stride + 1];
-            obs.fomega_hat = v[5].data[i * v[5].stride];
-            ref.pd[0] = v[6].data[i * v[6].stride];
-            ref.pd[1] = v[6].data[i * v[6].stride + 1];
-            ref.pd1[0] = v[7].data[i * v[7].stride];
-            ref.pd1[1] = v[7].data[i * v[7].stride + 1];
-            ref.pd2[0] = v[8].data[i * v[8].stride];
-            ref.pd2[1] = v[8].data[i * v[8].stride + 1];
-            ref.pd3[0] = v[9].data[i * v[9].stride];
-            ref.pd3[1] = v[9].data[i * v[9].stride + 1];
-
-        hovercraft_f32_control_law(&y, &obs, &ref, &cmd);
-        out[0] = PyFloat_FromDouble((double)cmd.thrust);
-        out[1] = PyFloat_FromDouble((double)cmd.torque);
-        return tuple_of(out, 2);
+    if (!read) {
+        result = to_fallback(self, args, nargs, kwnames);
+    } else if (rows == 0) {
+        result = control_law_one(v);
+    } else {
+        result = control_law_many(v, rows);
     }
-    out[0] = new_reals(rows, 1);
-    out[1] = new_reals(rows, 1);
-    if (out[0] == NULL || out[1] == NULL) {
-        return tuple_of(out, 2);
-    }
-    thrust = PyArray_DATA((PyArrayObject *)out[0]);
-    torque = PyArray_DATA((PyArrayObject *)out[1]);
-    Py_BEGIN_ALLOW_THREADS  /* the arrays stay referenced by the call */
-    for (i = 0; i < rows; ++i) {
-        hovercraft_f32_measurement y;
-        hovercraft_f32_observer obs = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0, 0};
-        hovercraft_f32_reference ref;
-        hovercraft_f32_command cmd;
-            y.p[0] = v[0].data[i * v[0].stride];
-            y.p[1] = v[0].data[i * v[0].stride + 1];
-            y.psi = v[1].data[i * v[1].stride];
-            y.omega = v[2].data[i * v[2].stride];
-            obs.v_hat[0] = v[3].data[i * v[3].stride];
-            obs.v_hat[1] = v[3].data[i * v[3].stride + 1];
-            obs.fv_hat[0] = v[4].data[i * v[4].stride];
-            obs.fv_hat[1] = v[4].data[i * v[4].stride + 1];
-            obs.fomega_hat = v[5].data[i * v[5].stride];
-            ref.pd[0] = v[6].data[i * v[6].stride];
-            ref.pd[1] = v[6].data[i * v[6].stride + 1];
-            ref.pd1[0] = v[7].data[i * v[7].stride];
-            ref.pd1[1] = v[7].data[i * v[7].stride + 1];
-            ref.pd2[0] = v[8].data[i * v[8].stride];
-            ref.pd2[1] = v[8].data[i * v[8].stride + 1];
-            ref.pd3[0] = v[9].data[i * v[9].stride];
-            ref.pd3[1] = v[9].data[i * v[9].stride + 1];
-
-        hovercraft_f32_control_law(&y, &obs, &ref, &cmd);
-        thrust[i] = cmd.thrust;
-        torque[i] = cmd.torque;
-    }
-    Py_END_ALLOW_THREADS
-    return tuple_of(out, 2);
+    return result;
 }
 
-static const char *const init_names[] = {"p", "psi", "omega"};
-static const Py_ssize_t init_widths[] = {2, 1, 1};
+/* init of the rows of `v` (one for rows 0) into obs; false at the first that fails. */
+static bool init_rows(const view *v, Py_ssize_t rows, hovercraft_f32_observer *obs) {
+    const Py_ssize_t count = (rows == 0) ? 1 : rows;
+    bool ok = true;
+    Py_ssize_t i;
+    for (i = 0; ok && (i < count); ++i) {
+        hovercraft_f32_measurement y;
+        y.p[0] = v[0].data[i * v[0].stride];
+        y.p[1] = v[0].data[(i * v[0].stride) + 1];
+        y.psi = v[1].data[i * v[1].stride];
+        y.omega = v[2].data[i * v[2].stride];
+
+        ok = hovercraft_f32_init(&obs[i], &y) == HOVERCRAFT_F32_OK;
+    }
+    return ok;
+}
 
 /* init(p, psi, omega) -> state (the fallback raises
  * for a non-finite measurement) */
 static PyObject *py_init_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                              PyObject *kwnames) {
-    PyObject *in[3], *state;
+    static const char *const names[] = {"p", "psi", "omega"};
+    static const Py_ssize_t widths[] = {2, 1, 1};
+    PyObject *in[3];
     view v[3];
-    Py_ssize_t rows, i;
-    hovercraft_f32_observer *obs;
-    if (!arguments(args, nargs, kwnames, init_names, 3, in) ||
-        (rows = batch_rows(in[1])) < 0) {
-        return to_fallback(self, args, nargs, kwnames);
+    Py_ssize_t rows = -1;
+    bool read = false;
+    PyObject *result;
+    if (arguments(args, nargs, kwnames, names, 3, in)) {
+        rows = rows_of(in[1], REAL_TYPE);
     }
-    for (i = 0; i < 3; ++i) {
-        if (!read_view(in[i], init_widths[i], rows, &v[i])) {
-            return to_fallback(self, args, nargs, kwnames);
+    if (rows >= 0) {
+        read = read_views(0, in, 3, widths, rows, v);
+    }
+    if (!read) {
+        result = to_fallback(self, args, nargs, kwnames);
+    } else {
+        const npy_intp shape[2] = {rows, 10};
+        result = new_reals(shape);
+        if (result != NULL) {
+            if (!init_rows(v, rows, PyArray_DATA((PyArrayObject *)result))) {
+                Py_DECREF(result);
+                result = to_fallback(self, args, nargs, kwnames);
+            }
         }
     }
-    if ((state = new_reals(rows, 10)) == NULL) {
-        return NULL;
-    }
-    obs = PyArray_DATA((PyArrayObject *)state);
-    for (i = 0; i < (rows == 0 ? 1 : rows); ++i) {
-        hovercraft_f32_measurement y;
-            y.p[0] = v[0].data[i * v[0].stride];
-            y.p[1] = v[0].data[i * v[0].stride + 1];
-            y.psi = v[1].data[i * v[1].stride];
-            y.omega = v[2].data[i * v[2].stride];
-
-        if (hovercraft_f32_init(&obs[i], &y) != HOVERCRAFT_F32_OK) {
-            Py_DECREF(state);
-            return to_fallback(self, args, nargs, kwnames);
-        }
-    }
-    return state;
+    return result;
 }
 
-static const char *const step_names[] = {"state", "p", "psi", "omega", "pd", "pd1", "pd2", "pd3"};
-static const Py_ssize_t step_widths[] = {10, 2, 1, 1, 2, 2, 2, 2};
 #define STEP_ARGS 8
+
+/* Rows of the state `obj` (a writable array of reals): 0 for (10,), N for (N, 10), else -1. */
+static Py_ssize_t state_rows(PyObject *obj) {
+    Py_ssize_t rows = -1;
+    if (is_array_of(obj, REAL_TYPE)) {
+        PyArrayObject *state = (PyArrayObject *)obj;
+        if (PyArray_ISWRITEABLE(state) != 0) {
+            if ((PyArray_NDIM(state) == 1) && (PyArray_DIM(state, 0) == 10)) {
+                rows = 0;
+            } else if ((PyArray_NDIM(state) == 2) && (PyArray_DIM(state, 1) == 10)) {
+                rows = PyArray_DIM(state, 0);
+            } else {
+                /* not a state's shape */
+            }
+        }
+    }
+    return rows;
+}
+
+/* step of the single row of `v` on the state `obs`: (T, tau, status) as numbers. */
+static PyObject *step_one(hovercraft_f32_observer *obs, const view *v) {
+    const Py_ssize_t i = 0;
+    hovercraft_f32_measurement y;
+    hovercraft_f32_reference ref;
+    hovercraft_f32_command cmd;
+    hovercraft_f32_status status;
+    PyObject *out[3];
+    y.p[0] = v[1].data[i * v[1].stride];
+    y.p[1] = v[1].data[(i * v[1].stride) + 1];
+    y.psi = v[2].data[i * v[2].stride];
+    y.omega = v[3].data[i * v[3].stride];
+
+    ref.pd[0] = v[4].data[i * v[4].stride];
+    ref.pd[1] = v[4].data[(i * v[4].stride) + 1];
+    ref.pd1[0] = v[5].data[i * v[5].stride];
+    ref.pd1[1] = v[5].data[(i * v[5].stride) + 1];
+    ref.pd2[0] = v[6].data[i * v[6].stride];
+    ref.pd2[1] = v[6].data[(i * v[6].stride) + 1];
+    ref.pd3[0] = v[7].data[i * v[7].stride];
+    ref.pd3[1] = v[7].data[(i * v[7].stride) + 1];
+
+    status = hovercraft_f32_step(obs, &y, &ref, &cmd);
+    out[0] = PyFloat_FromDouble((double)cmd.thrust);
+    out[1] = PyFloat_FromDouble((double)cmd.torque);
+    out[2] = PyLong_FromLong((long)status);
+    return tuple_of(out, 3);
+}
+
+/* step of `rows` rows of `v` on the states `obs`: (T, tau, status) as arrays. */
+static PyObject *step_many(hovercraft_f32_observer *obs, const view *v, Py_ssize_t rows) {
+    const npy_intp shape[2] = {rows, 1};
+    PyObject *out[3];
+    out[0] = new_reals(shape);
+    out[1] = new_reals(shape);
+    out[2] = PyArray_SimpleNew(1, shape, NPY_INT32);
+    if ((out[0] != NULL) && (out[1] != NULL) && (out[2] != NULL)) {
+        Py_ssize_t i;
+        py_real *thrust = PyArray_DATA((PyArrayObject *)out[0]);
+        py_real *torque = PyArray_DATA((PyArrayObject *)out[1]);
+        npy_int32 *flags = PyArray_DATA((PyArrayObject *)out[2]);
+        Py_BEGIN_ALLOW_THREADS  /* the arrays stay referenced by the call */
+        for (i = 0; i < rows; ++i) {
+            hovercraft_f32_measurement y;
+            hovercraft_f32_reference ref;
+            hovercraft_f32_command cmd;
+            y.p[0] = v[1].data[i * v[1].stride];
+            y.p[1] = v[1].data[(i * v[1].stride) + 1];
+            y.psi = v[2].data[i * v[2].stride];
+            y.omega = v[3].data[i * v[3].stride];
+
+            ref.pd[0] = v[4].data[i * v[4].stride];
+            ref.pd[1] = v[4].data[(i * v[4].stride) + 1];
+            ref.pd1[0] = v[5].data[i * v[5].stride];
+            ref.pd1[1] = v[5].data[(i * v[5].stride) + 1];
+            ref.pd2[0] = v[6].data[i * v[6].stride];
+            ref.pd2[1] = v[6].data[(i * v[6].stride) + 1];
+            ref.pd3[0] = v[7].data[i * v[7].stride];
+            ref.pd3[1] = v[7].data[(i * v[7].stride) + 1];
+
+            flags[i] = hovercraft_f32_step(&obs[i], &y, &ref, &cmd);
+            thrust[i] = cmd.thrust;
+            torque[i] = cmd.torque;
+        }
+        Py_END_ALLOW_THREADS
+    }
+    return tuple_of(out, 3);
+}
 
 /* step(state, p, psi, omega, pd, pd1, pd2, pd3)
  * -> (T, tau, status); the state, (10,) or (N, 10), is updated in place. */
 static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                              PyObject *kwnames) {
-    PyObject *in[STEP_ARGS], *out[3];
-    PyArrayObject *state;
+    static const char *const names[] = {"state", "p", "psi", "omega", "pd", "pd1", "pd2", "pd3"};
+    static const Py_ssize_t widths[] = {10, 2, 1, 1, 2, 2, 2, 2};
+    PyObject *in[STEP_ARGS];
     view v[STEP_ARGS];
-    Py_ssize_t rows, i;
-    real *thrust, *torque;
-    npy_int32 *flags;
-    npy_intp count;
-    if (!arguments(args, nargs, kwnames, step_names, STEP_ARGS, in) ||
-        !is_real_array(in[0]) || !PyArray_ISWRITEABLE((PyArrayObject *)in[0])) {
-        return to_fallback(self, args, nargs, kwnames);
+    Py_ssize_t rows = -1;
+    bool read = false;
+    PyObject *result;
+    if (arguments(args, nargs, kwnames, names, STEP_ARGS, in)) {
+        rows = state_rows(in[0]);
     }
-    state = (PyArrayObject *)in[0];
-    if (PyArray_NDIM(state) == 1 && PyArray_DIM(state, 0) == 10) {
-        rows = 0;
-    } else if (PyArray_NDIM(state) == 2 && PyArray_DIM(state, 1) == 10) {
-        rows = PyArray_DIM(state, 0);
+    if (rows >= 0) {
+        read = read_views(1, in, STEP_ARGS, widths, rows, v);
+    }
+    if (!read) {
+        result = to_fallback(self, args, nargs, kwnames);
+    } else if (rows == 0) {
+        result = step_one(PyArray_DATA((PyArrayObject *)in[0]), v);
     } else {
-        return to_fallback(self, args, nargs, kwnames);
+        result = step_many(PyArray_DATA((PyArrayObject *)in[0]), v, rows);
     }
-    for (i = 1; i < STEP_ARGS; ++i) {
-        if (!read_view(in[i], step_widths[i], rows, &v[i])) {
-            return to_fallback(self, args, nargs, kwnames);
+    return result;
+}
+
+#define REFERENCE_PARTS 5
+
+/* kind(items), as the namedtuple's own __new__ does: tuple.__new__(kind, items); `items` is
+ * released. */
+static PyObject *new_kind(PyTypeObject *kind, PyObject *items) {
+    PyObject *packed = PyTuple_Pack(1, items);
+    PyObject *result = NULL;
+    Py_DECREF(items);
+    if (packed != NULL) {
+        result = PyTuple_Type.tp_new(kind, packed, NULL);
+        Py_DECREF(packed);
+    }
+    return result;
+}
+
+/* The reference at times[0..count-1] (count = rows, 1 for rows 0) as kind(p_d, ...). */
+static PyObject *reference_parts(PyObject *self, const double *times, Py_ssize_t rows) {
+    const npy_intp shape[2] = {rows, 2};
+    const Py_ssize_t count = (rows == 0) ? 1 : rows;
+    PyObject *parts[REFERENCE_PARTS];
+    py_real *data[REFERENCE_PARTS];
+    PyObject *items;
+    PyObject *result = NULL;
+    Py_ssize_t i;
+    for (i = 0; i < REFERENCE_PARTS; ++i) {
+        parts[i] = new_reals(shape);
+        data[i] = (parts[i] != NULL) ? PyArray_DATA((PyArrayObject *)parts[i]) : NULL;
+    }
+    items = tuple_of(parts, REFERENCE_PARTS);
+    if (items != NULL) {
+        for (i = 0; i < count; ++i) {
+            hovercraft_f32_reference ref;
+            const hovercraft_f32_time time = time_of(times[i]);
+            hovercraft_f32_reference_at_time(&time, &ref, &data[4][2 * i]);
+            data[0][2 * i] = ref.pd[0];
+            data[0][(2 * i) + 1] = ref.pd[1];
+            data[1][2 * i] = ref.pd1[0];
+            data[1][(2 * i) + 1] = ref.pd1[1];
+            data[2][2 * i] = ref.pd2[0];
+            data[2][(2 * i) + 1] = ref.pd2[1];
+            data[3][2 * i] = ref.pd3[0];
+            data[3][(2 * i) + 1] = ref.pd3[1];
+        }
+        result = new_kind((PyTypeObject *)PyTuple_GET_ITEM(self, 1), items);
+    }
+    return result;
+}
+
+/* True if each of times[0..count-1] is finite. */
+static bool all_finite(const double *times, Py_ssize_t count) {
+    bool finite = true;
+    Py_ssize_t i;
+    for (i = 0; i < count; ++i) {
+        if (isfinite(times[i]) == 0) {
+            finite = false;
         }
     }
-    if (rows == 0) {
-        hovercraft_f32_measurement y;
-        hovercraft_f32_reference ref;
-        hovercraft_f32_command cmd;
-        hovercraft_f32_status status;
-        i = 0;
-            y.p[0] = v[1].data[i * v[1].stride];
-            y.p[1] = v[1].data[i * v[1].stride + 1];
-            y.psi = v[2].data[i * v[2].stride];
-            y.omega = v[3].data[i * v[3].stride];
-
-            ref.pd[0] = v[4].data[i * v[4].stride];
-            ref.pd[1] = v[4].data[i * v[4].stride + 1];
-            ref.pd1[0] = v[5].data[i * v[5].stride];
-            ref.pd1[1] = v[5].data[i * v[5].stride + 1];
-            ref.pd2[0] = v[6].data[i * v[6].stride];
-            ref.pd2[1] = v[6].data[i * v[6].stride + 1];
-            ref.pd3[0] = v[7].data[i * v[7].stride];
-            ref.pd3[1] = v[7].data[i * v[7].stride + 1];
-
-        status = hovercraft_f32_step(PyArray_DATA(state), &y, &ref, &cmd);
-        out[0] = PyFloat_FromDouble((double)cmd.thrust);
-        out[1] = PyFloat_FromDouble((double)cmd.torque);
-        out[2] = PyLong_FromLong(status);
-        return tuple_of(out, 3);
-    }
-    count = rows;
-    out[0] = new_reals(rows, 1);
-    out[1] = new_reals(rows, 1);
-    out[2] = PyArray_SimpleNew(1, &count, NPY_INT32);
-    if (out[0] == NULL || out[1] == NULL || out[2] == NULL) {
-        return tuple_of(out, 3);
-    }
-    thrust = PyArray_DATA((PyArrayObject *)out[0]);
-    torque = PyArray_DATA((PyArrayObject *)out[1]);
-    flags = PyArray_DATA((PyArrayObject *)out[2]);
-    Py_BEGIN_ALLOW_THREADS  /* the arrays stay referenced by the call */
-    for (i = 0; i < rows; ++i) {
-        hovercraft_f32_measurement y;
-        hovercraft_f32_reference ref;
-        hovercraft_f32_command cmd;
-            y.p[0] = v[1].data[i * v[1].stride];
-            y.p[1] = v[1].data[i * v[1].stride + 1];
-            y.psi = v[2].data[i * v[2].stride];
-            y.omega = v[3].data[i * v[3].stride];
-
-            ref.pd[0] = v[4].data[i * v[4].stride];
-            ref.pd[1] = v[4].data[i * v[4].stride + 1];
-            ref.pd1[0] = v[5].data[i * v[5].stride];
-            ref.pd1[1] = v[5].data[i * v[5].stride + 1];
-            ref.pd2[0] = v[6].data[i * v[6].stride];
-            ref.pd2[1] = v[6].data[i * v[6].stride + 1];
-            ref.pd3[0] = v[7].data[i * v[7].stride];
-            ref.pd3[1] = v[7].data[i * v[7].stride + 1];
-
-        flags[i] = hovercraft_f32_step((hovercraft_f32_observer *)PyArray_DATA(state) + i, &y, &ref, &cmd);
-        thrust[i] = cmd.thrust;
-        torque[i] = cmd.torque;
-    }
-    Py_END_ALLOW_THREADS
-    return tuple_of(out, 3);
+    return finite;
 }
 
 /* reference(t) -> kind(p_d, ..., p_d''''), each (2,) or (N, 2), t (s) a float or a float64 array
@@ -710,140 +941,148 @@ static PyObject *py_step_any(PyObject *self, PyObject *const *args, Py_ssize_t n
  * second item of self, is the wrapper's Reference; the fallback raises for non-finite t. */
 static PyObject *py_reference_any(PyObject *self, PyObject *const *args, Py_ssize_t nargs,
                                   PyObject *kwnames) {
-    static const char *const names[] = {"t"};
-    PyObject *t, *parts[5], *items, *packed, *result;
-    const double *times;
-    real *data[5];
-    double scalar;
-    Py_ssize_t rows, i, k;
-    if (!arguments(args, nargs, kwnames, names, 1, &t) || (rows = time_rows(t)) < 0) {
-        return to_fallback(self, args, nargs, kwnames);
+    static const char *const names[1] = {"t"};
+    PyObject *t = NULL;
+    double scalar[1] = {0.0};
+    const double *times = NULL;
+    Py_ssize_t rows = -1;
+    bool finite = false;
+    PyObject *result;
+    if (arguments(args, nargs, kwnames, names, 1, &t)) {
+        rows = rows_of(t, NPY_DOUBLE);
     }
-    if (PyFloat_Check(t)) {
-        scalar = PyFloat_AS_DOUBLE(t);
-        times = &scalar;
-    } else {
-        times = PyArray_DATA((PyArrayObject *)t);
-    }
-    for (i = 0; i < (rows == 0 ? 1 : rows); ++i) {
-        if (!isfinite(times[i])) {
-            return to_fallback(self, args, nargs, kwnames);
+    if (rows >= 0) {
+        if (PyFloat_Check(t) != 0) {
+            scalar[0] = PyFloat_AS_DOUBLE(t);
+            times = scalar;
+        } else {
+            times = PyArray_DATA((PyArrayObject *)t);
         }
+        finite = all_finite(times, (rows == 0) ? 1 : rows);
     }
-    for (k = 0; k < 5; ++k) {
-        parts[k] = new_reals(rows, 2);
-        data[k] = parts[k] != NULL ? PyArray_DATA((PyArrayObject *)parts[k]) : NULL;
+    if (finite) {
+        result = reference_parts(self, times, rows);
+    } else {
+        result = to_fallback(self, args, nargs, kwnames);
     }
-    if ((items = tuple_of(parts, 5)) == NULL) {
-        return NULL;
-    }
-    for (i = 0; i < (rows == 0 ? 1 : rows); ++i) {
-        hovercraft_f32_reference ref;
-        hovercraft_f32_time time = time_of(times[i]);
-        hovercraft_f32_reference_at_time(&time, &ref, data[4] + 2 * i);
-        data[0][2 * i + 0] = ref.pd[0];
-        data[0][2 * i + 1] = ref.pd[1];
-        data[1][2 * i + 0] = ref.pd1[0];
-        data[1][2 * i + 1] = ref.pd1[1];
-        data[2][2 * i + 0] = ref.pd2[0];
-        data[2][2 * i + 1] = ref.pd2[1];
-        data[3][2 * i + 0] = ref.pd3[0];
-        data[3][2 * i + 1] = ref.pd3[1];
-    }
-    /* kind(items), as the namedtuple's own __new__ does: tuple.__new__(kind, items) */
-    packed = PyTuple_Pack(1, items);
-    Py_DECREF(items);
-    if (packed == NULL) {
-        return NULL;
-    }
-    result = PyTuple_Type.tp_new((PyTypeObject *)PyTuple_GET_ITEM(self, 1), packed, NULL);
-    Py_DECREF(packed);
     return result;
 }
 
-static PyMethodDef entries[] = {
-    {"control_law", (PyCFunction)(void (*)(void))py_control_law_any, METH_FASTCALL | METH_KEYWORDS,
-     "The continuous-time law, one vehicle or a batch: (T, tau)."},
-    {"init", (PyCFunction)(void (*)(void))py_init_any, METH_FASTCALL | METH_KEYWORDS,
-     "The observer state from a first measurement, one vehicle or a batch."},
-    {"step", (PyCFunction)(void (*)(void))py_step_any, METH_FASTCALL | METH_KEYWORDS,
-     "One tick, one vehicle or a batch; the state in place: (T, tau, status)."},
-    {"reference", (PyCFunction)(void (*)(void))py_reference_any, METH_FASTCALL | METH_KEYWORDS,
-     "The reference and its derivatives at t (a number or an array)."},
-};
+/* A builtin of `entry` whose self is (args[1], ..., args[nargs-1]). */
+static PyObject *bound_entry(PyObject *module, PyMethodDef *entry, PyObject *const *args,
+                             Py_ssize_t nargs) {
+    PyObject *self = PyTuple_New(nargs - 1);
+    PyObject *result = NULL;
+    if (self != NULL) {
+        Py_ssize_t k;
+        for (k = 1; k < nargs; ++k) {
+            Py_INCREF(args[k]);
+            PyTuple_SET_ITEM(self, k - 1, args[k]);
+        }
+        result = PyCFunction_NewEx(entry, self, PyModule_GetNameObject(module));
+        Py_DECREF(self);
+    }
+    return result;
+}
+
+#define ENTRIES 4U
 
 /* entry(name, fallback, *bound): the entry `name`, its self (fallback, *bound). */
 static PyObject *py_entry(PyObject *module, PyObject *const *args, Py_ssize_t nargs) {
-    size_t i;
-    Py_ssize_t k;
-    PyObject *self, *entry;
-    if (nargs < 2 || !PyUnicode_Check(args[0])) {
+    static PyMethodDef entries[ENTRIES] = {
+        {"control_law", (PyCFunction)(void (*)(void))py_control_law_any, METH_FASTCALL | METH_KEYWORDS,
+         "The continuous-time law, one vehicle or a batch: (T, tau)."},
+        {"init", (PyCFunction)(void (*)(void))py_init_any, METH_FASTCALL | METH_KEYWORDS,
+         "The observer state from a first measurement, one vehicle or a batch."},
+        {"step", (PyCFunction)(void (*)(void))py_step_any, METH_FASTCALL | METH_KEYWORDS,
+         "One tick, one vehicle or a batch; the state in place: (T, tau, status)."},
+        {"reference", (PyCFunction)(void (*)(void))py_reference_any, METH_FASTCALL | METH_KEYWORDS,
+         "The reference and its derivatives at t (a number or an array)."},
+    };
+    PyObject *result = NULL;
+    if ((nargs < 2) || (PyUnicode_Check(args[0]) == 0)) {
         PyErr_SetString(PyExc_TypeError, "entry(name, fallback, *bound)");
-        return NULL;
-    }
-    for (i = 0; i < sizeof entries / sizeof entries[0]; ++i) {
-        if (PyUnicode_CompareWithASCIIString(args[0], entries[i].ml_name) == 0) {
-            if ((self = PyTuple_New(nargs - 1)) == NULL) {
-                return NULL;
+    } else {
+        size_t found = ENTRIES;
+        size_t i;
+        for (i = 0U; i < ENTRIES; ++i) {
+            if (PyUnicode_CompareWithASCIIString(args[0], entries[i].ml_name) == 0) {
+                found = i;
             }
-            for (k = 1; k < nargs; ++k) {
-                Py_INCREF(args[k]);
-                PyTuple_SET_ITEM(self, k - 1, args[k]);
-            }
-            entry = PyCFunction_NewEx(&entries[i], self, PyModule_GetNameObject(module));
-            Py_DECREF(self);
-            return entry;
+        }
+        if (found == ENTRIES) {
+            PyErr_Format(PyExc_ValueError, "entry: no entry %R", args[0]);
+        } else {
+            result = bound_entry(module, &entries[found], args, nargs);
         }
     }
-    PyErr_Format(PyExc_ValueError, "entry: no entry %R", args[0]);
-    return NULL;
+    return result;
 }
 
-static PyMethodDef methods[] = {
-    {"entry", (PyCFunction)(void (*)(void))py_entry, METH_FASTCALL,
-     "entry(name, fallback, *bound): control_law, init, step or reference, reading floats, "
-     "tuples and arrays of float in place, the rest to fallback."},
-    {"control_law_columns", (PyCFunction)(void (*)(void))py_control_law_columns, METH_FASTCALL,
-     "control_law over N rows given as separate (broadcastable) columns, into out[N,2]."},
-    {"control_law", (PyCFunction)(void (*)(void))py_control_law, METH_FASTCALL,
-     "The continuous-time control law, unsaturated: (T, tau)."},
-    {"step", (PyCFunction)(void (*)(void))py_step, METH_FASTCALL,
-     "One tick; updates the observer state in place: (T, tau, status)."},
-    {"control_law_batch", (PyCFunction)(void (*)(void))py_control_law_batch, METH_FASTCALL,
-     "control_law over N rows, into out[N,2]."},
-    {"step_batch", (PyCFunction)(void (*)(void))py_step_batch, METH_FASTCALL,
-     "step over N rows, in place."},
-    {"init_batch", (PyCFunction)(void (*)(void))py_init_batch, METH_FASTCALL,
-     "init over N rows, in place."},
-    {"reference_batch", (PyCFunction)(void (*)(void))py_reference_batch, METH_FASTCALL,
-     "The reference and its derivatives up to the fourth, into out[N,10]."},
-    {"reference_seconds_batch", (PyCFunction)(void (*)(void))py_reference_seconds_batch,
-     METH_FASTCALL, "The reference at times t[N] given in double, into out[N,10]."},
-    {NULL, NULL, 0, NULL},
-};
-
-static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_hovercraft_f32", "Generated hovercraft controller (float).", -1, methods,
-    NULL, NULL, NULL, NULL,
-};
+PyMODINIT_FUNC PyInit__hovercraft_f32(void);
 
 PyMODINIT_FUNC PyInit__hovercraft_f32(void) {
-    PyObject *m;
-    import_array();
-    m = PyModule_Create(&module);
-    if (m == NULL) {
-        return NULL;
+    static PyMethodDef methods[] = {
+        {"entry", (PyCFunction)(void (*)(void))py_entry, METH_FASTCALL,
+         "entry(name, fallback, *bound): control_law, init, step or reference, reading floats, "
+         "tuples and arrays of float in place, the rest to fallback."},
+        {"control_law_columns", (PyCFunction)(void (*)(void))py_control_law_columns, METH_FASTCALL,
+         "control_law over N rows given as separate (broadcastable) columns, into out[N,2]."},
+        {"control_law", (PyCFunction)(void (*)(void))py_control_law, METH_FASTCALL,
+         "The continuous-time control law, unsaturated: (T, tau)."},
+        {"step", (PyCFunction)(void (*)(void))py_step, METH_FASTCALL,
+         "One tick; updates the observer state in place: (T, tau, status)."},
+        {"control_law_batch", (PyCFunction)(void (*)(void))py_control_law_batch, METH_FASTCALL,
+         "control_law over N rows, into out[N,2]."},
+        {"step_batch", (PyCFunction)(void (*)(void))py_step_batch, METH_FASTCALL,
+         "step over N rows, in place."},
+        {"init_batch", (PyCFunction)(void (*)(void))py_init_batch, METH_FASTCALL,
+         "init over N rows, in place."},
+        {"reference_batch", (PyCFunction)(void (*)(void))py_reference_batch, METH_FASTCALL,
+         "The reference and its derivatives up to the fourth, into out[N,10]."},
+        {"reference_seconds_batch", (PyCFunction)(void (*)(void))py_reference_seconds_batch,
+         METH_FASTCALL, "The reference at times t[N] given in double, into out[N,10]."},
+        {NULL, NULL, 0, NULL},
+    };
+    static struct PyModuleDef module = {
+        PyModuleDef_HEAD_INIT, "_hovercraft_f32", "Generated hovercraft controller (float).", -1,
+        methods, NULL, NULL, NULL, NULL,
+    };
+    PyObject *m = NULL;
+    /* import_array() without its hidden return: numpy's C API, or an ImportError */
+    if (_import_array() < 0) {
+        PyErr_Print();
+        PyErr_SetString(PyExc_ImportError, "numpy._core.multiarray failed to import");
+    } else {
+        m = PyModule_Create(&module);
     }
-    if (PyModule_AddStringConstant(m, "design_digest", "6c6876e66a30018c1bcb4dd8147ee8cff038c2ca109a026ceab11f3a37646532") ||
-        PyModule_AddIntConstant(m, "INVALID_INPUT", HOVERCRAFT_F32_INVALID_INPUT) ||
-        PyModule_AddIntConstant(m, "COASTING", HOVERCRAFT_F32_COASTING) ||
-        PyModule_AddIntConstant(m, "GATED", HOVERCRAFT_F32_GATED) ||
-        PyModule_AddIntConstant(m, "SAFE", HOVERCRAFT_F32_SAFE) ||
-        PyModule_AddIntConstant(m, "THRUST_SATURATED", HOVERCRAFT_F32_THRUST_SATURATED) ||
-        PyModule_AddIntConstant(m, "TORQUE_SATURATED", HOVERCRAFT_F32_TORQUE_SATURATED) ||
-        PyModule_AddObject(m, "rate_hz", PyFloat_FromDouble((double)HOVERCRAFT_F32_RATE_HZ))) {
-        Py_DECREF(m);
-        return NULL;
+    if (m != NULL) {
+        bool failed = PyModule_AddStringConstant(m, "design_digest", "6c6876e66a30018c1bcb4dd8147ee8cff038c2ca109a026ceab11f3a37646532") != 0;
+        if (!failed) {
+            failed = PyModule_AddIntConstant(m, "INVALID_INPUT", HOVERCRAFT_F32_INVALID_INPUT) != 0;
+        }
+        if (!failed) {
+            failed = PyModule_AddIntConstant(m, "COASTING", HOVERCRAFT_F32_COASTING) != 0;
+        }
+        if (!failed) {
+            failed = PyModule_AddIntConstant(m, "GATED", HOVERCRAFT_F32_GATED) != 0;
+        }
+        if (!failed) {
+            failed = PyModule_AddIntConstant(m, "SAFE", HOVERCRAFT_F32_SAFE) != 0;
+        }
+        if (!failed) {
+            failed = PyModule_AddIntConstant(m, "THRUST_SATURATED", HOVERCRAFT_F32_THRUST_SATURATED) != 0;
+        }
+        if (!failed) {
+            failed = PyModule_AddIntConstant(m, "TORQUE_SATURATED", HOVERCRAFT_F32_TORQUE_SATURATED) != 0;
+        }
+        if (!failed) {
+            failed = PyModule_AddObject(m, "rate_hz", PyFloat_FromDouble((double)HOVERCRAFT_F32_RATE_HZ)) != 0;
+        }
+        if (failed) {
+            Py_DECREF(m);
+            m = NULL;
+        }
     }
     return m;
 }

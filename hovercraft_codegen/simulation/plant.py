@@ -19,7 +19,7 @@ from ..symbolic.model import field_symbols, plant_rhs, symbols
 from .tracking import tracking_function
 
 __all__ = ["PLANT_STATE", "stage_fractions", "plant_function", "rk4", "plant_kernels", "Plant",
-           "load_plant", "PLANT_ROOT"]
+           "load_plant", "plant_sources", "PLANT_ROOT"]
 
 PLANT_STATE = PLANT.element_names()
 PLANT_ROOT = cache_root() / "plant"
@@ -95,14 +95,19 @@ def plant_kernels(substeps: int, period: float) -> dict[str, str]:
 
 
 @cache
-def load_plant(substeps: int, period: float) -> Plant:
-    """Generate, compile (once per content) and load the plant for M substeps."""
-    kernels = plant_kernels(substeps, period)
+def plant_sources(substeps: int, period: float) -> dict[str, str]:
+    """The plant extension's sources: CasADi's kernels and the binding `plant_python.c`."""
     values = dict(stamp=f"/* simulation plant, RK4 with {substeps} substeps of {period:.17g}/"
                         f"{substeps} s */", module="_plant", format="d", real="double",
                   substeps=substeps, disturbance_width=3 * (2 * substeps + 1), nx=PLANT.size,
                   nu=COMMAND.size)
     values["buffers"] = render_template("buffers.c.jinja", **values)
-    files = kernels | {"plant_python.c": render_template("plant_module.c.jinja", **values)}
-    library = build_extension_from(files, "_plant", PLANT_ROOT)
+    return plant_kernels(substeps, period) | {
+        "plant_python.c": render_template("plant_module.c.jinja", **values)}
+
+
+@cache
+def load_plant(substeps: int, period: float) -> Plant:
+    """Generate, compile (once per content) and load the plant for M substeps."""
+    library = build_extension_from(plant_sources(substeps, period), "_plant", PLANT_ROOT)
     return Plant(load_extension(library, "_plant"), substeps, period)
