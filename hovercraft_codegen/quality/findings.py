@@ -3,7 +3,7 @@
 A finding is one diagnostic: the tool, its rule, the file and line, and the scope the line
 lies in. A controller source has two scopes: `kernels`, the section CasADi's code generator
 wrote (between the markers below), and `generator`, the project's own C around it; the FMU's
-wrapper is `fmu`, the PIL firmware `firmware`. The deviations file accepts a rule in a scope,
+wrapper is `fmu`, the PIL firmware `firmware`, the CPython bindings `binding`. The deviations file accepts a rule in a scope,
 with a reason; a finding no deviation accepts fails the check, and so does a deviation that
 accepts nothing (the source it excused has been fixed: the entry goes).
 """
@@ -23,7 +23,7 @@ __all__ = ["Finding", "Deviation", "Verdict", "load_deviations", "judge", "parse
            "KERNELS_BEGIN", "KERNELS_END"]
 
 TOOLS = ("cppcheck", "clang-tidy", "gcc", "arm-none-eabi-gcc")
-SCOPES = ("kernels", "generator", "fmu", "firmware")
+SCOPES = ("kernels", "generator", "fmu", "firmware", "binding")
 KERNELS_BEGIN = "/* ---- kernels: CasADi's code generator"
 KERNELS_END = "/* ---- API ---- */"
 

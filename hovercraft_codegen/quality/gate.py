@@ -37,11 +37,14 @@ def _kernels(path: Path) -> range:
 
 def scope_of(units: Sequence[Unit], path: Path, line: int) -> str | None:
     """Where a finding at `path`:`line` of a job on `units` lies: None in the FMI standard's
-    headers (not ours); in a controller by its line; else the scope of the unit at `path`,
-    or for a header the scope of the job's first unit that is not a controller."""
+    headers (not ours); in a controller by its line; else the scope of the unit at `path`
+    (a binding, `*_python.c`, by its unit; CasADi's `plant_kernels.h`, `kernels`), or for a
+    header the scope of the job's first unit that is not a controller."""
     if path.name.startswith("fmi2"):
         return None
-    if path.name.startswith("hovercraft"):
+    if path.name.startswith("plant_kernels"):
+        return "kernels"  # CasADi's plant kernels, whose header the plant binding includes
+    if path.name.startswith("hovercraft") and not path.name.endswith("_python.c"):
         return "kernels" if path.suffix == ".c" and line in _kernels(path) else "generator"
     own = [u for u in units if u.path == path] or [u for u in units if u.scope != "controller"]
     return own[0].scope if own else "generator"

@@ -12,14 +12,19 @@ they are linked into:
 cppcheck analyses each program in one run, so that its MISRA addon's rules across units
 (2.3-2.5, 5.6-5.9, 8.5-8.7) see every caller of the API; the other tools take each unit once.
 
-Not analysed yet: the CPython bindings (`*_python.c`) and the plant module, host glue
-around the Python C API (docs/quality.md counts what a MISRA run on them finds). The
-controller's external functions they call (`control_law`, `reference_at_time`) are not
-called inside the controller's unit, which calls static helpers.
+- the CPython bindings: each controller of `generated/` with its `*_python.c`, and the
+  simulation plant's `plant_python.c` beside its kernels' header, staged (CasADi's plant
+  kernels themselves are not linked in: the binding calls one entry point of them). Their
+  scope is `binding`; Python's and numpy's headers are system includes (`-isystem`) for the
+  compilers, and cppcheck reads the C API from its `python` library instead of the headers.
+
+The controller's external functions the bindings call (`control_law`, `reference_at_time`)
+are not called inside the controller's unit, which calls static helpers.
 """
 
 from __future__ import annotations
 
+import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +32,7 @@ from ..design import Design
 from ..emit.codegen import EmitConfig, render
 from ..interop.fmu import _guid, _wrapper, fmi_headers
 from ..pil.firmware import FIRMWARE_SOURCES, TARGET_SOURCES
+from ..simulation.plant import plant_sources
 
 __all__ = ["Unit", "Program", "programs", "CONTROLLERS"]
 
@@ -43,7 +49,8 @@ class Unit:
     include: tuple[Path, ...]
     host: bool
     arm: bool
-    scope: str  # "controller" (kernels and generator), "fmu" or "firmware"
+    scope: str  # "controller" (kernels and generator), "fmu", "firmware" or "binding"
+    system: tuple[Path, ...] = ()  # folders of headers not ours (Python's, numpy's)
 
 
 @dataclass(frozen=True)
@@ -82,6 +89,29 @@ def _firmware(controllers: Path) -> Program:
                "firmware") for name in TARGET_SOURCES)))
 
 
+def python_includes() -> tuple[Path, ...]:
+    """Python's and numpy's header folders, as the extensions are built with them."""
+    import numpy  # noqa: PLC0415 (the check's own dependency, only when it runs)
+
+    return (Path(sysconfig.get_paths()["include"]), Path(numpy.get_include()))
+
+
+def _binding(controllers: Path, prefix: str) -> Program:
+    """A controller of `controllers` with its CPython binding, as the extension links them."""
+    return Program(f"binding {prefix} ({controllers.name})", (
+        _controller(controllers, f"{prefix}.c"),
+        Unit(controllers / f"{prefix}_python.c", (controllers,), True, False, "binding",
+             python_includes())))
+
+
+def _plant(design: Design, folder: Path) -> Program:
+    """The simulation plant's binding for `design`, staged in `folder` with its kernels."""
+    sources = plant_sources(design.simulation.substeps, design.loop.period)
+    plant = _write(folder, {k: v for k, v in sources.items() if k != "plant_kernels.c"})
+    return Program("binding plant", (
+        Unit(plant / "plant_python.c", (plant,), True, False, "binding", python_includes()),))
+
+
 def programs(generated: Path, design: Design, waypoints: Design, staging: Path) -> list[Program]:
     """Every program analysed: `generated` is the checked-in folder (of `design`), `waypoints`
     a design of waypoints rendered into `staging`, where the FMUs' sources go too."""
@@ -89,4 +119,6 @@ def programs(generated: Path, design: Design, waypoints: Design, staging: Path) 
               if k.endswith((".c", ".h"))}
     rendered = _write(staging / "waypoints", pieces)
     return [_fmu(design, generated, staging / "fmu"), _firmware(generated),
-            _fmu(waypoints, rendered, staging / "waypoints-fmu"), _firmware(rendered)]
+            _fmu(waypoints, rendered, staging / "waypoints-fmu"), _firmware(rendered),
+            *(_binding(generated, prefix) for prefix in ("hovercraft", "hovercraft_f32")),
+            _plant(design, staging / "plant")]

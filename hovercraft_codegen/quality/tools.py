@@ -48,6 +48,18 @@ def _includes(*units: Unit) -> list[str]:
     return [f"-I{folder}" for folder in folders]
 
 
+def _system_includes(unit: Unit) -> list[str]:
+    """The headers not ours (Python's, numpy's) as system includes: the compilers say
+    nothing about them."""
+    return [f"-isystem{folder}" for folder in unit.system]
+
+
+def _libraries(units: Sequence[Unit]) -> list[str]:
+    """cppcheck's description of the Python C API for a program with a binding (it does not
+    read Python's headers: `missingIncludeSystem` is suppressed)."""
+    return ["--library=python"] if any(unit.system for unit in units) else []
+
+
 def _arm_system_includes() -> list[str]:
     """The cross compiler's own and newlib's headers, for clang-tidy on target code."""
     compiler = shutil.which(BUILD.cross_compiler)
@@ -70,7 +82,8 @@ def _cppcheck(program: Program, build: Path) -> Job:
         "cppcheck", "--addon=misra", "--enable=warning,style,performance,portability",
         f"--cppcheck-build-dir={build}", "--max-configs=1",
         "--std=c99", "--quiet", "--template={file}:{line}:{id}:{message}",
-        "--suppress=missingIncludeSystem", "--suppress=*:*fmi2*", *_includes(*program.units),
+        "--suppress=missingIncludeSystem", "--suppress=*:*fmi2*", *_libraries(program.units),
+        *_includes(*program.units),
         *(str(unit.path) for unit in program.units)), parse_cppcheck)
 
 
@@ -79,15 +92,16 @@ def _clang_tidy(unit: Unit, arm_includes: Sequence[str]) -> Job:
               "-mfpu=fpv4-sp-d16", *arm_includes) if not unit.host else ()
     return Job("clang-tidy", (unit,), (
         "clang-tidy", "--quiet", f"-checks={CLANG_TIDY_CHECKS}", str(unit.path), "--",
-        "-std=c99", *_includes(unit), *target), parse_clang_tidy)
+        "-std=c99", *_includes(unit), *_system_includes(unit), *target), parse_clang_tidy)
 
 
 def _gcc(unit: Unit, cross: bool) -> Job:
     compiler, flags = ((BUILD.cross_compiler, BUILD.flags("embedded")) if cross
                        else (BUILD.compiler, BUILD.strict))
     tool = "arm-none-eabi-gcc" if cross else "gcc"
-    return Job(tool, (unit,), (compiler, *flags, *BUILD.analysis, *_includes(unit), "-c",
-                            str(unit.path), "-o", "/dev/null"), parse_gcc)
+    return Job(tool, (unit,), (compiler, *flags, *BUILD.analysis, *_includes(unit),
+                            *_system_includes(unit), "-c", str(unit.path), "-o", "/dev/null"),
+               parse_gcc)
 
 
 def _executable(tool: str) -> str:

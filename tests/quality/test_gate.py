@@ -66,9 +66,13 @@ def test_a_finding_takes_the_scope_of_its_line(tmp_path):
     assert scope_of([unit], source, 5) == "generator"
     assert scope_of([unit], tmp_path / "hovercraft_f32.h", 3) == "generator"
     assert scope_of([unit], tmp_path / "fmi2Functions.h", 3) is None
+    assert scope_of([unit], tmp_path / "plant_kernels.h", 3) == "kernels"
     assert scope_of([unit, firmware], tmp_path / "pil_main.c", 3) == "firmware"
     assert scope_of([unit, firmware], tmp_path / "pil_target.h", 3) == "firmware"
     assert scope_of([unit, firmware], source, 5) == "generator"
+    binding = Unit(tmp_path / "hovercraft_f32_python.c", (tmp_path,), True, False, "binding")
+    assert scope_of([unit, binding], binding.path, 3) == "binding"
+    assert scope_of([unit, binding], tmp_path / "hovercraft_f32.h", 3) == "generator"
 
 
 def test_the_tools_output_is_read():
@@ -94,6 +98,15 @@ def test_the_generators_own_c_deviates_nothing():
     outside = {d.rule for d in deviations if d.scope in ("fmu", "firmware")}
     assert outside == {"misra-c2012-5.5", "bugprone-easily-swappable-parameters"}
     assert all(len(d.reason.split()) >= 6 for d in deviations)
+
+
+def test_the_bindings_deviate_only_what_the_c_api_forces():
+    """The CPython bindings' C satisfies the rules but for the Python and numpy C APIs' own
+    forms: their configuration macros read by headers cppcheck does not read (2.5), and the
+    buffer protocol's void * data (11.5)."""
+    deviations = load_deviations(DEVIATIONS)
+    binding = {(d.tool, d.rule) for d in deviations if d.scope == "binding"}
+    assert binding == {("cppcheck", "misra-c2012-2.5"), ("cppcheck", "misra-c2012-11.5")}
 
 
 @pytest.mark.parametrize("text, expected", [
