@@ -3,9 +3,10 @@
 A finding is one diagnostic: the tool, its rule, the file and line, and the scope the line
 lies in. A controller source has two scopes: `kernels`, the section CasADi's code generator
 wrote (between the markers below), and `generator`, the project's own C around it; the FMU's
-wrapper is `fmu`, the PIL firmware `firmware`, the CPython bindings `binding`. The deviations file accepts a rule in a scope,
-with a reason; a finding no deviation accepts fails the check, and so does a deviation that
-accepts nothing (the source it excused has been fixed: the entry goes).
+wrapper is `fmu`, the PIL firmware `firmware`, the CPython bindings `binding`. The deviations
+file accepts a rule in a scope, with a reason; a finding no deviation accepts fails the check,
+and so does a deviation that accepts nothing (the source it excused has been fixed: the entry
+goes).
 """
 
 from __future__ import annotations

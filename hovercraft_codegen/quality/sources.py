@@ -28,13 +28,15 @@ import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy
+
 from ..design import Design
 from ..emit.codegen import EmitConfig, render
 from ..interop.fmu import _guid, _wrapper, fmi_headers
 from ..pil.firmware import FIRMWARE_SOURCES, TARGET_SOURCES
 from ..simulation.plant import plant_sources
 
-__all__ = ["Unit", "Program", "programs", "CONTROLLERS"]
+__all__ = ["Unit", "Program", "programs", "python_includes", "CONTROLLERS"]
 
 CONTROLLERS = ("hovercraft.c", "hovercraft_f32.c")
 FLOAT_CONTROLLER = "hovercraft_f32.c"
@@ -91,8 +93,6 @@ def _firmware(controllers: Path) -> Program:
 
 def python_includes() -> tuple[Path, ...]:
     """Python's and numpy's header folders, as the extensions are built with them."""
-    import numpy  # noqa: PLC0415 (the check's own dependency, only when it runs)
-
     return (Path(sysconfig.get_paths()["include"]), Path(numpy.get_include()))
 
 
