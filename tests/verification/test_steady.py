@@ -298,3 +298,80 @@ def test_margins_of_the_certificate_hold_in_simulate(six):
     for delay, verdict in ((d, "pass"), (12, "fail")):
         late = six.replace(scenarios=(*six.scenarios, Scenario(name="late", delay=delay)))
         assert simulate(late, scenario="late").summary["verdict"] == verdict, delay
+
+
+# --- the verdict's threshold, exponent < 0, against a linear flight of known exponents ----
+# (the compiled loops' flights sit far from it; a real one near it, the plant mass ratio
+# 0.12 of issue 27, has +0.0149 /s). The flight x ↦ A x, A = diag(e^{λ h}), flies with its
+# ‖z1‖ held at 0.1 m (settled at once); its exponents are the λ, its window product's
+# multipliers e^{λ window}: a literal, not the module's.
+
+class _LinearFlight:
+    """The part of AnalysedFlight that classify_flight uses, for x ↦ A x."""
+
+    def __init__(self, rates: list[float], h: float = 0.05):
+        self.h, self.t, self.allowed_saturation = h, 0.0, 1.0
+        self.A = np.diag(np.exp(np.array(rates) * h))
+        self.s = np.full(len(rates), 0.01)
+
+    @property
+    def size(self) -> int:
+        return len(self.s)
+
+    def _outputs(self, ticks: int) -> np.ndarray:
+        return np.vstack([np.full(ticks, 0.1), np.zeros(ticks), np.zeros(ticks)])
+
+    def window(self, ticks: int, kind: str = "tick", frame=None):
+        logs = []
+        for _ in range(ticks):
+            self.s = self.A @ self.s
+            if kind == "product":
+                frame = self.A @ frame
+            elif kind == "tangent":
+                frame, r = np.linalg.qr(self.A @ frame)
+                logs.append(np.log(np.abs(np.diag(r))))
+        self.t += ticks * self.h
+        return self._outputs(ticks), frame, np.array(logs).T if kind == "tangent" else None
+
+    def lap_map(self, ticks: int):
+        power = np.linalg.matrix_power(self.A, ticks)
+        return lambda x: (power @ x, self._outputs(ticks), power)
+
+    def saturated(self, out: np.ndarray) -> float:
+        return 0.0
+
+    def neutral(self):
+        return None
+
+
+def _linear_outcome(lead: float, **options) -> Outcome:
+    flight = _LinearFlight([lead, *np.linspace(-1.0, -2.0, 14)])
+    return steady.classify_flight(flight, 1.0, 10.0, settle=(3, 6), **options)
+
+
+@pytest.mark.parametrize("lead, kind", [(-0.01, STABLE), (0.01, "unstable")])
+def test_the_quick_test_of_the_margin_searches_decides_at_an_exponent_of_zero(lead, kind):
+    outcome = _linear_outcome(lead, quick=True)
+    assert outcome.kind == kind
+    assert outcome.exponents[0] == pytest.approx(lead, abs=1e-9)
+
+
+@pytest.mark.parametrize("lead, kind", [(-0.01, STABLE), (0.01, "unstable")])
+def test_the_quick_test_of_a_periodic_flight_decides_at_a_multiplier_of_one(lead, kind):
+    """A lap of 20 ticks (1 s): the lap map's spectral radius e^{λ}, just below or above 1."""
+    assert _linear_outcome(lead, quick=True, lap=20).kind == kind
+
+
+@pytest.mark.parametrize("lead, kind", [(-0.01, STABLE), (0.01, steady.BOUNDED)])
+def test_the_verdict_of_a_flight_decides_at_an_exponent_of_zero(lead, kind):
+    """Not negative: not locally stable; it stays within the bound, so bounded (kept)."""
+    outcome = _linear_outcome(lead)
+    assert outcome.kind == kind and outcome.locally_stable is (lead < 0)
+    assert outcome.exponents[0] == pytest.approx(lead, abs=1e-6) and outcome.converged
+
+
+@pytest.mark.parametrize("lead, kind", [(-0.01, STABLE), (0.01, steady.BOUNDED)])
+def test_the_verdict_of_a_periodic_flight_decides_at_a_multiplier_of_one(lead, kind):
+    outcome = _linear_outcome(lead, lap=20)
+    assert outcome.kind == kind
+    assert outcome.exponents[0] == pytest.approx(lead, abs=1e-6)
