@@ -78,6 +78,43 @@ def test_a_feasible_design_gets_a_bound():
     assert c.best_ultimate_bound <= c.ultimate_bound * (1 + 1e-9)
 
 
+def _printed_thetas(eps: float, lam_v: float, lam_w: float) -> tuple[list[float], float]:
+    """ϑ1..ϑ5 and ϑ of the certified design, typed from the paper's printed Theorem 3
+    (spec/paper.md), ϑ1 with the derivation's correction −ε/σ_v (test_only_theta1_differs)."""
+    k1, k2, k3, d1, sv, sw, zv, fv, fw = 2.0, 4.0, 50.0, 0.15, 30.0, 30.0, 1.0, 0.1, 0.1
+    theta = [k1 - eps - eps / sv,
+             k2 - 3 * eps - k1 * eps / sv,
+             k3 - (1 + k1 * k2) * eps / sv - (zv * sv + 3 * k1 + 3 * k2) * eps - d1 * eps,
+             sv - (1 + k1 * k2) / (4 * sv * eps) - (zv * sv + 3 * k1 + 3 * k2) / (4 * eps)
+             - (1 + k1) / (4 * sv * eps) - 3 / (4 * eps) - 2 * lam_v * eps,
+             sw - 2 * lam_w * eps - d1 / (4 * eps)]
+    constant = (d1 ** 2 + 2 * lam_v * fv ** 2 + 2 * lam_w * fw ** 2) / (4 * eps)
+    return theta, constant
+
+
+def test_the_bounds_of_a_feasible_design_by_their_defining_relations():
+    """The printed radius (ϑ/ϑ_min)^½ from the paper's formulas at the certificate's ε; the
+    bound that follows from V4 is that radius times (w_max / w_min)^½, w the weights of V4
+    (½ for the tracking errors, the eigenvalues of Q_v and Q_ω); the best bound is the
+    smallest over a dense grid of the feasible ε."""
+    cert = certify(certified_design())
+    c = cert.conditions
+    lam_v, lam_w = cert.q_v.lambda_max, cert.q_w.lambda_max
+    theta, constant = _printed_thetas(c.eps, lam_v, lam_w)
+    assert c.theta == pytest.approx(theta, rel=1e-9)
+    assert c.theta_constant == pytest.approx(constant, rel=1e-9)
+    radius = np.sqrt(constant / min(theta))
+    assert c.paper_bound == pytest.approx(radius, rel=1e-9)
+    weights = [0.5, cert.q_v.lambda_min, lam_v, cert.q_w.lambda_min, lam_w]
+    assert c.ultimate_bound == pytest.approx(radius * np.sqrt(max(weights) / min(weights)), rel=1e-9)
+    low, high = c.eps_interval
+    grid = np.geomspace(low, high, 4001)[1:-1]
+    bounds = [np.sqrt(_printed_thetas(e, lam_v, lam_w)[1] / min(_printed_thetas(e, lam_v, lam_w)[0]))
+              for e in grid]
+    best = min(bounds) * np.sqrt(max(weights) / min(weights))
+    assert best * (1 - 1e-4) <= c.best_ultimate_bound <= best * (1 + 1e-9)
+
+
 def test_eps_outside_the_interval_fails():
     c = certify(certified_design(), eps=1e3).conditions
     assert min(c.theta) < 0 and c.ultimate_bound is None and c.feasible

@@ -8,8 +8,6 @@ import scipy.linalg
 import sympy as sp
 
 from hovercraft_codegen.analysis.minsnap import (
-    CONTINUITY,
-    REST,
     kkt_system,
     minimum_snap,
     snap_cost,
@@ -24,6 +22,12 @@ from hovercraft_codegen.symbolic.reference import (
     derivative_coefficients,
     expression_trajectory,
 )
+
+# literals, not the module's CONTINUITY and REST (a shrunk tuple would shrink the test): the
+# paper needs p_d in C⁴ (spec/paper.md), and a stop or an open end rests with velocity,
+# acceleration and jerk zero (the design file's `stop`).
+C4 = (1, 2, 3, 4)
+AT_REST = (1, 2, 3)
 
 
 def with_reference(reference: dict, **sections) -> dict:
@@ -197,7 +201,7 @@ def test_waypoints_are_met_at_their_times(path):
 
 
 def test_derivatives_one_to_four_are_continuous_at_the_knots(path):
-    for order in CONTINUITY:
+    for order in C4:
         start, end = ends(path, order)
         scale = max(np.abs(start).max(), 1.0)
         assert np.abs(end[:-1] - start[1:]).max() < 1e-9 * scale, order
@@ -210,7 +214,7 @@ def test_an_open_path_rests_at_both_ends_and_is_held_afterwards(path):
         shifted = path.evaluate([-3.0 + 12.5, 100.0 - 12.5 * 8])
         assert np.abs(path.evaluate([-3.0, 100.0]) - shifted).max() < 1e-9
         return
-    for order in REST:
+    for order in AT_REST:
         start, end = ends(path, order)
         assert np.abs(start[0]).max() < 1e-12 and np.abs(end[-1]).max() < 1e-12
     after = path.evaluate([10.0, 11.0, 1e5])
@@ -252,7 +256,7 @@ def test_stopped_corners_rest_and_keep_the_square():
     midpoint on the edge to 1e-12); without stops the loop cuts the corners (velocity
     at a corner ≈ 0.3 m/s, the midpoints off the edges)."""
     stopped = minimum_snap(SQUARE, SQUARE_TIMES, closed=True, stops=(True,) * 4)
-    for order in REST:
+    for order in AT_REST:
         start, end = ends(stopped, order)
         assert np.abs(start).max() < 1e-12 and np.abs(end).max() < 1e-12, order
     middles = stopped.evaluate(SQUARE_TIMES[:-1] + 2.5)[:, :2]
@@ -268,10 +272,10 @@ def test_one_stop_keeps_the_rest_of_the_path_smooth():
     knots every derivative to the fourth is still continuous."""
     stops = (False, False, True, False, False, False)
     path = minimum_snap(POINTS, TIMES, stops=stops)
-    for order in REST:
+    for order in AT_REST:
         start, end = ends(path, order)
         assert np.abs(end[1]).max() < 1e-12 and np.abs(start[2]).max() < 1e-12
-    for order in CONTINUITY:
+    for order in C4:
         start, end = ends(path, order)
         scale = max(np.abs(start).max(), 1.0)
         for knot in (0, 2, 3):  # between pieces k and k + 1
