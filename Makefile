@@ -11,7 +11,7 @@ QEMU := qemu-system-arm
 # the venv exists, hence `=`).
 FLAGS = $(shell $(BIN)/python -m hovercraft_codegen.runtime.build --flags $(1))
 
-.PHONY: all verify generate build simulate-demo test check-c bench toolchain pil docs clean
+.PHONY: all verify generate build simulate-demo test check-c bench toolchain pil docs mutation clean
 
 all: verify generate build simulate-demo
 
@@ -77,5 +77,19 @@ docs: $(STAMP)
 bench: $(STAMP) toolchain
 	$(BIN)/python benchmarks/bench.py
 
+# The mutation campaign (docs/testing.md; not part of `make test`: it takes hours over every
+# package). mutmut 3 runs the mutants named by MUTANTS (globs of mutant names; default all of
+# the stages listed in pyproject's [tool.mutmut]), each against the fast tests that reach it,
+# with its own cache (tests/mutants.py) under MUTATION_CACHE, then writes the report page.
+MUTANTS ?=
+MUTATION_CACHE ?= $(CURDIR)/build/mutation-cache
+MUTATION_CHILDREN ?= 2
+mutation: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,mutation]'
+	start=$$(date +%s); \
+	HOVERCRAFT_CODEGEN_CACHE=$(MUTATION_CACHE) $(BIN)/mutmut run --max-children $(MUTATION_CHILDREN) \
+	  $(MUTANTS) && \
+	$(BIN)/python benchmarks/mutation.py --page docs/mutation-run.md --seconds $$(( $$(date +%s) - start ))
+
 clean:
-	rm -rf $(VENV) build out
+	rm -rf $(VENV) build out mutants

@@ -1,0 +1,175 @@
+"""The mutation campaign's report: score per package, every survivor with its file, line
+and change, and the equivalent mutants with their arguments (`make mutation` writes it as
+docs/mutation-run.md, beside the benchmark run).
+
+Reads what `mutmut run` left in mutants/ (each module's .meta: the exit code of each mutant's
+tests) and asks mutmut for each survivor's diff. A mutant counts as killed when its tests fail
+or time out, as not killed when they pass or when no selected test reaches it; one listed in
+benchmarks/mutation_equivalent.toml is equivalent (no test can tell it from the code) and is
+left out of the score, its reason printed beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import os
+import platform
+import re
+import time
+import tomllib
+from collections import Counter, defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+EQUIVALENT = Path(__file__).with_name("mutation_equivalent.toml")
+KILLED = ("killed", "timeout", "segfault")
+NOT_KILLED = ("survived", "no tests")
+HUNK = re.compile(r"^@@ -(\d+)")
+
+
+def statuses(mutants: Path) -> dict[str, str]:
+    """mutant name -> mutmut's status, for every mutant of every module."""
+    from mutmut.stats import status_by_exit_code
+
+    found = {}
+    for meta in sorted(mutants.rglob("*.py.meta")):
+        codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
+        found |= {name: status_by_exit_code[code] for name, code in codes.items()}
+    return found
+
+
+def package_of(name: str) -> str:
+    """hovercraft_codegen.verification.sampled.x_f__mutmut_1 -> verification."""
+    return name.split(".")[1]
+
+
+def module_of(name: str) -> str:
+    return name.split("__mutmut_")[0].rsplit(".", 1)[0]
+
+
+def function_line(path: Path, mangled: str) -> int:
+    """The line of `def` of mutmut's mangled function (x_f, xǁClassǁmethod) in `path`."""
+    parts = mangled.removeprefix("x").lstrip("_ǁ").split("ǁ") if "ǁ" in mangled else \
+        [mangled.removeprefix("x_")]
+    tree = ast.parse(path.read_text())
+    scope: list = tree.body
+    for part in parts:
+        for node in scope:
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) \
+                    and node.name == part:
+                scope, line = node.body, node.lineno
+                break
+        else:
+            return 0
+    return line
+
+
+def change(name: str) -> tuple[str, int, str]:
+    """The survivor's file, line and change (`old` → `new`) from mutmut's diff."""
+    from mutmut.__main__ import find_mutant, get_diff_for_mutant
+
+    found = find_mutant(name)
+    diff = get_diff_for_mutant(name, path=found.path).splitlines()
+    source = Path(str(found.path)).relative_to(Path.cwd() / "mutants") \
+        if Path(str(found.path)).is_absolute() else Path(str(found.path))
+    mangled = name.split("__mutmut_")[0].rsplit(".", 1)[1]
+    start = function_line(ROOT / source, mangled)
+    offset, old, new = 0, [], []
+    for text in diff:
+        hunk = HUNK.match(text)
+        if hunk:
+            offset = int(hunk.group(1))
+        elif text.startswith("-") and not text.startswith("---"):
+            old.append(text[1:].strip())
+        elif text.startswith("+") and not text.startswith("+++"):
+            new.append(text[1:].strip())
+        elif not old and text.startswith(" "):
+            offset += 1
+    line = start + offset - 1 if start else 0
+    return str(source), line, f"`{' '.join(old)}` → `{' '.join(new)}`"
+
+
+def tally(found: dict[str, str], equivalent: dict[str, str]) -> dict[str, Counter]:
+    """Counts per package: generated, each status, equivalent."""
+    counts: dict[str, Counter] = defaultdict(Counter)
+    for name, status in found.items():
+        package = package_of(name)
+        counts[package]["generated"] += 1
+        counts[package]["equivalent" if name in equivalent and status in NOT_KILLED else status] += 1
+    return counts
+
+
+def score(counts: Counter) -> str:
+    killed = sum(counts[s] for s in KILLED)
+    tested = killed + sum(counts[s] for s in NOT_KILLED)
+    return f"{100 * killed / tested:.1f}%" if tested else "—"
+
+
+def table(counts: dict[str, Counter]) -> list[str]:
+    rows = ["| package | mutants | checked | killed | survived | no test reaches | equivalent "
+            "| not checked | score |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    total: Counter = Counter()
+    for package in sorted(counts):
+        total.update(counts[package])
+    for package, c in [*sorted(counts.items()), ("**all**", total)]:
+        checked = c["generated"] - c["not checked"]
+        rows.append(f"| {package} | {c['generated']} | {checked} | "
+                    f"{sum(c[s] for s in KILLED)} | {c['survived']} | {c['no tests']} | "
+                    f"{c['equivalent']} | {c['not checked']} | {score(c)} |")
+    return rows
+
+
+def survivors(found: dict[str, str], equivalent: dict[str, str]) -> list[str]:
+    rows = ["| mutant | file:line | change | status |", "|---|---|---|---|"]
+    for name in sorted(n for n, s in found.items() if s in NOT_KILLED):
+        path, line, what = change(name)
+        note = f"equivalent: {equivalent[name]}" if name in equivalent else found[name]
+        rows.append(f"| `{name.split('.', 1)[1]}` | {path}:{line} | {what.replace('|', '∣')} | "
+                    f"{note} |")
+    return rows if len(rows) > 2 else ["None."]
+
+
+def selection() -> str:
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mutmut"]
+    return " ".join(config["pytest_add_cli_args"] + config["pytest_add_cli_args_test_selection"])
+
+
+def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | None) -> str:
+    counts = tally(found, equivalent)
+    checked = sorted({package_of(n) for n, s in found.items() if s != "not checked"})
+    wall = f"{seconds / 60:.1f} min" if seconds else "not measured"
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return "\n".join([
+        "# Mutation run", "",
+        "Written by `benchmarks/mutation.py --page` after `make mutation` (mutmut 3; how it runs "
+        "and how each mutant gets its own cache: [Testing](testing.md)). Killed: the tests fail "
+        "or time out. The score is killed / (killed + survived + no test reaches), the "
+        "equivalent mutants left out.", "",
+        f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; machine: "
+        f"{platform.machine()}, {os.cpu_count()} cores, load {load:.1f} when written",
+        f"- the tests of each mutant: those of `pytest {selection()}` that reach its function "
+        "(mutmut's stats run)",
+        f"- packages with mutants checked: {', '.join(checked) or 'none'}; "
+        f"mutants checked: {sum(s != 'not checked' for s in found.values())} of {len(found)}; "
+        f"wall time of the run: {wall}", "",
+        "## Score per package", "", *table(counts), "",
+        "## Survivors", "", *survivors(found, equivalent), ""])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--page", type=Path, metavar="FILE.md", help="write the report there")
+    parser.add_argument("--seconds", type=float, help="the campaign's wall time")
+    args = parser.parse_args()
+    os.chdir(ROOT)
+    equivalent = tomllib.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
+    text = page(statuses(ROOT / "mutants"), equivalent, args.seconds)
+    if args.page is not None:
+        args.page.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
