@@ -17,6 +17,7 @@ import json
 import os
 import platform
 import re
+import shlex
 import time
 import tomllib
 from collections import Counter, defaultdict
@@ -128,12 +129,12 @@ def survivors(found: dict[str, str], equivalent: dict[str, str]) -> list[str]:
         note = f"equivalent: {equivalent[name]}" if name in equivalent else found[name]
         rows.append(f"| `{name.split('.', 1)[1]}` | {path}:{line} | {what.replace('|', '∣')} | "
                     f"{note} |")
-    return rows if len(rows) > 2 else ["None."]
+    return rows if len(rows) > 2 else ["None among the mutants checked."]
 
 
 def selection() -> str:
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mutmut"]
-    return " ".join(config["pytest_add_cli_args"] + config["pytest_add_cli_args_test_selection"])
+    return shlex.join(config["pytest_add_cli_args"] + config["pytest_add_cli_args_test_selection"])
 
 
 def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | None) -> str:
