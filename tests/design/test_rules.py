@@ -55,7 +55,7 @@ def test_an_open_end_refuses_the_end_itself():
 
 def test_a_whole_number_is_an_int_in_range_not_a_bool_or_a_float():
     rule = integer(1, 64, "ticks")
-    assert rule.allowed == "a whole number in [1, 64] ticks" and rule.integer
+    assert rule.allowed == "a whole number in [1, 64] ticks" and rule.integer and rule.unit == "ticks"
     assert rule.bounds == (1, 64)
     assert [rule(v) is None for v in (0, 1, 64, 65, 2.0, True)] == \
         [False, True, True, False, False, False]

@@ -375,3 +375,27 @@ def test_the_verdict_of_a_periodic_flight_decides_at_a_multiplier_of_one(lead, k
     outcome = _linear_outcome(lead, lap=20)
     assert outcome.kind == kind
     assert outcome.exponents[0] == pytest.approx(lead, abs=1e-6)
+
+
+@pytest.mark.parametrize("h, window, count, ticks", [
+    (0.3, 1.0, 4, [3, 4, 3, 3]),     # ends at round(j window / h): 3, 7, 10, 13
+    (2.0, 1.0, 3, [1, 1, 1]),        # at least one tick a window
+    (0.1, 1.0, 2, [10, 10])])
+def test_windows_end_at_whole_ticks_of_the_reference(h, window, count, ticks):
+    assert steady._boundaries(h, window, count).tolist() == ticks
+
+
+def test_the_steady_commands_and_saturation_of_a_flight():
+    flight = _LinearFlight([-1.0])
+    flight.allowed_saturation, flight.saturated = 0.25, lambda out: float(np.mean(out[1] > 1.0))
+    out = np.array([[0.1, 0.3, 0.2, 0.1], [-0.5, 1.0, 0.2, 0.7], [0.1, -0.4, 0.3, 0.0]])
+    assert steady._commands(flight, out) == dict(
+        peak_thrust=1.0, peak_torque=0.4, thrust_range=(-0.5, 1.0), peak_z1=0.3,
+        saturated_fraction=0.0)
+    assert steady._steady_problem(flight, out, 0.3) is None
+    assert steady._steady_problem(flight, out, 0.3 - 1e-9).startswith("‖z1‖ reaches")
+    out[1, :1] = 1.5  # one tick of four clipped: the allowance, not beyond it
+    assert steady._steady_problem(flight, out, 1.0) is None
+    out[1, :2] = 1.5
+    assert steady._steady_problem(flight, out, 1.0) == (
+        "it saturates without end: 50.0% of the steady ticks clipped (allowed 25.0%)")
