@@ -25,7 +25,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 EQUIVALENT = Path(__file__).with_name("mutation_equivalent.toml")
-KILLED = ("killed", "timeout", "segfault")
+# a mutant whose tests could not run (the package no longer imports: mutmut's "suspicious",
+# an exception out of pytest) is caught as surely as one whose tests fail
+KILLED = ("killed", "timeout", "segfault", "suspicious")
 NOT_KILLED = ("survived", "no tests")
 HUNK = re.compile(r"^@@ -(\d+)")
 
@@ -109,15 +111,17 @@ def score(counts: Counter) -> str:
 
 
 def table(counts: dict[str, Counter]) -> list[str]:
-    rows = ["| package | mutants | checked | killed | survived | no test reaches | equivalent "
-            "| not checked | score |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    rows = ["| package | mutants | checked | killed | of which timed out | of which crashed "
+            "| survived | no test reaches | equivalent | not checked | score |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     total: Counter = Counter()
     for package in sorted(counts):
         total.update(counts[package])
     for package, c in [*sorted(counts.items()), ("**all**", total)]:
         checked = c["generated"] - c["not checked"]
         rows.append(f"| {package} | {c['generated']} | {checked} | "
-                    f"{sum(c[s] for s in KILLED)} | {c['survived']} | {c['no tests']} | "
+                    f"{sum(c[s] for s in KILLED)} | {c['timeout']} | "
+                    f"{c['suspicious'] + c['segfault']} | {c['survived']} | {c['no tests']} | "
                     f"{c['equivalent']} | {c['not checked']} | {score(c)} |")
     return rows
 
@@ -145,8 +149,8 @@ def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | Non
     return "\n".join([
         "# Mutation run", "",
         "Written by `benchmarks/mutation.py --page` after `make mutation` (mutmut 3; how it runs "
-        "and how each mutant gets its own cache: [Testing](testing.md)). Killed: the tests fail "
-        "or time out. The score is killed / (killed + survived + no test reaches), the "
+        "and how each mutant gets its own cache: [Testing](testing.md)). Killed: the tests fail, "
+        "time out, or cannot run (the mutant breaks the package's import). The score is killed / (killed + survived + no test reaches), the "
         "equivalent mutants left out.", "",
         f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; machine: "
         f"{platform.machine()}, {os.cpu_count()} cores, load {load:.1f} when written",

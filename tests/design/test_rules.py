@@ -65,6 +65,7 @@ def test_a_whole_number_is_an_int_in_range_not_a_bool_or_a_float():
 def test_a_pair_is_two_numbers_each_passing_its_rule():
     rule = pair(number(-1.0, 1.0, "m"))
     assert rule.allowed == "a list of 2 numbers, each in [-1, 1] m" and rule.unit == "m"
+    assert rule.element == number(-1.0, 1.0, "m") and rule.bounds is None
     assert rule([0.5, -1.0]) is None and rule((1.0, 0.0)) is None
     for value in ([0.5], [0.5, 0.5, 0.5], [0.5, 1.5], "ab", 0.5):
         assert rule(value) is not None
@@ -75,7 +76,8 @@ def test_delta_keeps_its_first_component_off_zero_by_the_clearance():
     assert rule([1e-3, 0.0]) is None and rule([-1e-3, 5.0]) is None
     assert rule([9.99e-4, 0.0]) is not None and rule([0.0, 1.0]) is not None
     assert rule([1.0, 11.0]) is not None
-    assert rule.allowed.endswith("delta[0] not within 0.001 of 0")
+    assert rule.allowed == "a list of 2 numbers, each in [-10, 10] m/s, delta[0] not within 0.001 of 0"
+    assert rule.unit == "m/s" and rule.element == number(-10.0, 10.0, "m/s")
 
 
 def test_one_of_text_and_flags():
@@ -83,6 +85,7 @@ def test_one_of_text_and_flags():
     assert kind.allowed == 'one of "a", "b"' and kind("a") is None and kind("c") is not None
     assert kind(["a"]) is not None
     assert text()("x") is None and text()("  ") is not None and text()(3) is not None
+    assert text().allowed == "a non-empty string" and boolean().allowed == "true or false"
     assert boolean()(False) is None and boolean()(0) is not None
     flags = booleans(2)
     assert flags([True]) is None and flags([True, False]) is None
@@ -93,6 +96,7 @@ def test_one_of_text_and_flags():
 def test_names_are_one_to_the_maximum_distinct_matching_names():
     rule = names(re.compile(r"[a-z]+"), 2)
     assert rule(["a"]) is None and rule(["a", "b"]) is None
+    assert rule.allowed == "a list of 1 to 2 distinct names of letters, digits, _ or -"
     for value in ([], ["a", "a"], ["a", "b", "c"], ["A"], "a", [1]):
         assert rule(value) is not None
 
@@ -108,6 +112,7 @@ def test_points_and_increasing_lists():
     for value in ([], [1.0, 1.0], [2.0, 1.0], [0.0, 11.0], 1.0):
         assert times(value) is not None
     assert times.allowed == "a list of numbers in [0, 10] s, strictly increasing"
+    assert times.unit == "s" and points(2, 3, number(0.0, 1.0, "m")).unit == "m"
 
 
 def test_a_refused_value_is_shown_as_the_file_spells_it_and_cut():

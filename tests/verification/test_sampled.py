@@ -15,6 +15,7 @@ from hovercraft_codegen.design import Scenario, load_design, parse_design
 from hovercraft_codegen.emit.kernels import tuning_parameters
 from hovercraft_codegen.simulation.sim import run
 from hovercraft_codegen.tuning.search import CandidateBatch
+from hovercraft_codegen.verification import sampled
 from hovercraft_codegen.verification.sampled import certify_sampled, reference_period, reference_start
 
 WIDE = {"thrust_min": -math.inf, "thrust_max": math.inf, "torque_max": math.inf}
@@ -219,3 +220,47 @@ def test_an_open_path_ending_at_rest_is_judged_as_the_hover_it_ends_in():
     cert = certify_sampled(open_path)
     assert cert.nominal.measure == "orbital" and cert.nominal.neutral_directions >= 1
     assert cert.stable and cert.nominal.exponent < 0 and cert.min_rate_hz < open_path.loop.rate_hz
+
+
+# --- the certificate's small rules, at their edges (literals) ---------------------------
+
+def _changed(paper, **sections):
+    return paper.replace(**sections)
+
+
+@pytest.mark.parametrize("sigma, step", [(30.0, 1 / 52.5), (10.0, 0.02), (1 / (1.75 * 0.02), 0.02)])
+def test_the_continuous_loops_step_is_one_over_the_fastest_observer_pole_at_most_20_ms(
+        paper, sigma, step):
+    design = _changed(paper, observer={"sigma_v": sigma, "sigma_omega": sigma / 2})
+    assert sampled.continuous_step(design) == pytest.approx(step, rel=1e-12)
+    other = _changed(paper, observer={"sigma_v": sigma / 2, "sigma_omega": sigma})
+    assert sampled.continuous_step(other) == pytest.approx(step, rel=1e-12)
+
+
+def test_the_settling_windows_of_the_ellipse(paper):
+    """No constant tail: at least 3 windows; at most steady_from (100 s) in windows of 2π s,
+    rounded up (16), plus 3."""
+    assert sampled._settle_windows(paper, 2 * math.pi) == (3, 19)
+    assert sampled._settle_windows(paper, 10.0) == (3, 13)
+    assert sampled._settle_windows(paper, 100.0) == (3, 6)  # the least (3), plus 3
+    short = _changed(paper, simulation={"steady_from": 0.0})
+    assert sampled._settle_windows(short, 2 * math.pi) == (3, 6)
+
+
+def test_a_lap_is_counted_in_ticks_only_when_the_period_is_a_whole_number_of_them(paper):
+    period = 2 * math.pi
+    assert sampled._lap(paper, period, period / 1000) == 1000
+    assert sampled._lap(paper, period, period / 1000 * (1 + 1e-6)) is None
+    assert sampled._lap(paper, period, 0.01) is None
+    assert sampled._window(paper) == (pytest.approx(period), True)
+
+
+def test_a_measured_heading_is_wrapped_to_plus_minus_pi():
+    x = np.zeros(sampled.PLANT.size)
+    x[sampled.PLANT.offset("psi")] = 1.5 * math.pi
+    x[sampled.PLANT.offset("omega")] = 0.25
+    x[sampled.PLANT.slice("p")] = (1.0, -2.0)
+    y = sampled._measured(x)
+    assert y[sampled.MEASUREMENT.offset("psi")] == pytest.approx(-0.5 * math.pi)
+    assert y[sampled.MEASUREMENT.slice("p")].tolist() == [1.0, -2.0]
+    assert y[sampled.MEASUREMENT.offset("omega")] == 0.25
