@@ -8,7 +8,7 @@ import tomllib
 
 import pytest
 
-from hovercraft_codegen.design import DesignError, parse_design, ticks_problem
+from hovercraft_codegen.design import DesignError, dump_design, parse_design, ticks_problem
 
 
 @pytest.fixture(scope="module")
@@ -69,3 +69,13 @@ def test_the_duration_is_checked_in_control_periods(base):
     _parse(base, simulation={"duration": 2 / 45 + 1e-9, "steady_from": 0.0})
     with pytest.raises(DesignError, match=r"\[simulation\] duration = 0.0444 s: is 1.998 control"):
         _parse(base, simulation={"duration": 0.0444, "steady_from": 0.0})
+
+
+def test_a_string_with_quotes_and_backslashes_is_dumped_as_toml_reads_it_back(base):
+    """A formula is any non-empty string at this stage: `dump_design` escapes \\ and "."""
+    formula = 'cos(t) + 0*"q" \\ 1'
+    data = {name: dict(table) for name, table in base.items()}
+    data["reference"] = {"kind": "expression", "x": formula, "y": "sin(t)"}
+    text = dump_design(parse_design(data, "quoted.toml"))
+    assert 'x = "cos(t) + 0*\\"q\\" \\\\ 1"' in text.splitlines()
+    assert tomllib.loads(text)["reference"]["x"] == formula
