@@ -79,3 +79,14 @@ def test_a_string_with_quotes_and_backslashes_is_dumped_as_toml_reads_it_back(ba
     text = dump_design(parse_design(data, "quoted.toml"))
     assert 'x = "cos(t) + 0*\\"q\\" \\\\ 1"' in text.splitlines()
     assert tomllib.loads(text)["reference"]["x"] == formula
+
+
+def test_a_dump_starts_with_its_comment_and_leaves_out_an_all_default_tuning(base):
+    design = _parse(base)
+    assert dump_design(design, "made by\na test").startswith("# made by\n# a test\n\n[vehicle]\n")
+    assert dump_design(design).startswith("[vehicle]\n")
+    assert "[tuning]" not in dump_design(design).splitlines()
+    tuned = _parse(base, tuning={"budget": 40}) if "tuning" in base else parse_design(
+        {**base, "tuning": {"budget": 40}}, "tuned.toml")
+    lines = dump_design(tuned).splitlines()
+    assert lines[lines.index("[tuning]") + 1] == "budget = 40"
