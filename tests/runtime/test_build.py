@@ -26,3 +26,12 @@ def test_a_missing_or_unknown_set_is_a_usage_error(argv, capsys):
     with pytest.raises(SystemExit) as info:
         main(argv)
     assert info.value.code == 2 and "--flags" in capsys.readouterr().err
+
+
+def test_the_help_names_the_command_and_says_what_it_prints(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    text = capsys.readouterr().out
+    assert info.value.code == 0
+    assert text.startswith("usage: python -m hovercraft_codegen.runtime.build [-h] --flags")
+    assert "Print one set of BuildConfig's flags, space-separated (for the Makefile)." in text
