@@ -158,7 +158,7 @@ def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | Non
         "(mutmut's stats run)",
         f"- packages with mutants checked: {', '.join(checked) or 'none'}; "
         f"mutants checked: {sum(s != 'not checked' for s in found.values())} of {len(found)}; "
-        f"wall time of the run: {wall}", "",
+        f"wall time of the runs: {wall}", "",
         "## Score per package", "", *table(counts), "",
         "## Survivors", "", *survivors(found, equivalent), ""])
 
