@@ -150,8 +150,8 @@ def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | Non
         "# Mutation run", "",
         "Written by `benchmarks/mutation.py --page` after `make mutation` (mutmut 3; how it runs "
         "and how each mutant gets its own cache: [Testing](testing.md)). Killed: the tests fail, "
-        "time out, or cannot run (the mutant breaks the package's import). The score is killed / (killed + survived + no test reaches), the "
-        "equivalent mutants left out.", "",
+        "time out, or cannot run (the mutant breaks the package's import). The score is "
+        "killed / (killed + survived + no test reaches), the equivalent mutants left out.", "",
         f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; machine: "
         f"{platform.machine()}, {os.cpu_count()} cores, load {load:.1f} when written",
         f"- the tests of each mutant: those of `pytest {selection()}` that reach its function "
