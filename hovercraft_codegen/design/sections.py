@@ -12,6 +12,7 @@ import hashlib
 import math
 import re
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 from ..errors import DesignError
@@ -352,10 +353,11 @@ class Design:
         raise DesignError(f"scenario = {shown(name)}: {problem}", parameter="scenario",
                           value=shown(name), problem=problem)
 
-    @property
+    @cached_property
     def digest(self) -> str:
         """SHA-256 of the validated content (not of the file's bytes or path, nor of
-        [tuning], which changes how gains are searched, not what a design flies)."""
+        [tuning], which changes how gains are searched, not what a design flies); computed
+        once per design, which is frozen."""
         content = {k: v for k, v in dataclasses.asdict(self).items()
                    if k not in ("source", "tuning")}
         return hashlib.sha256(repr(sorted(content.items())).encode()).hexdigest()

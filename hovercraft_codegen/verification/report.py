@@ -20,7 +20,7 @@ from ..symbolic.certificate import NORMS
 from . import proof
 from .claims import paper_findings
 from .demand import Demand, reference_demand
-from .link import loss_margin, with_loss_line
+from .link import with_loss_line
 from .proof.result import Progress, proof_check_value, render_proof
 from .sampled import certify_sampled, prepare_sampled
 from .sampled_report import limits_entry, render_sampled, sampled_entry
@@ -210,7 +210,7 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
     scenario_names(design, flights)  # an unknown choice is refused before any work
     if prove:
         proof.require()
-    with gathered_warnings() as found, ThreadPoolExecutor(1) as beside:
+    with gathered_warnings() as found, ThreadPoolExecutor(2) as beside:
         reference_trajectory(design)  # first: a reference that cannot be built is bad input
         prepare_sampled(design)  # the compiler runs while the derivation's checks do
         # the scenarios fly in C beside the checks (the loops release the GIL); the design's
@@ -219,14 +219,16 @@ def verify(design: Design, eps: float | None = None, *, flights: str = "all",
             folder = generated_for(design, generated) if scenario_names(design, flights) else None
             flying = beside.submit(fly_scenarios, design, flights, folder)
         flights_flown = flying
+        # the sampled certificate (compiled loops, threads of its own) beside the checks
+        certifying = beside.submit(certify_sampled, design, loss=True)
         cert = certify(design, eps)
         lyap = lyapunov_analysis()
         findings = [dict(f) for f in _paper_findings()]
         demand = reference_demand(design)
-        flying = certify_sampled(design)
+        flying = certifying.result()
         sampled, limits = sampled_entry(flying), limits_entry(design, flying)
         flown = flights_flown.result()
-        sampled["loss_margin_samples"] = loss_margin(design) if flying.stable else None
+        sampled["loss_margin_samples"] = flying.loss_margin_samples
         if prove:
             sampled["proof"] = proof.prove(design, progress=progress).as_dict()
     checks = [*_checks(cert, lyap.identity, eps is not None), *_reference_checks(design, demand),

@@ -208,6 +208,7 @@ class SampledCertificate:
     mass_margin: tuple[float, float] | None
     inertia_margin: tuple[float, float] | None
     scenario_delays: dict[str, int]
+    loss_margin_samples: int | None = None  # measured when asked (`link.loss_margin`)
 
     @property
     def stable(self) -> bool:
@@ -324,9 +325,12 @@ def nominal_outcome(design: Design) -> Outcome:
 THREADS = 2  # the compiled loops release the GIL: the searches fly side by side
 
 
-def certify_sampled(design: Design) -> SampledCertificate:
+def certify_sampled(design: Design, *, loss: bool = False) -> SampledCertificate:
     """Local stability of the loop that flies, its margins and its steady commands (the
-    continuous-time loop and the four margin searches in threads beside each other)."""
+    continuous-time loop and the margin searches in threads beside each other); with `loss`,
+    also the loss margin of a loop that is locally stable (`link.loss_margin`)."""
+    from .link import loss_margin  # link builds on this module
+
     window, periodic = _window(design)
     bound = divergence_bound(design)
     rate = design.loop.rate_hz
@@ -335,15 +339,19 @@ def certify_sampled(design: Design) -> SampledCertificate:
         nominal = _nominal(design, rate, window, bound)
         searches = _Searches(design, window, bound, nominal)
         top = rate if nominal.stable else max(rate, MAX_RATE_HZ)
+        # the longest searches first (the mass margin, then the loss margin), so that no
+        # long one is left to run alone at the end
+        tasks = [(searches.ratio_margin, "mass"), (loss_margin, design) if loss else None,
+                 (searches.ratio_margin, "inertia"), (searches.delay_margin,)]
+        mass, lost, inertia, delay = (pool.submit(*task) if task and nominal.stable else None
+                                      for task in tasks)
         min_rate = pool.submit(_min_rate, searches, nominal, top)
-        margins = [pool.submit(search, *args) for search, args in (
-            (searches.delay_margin, ()), (searches.ratio_margin, ("mass",)),
-            (searches.ratio_margin, ("inertia",)))] if nominal.stable else []
-        found = [m.result() for m in margins] or [None, None, None]
+        found = [m.result() if m else None for m in (delay, mass, inertia)]
         results = continuous.result(), min_rate.result()
+        lost = lost.result() if lost else None
     delays = {s.name: s.delay for s in design.scenarios if s.delay}
     return SampledCertificate(rate, design.loop.discretisation, window, periodic, nominal,
-                              results[0], results[1], top, *found, delays)
+                              results[0], results[1], top, *found, delays, lost)
 
 
 def _min_rate(searches: _Searches, nominal: Outcome, top: float) -> float | None:
