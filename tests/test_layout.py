@@ -97,14 +97,14 @@ def test_an_added_field_reaches_the_finiteness_tests_and_the_binding(extended):
     nx, ny = OBSERVER.size + 1, MEASUREMENT.size + 1
     assert f"widths[] = {{{ny}, {nx}, 8, 2}};" in binding          # control_law_batch
     assert f"widths[] = {{{nx}, {ny}, 8, 2, 1}};" in binding       # step_batch
-    assert f"open_buffer(args[0], &state, &one, {nx}, 1)" in binding
-    assert "obs = {{0}, {0}, {0}, 0, 0, 0, 0, 0};" in binding  # the zero initializer
+    assert f"open_buffer(args[0], &state, true, &one, {nx})" in binding
+    assert "obs = {{0, 0}, {0, 0}, {0, 0}, 0, 0, 0, 0, 0};" in binding  # every element zeroed
 
 
 def test_the_binding_of_the_table_compiles_to_the_checked_in_text():
     """The checked-in binding is what the table gives (no hand-kept copy)."""
     binding = render_template("python_module.c.jinja", **template_values(LAYOUT))
-    assert "static const Py_ssize_t column_widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};" in binding
+    assert "static const Py_ssize_t widths[] = {2, 1, 1, 2, 2, 1, 2, 2, 2, 2};" in binding
     assert "control_law(p, psi, omega, v_hat, fv_hat, fomega_hat, \"\n" in binding
 
 
