@@ -190,7 +190,7 @@ def test_verify_survives_any_design_file(capsys, mutated):
         assert_contract(["verify", str(_write(data, Path(folder))), "--json"], capsys)
 
 
-@settings(max_examples=300 if DEEP else 6)
+@settings(max_examples=300 if DEEP else 4)
 @given(mutations(inside=True))
 def test_verify_finishes_anywhere_inside_the_ranges(capsys, mutated):
     """A valid design runs every analysis (the sampled loop's too: seconds each), so fewer."""
@@ -206,7 +206,7 @@ def _short_flight(data: dict) -> str:
     return f"{min(30.0, max(1.0, 20.0 / rate)) if ok else 1.0:g}"
 
 
-@settings(max_examples=300 if DEEP else 16)
+@settings(max_examples=300 if DEEP else 10)
 @given(st.one_of(mutations(), mutations(inside=True)))
 def test_generate_and_a_short_simulate_survive_any_design_file(capsys, mutated):
     data, _ = mutated
