@@ -24,19 +24,17 @@ are not called inside the controller's unit, which calls static helpers.
 
 from __future__ import annotations
 
-import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy
 
 from ..design import Design
 from ..emit.codegen import EmitConfig, render
 from ..interop.fmu import _guid, _wrapper, fmi_headers
 from ..pil.firmware import FIRMWARE_SOURCES, TARGET_SOURCES
+from ..runtime.build import python_includes
 from ..simulation.plant import plant_sources
 
-__all__ = ["Unit", "Program", "programs", "python_includes", "CONTROLLERS"]
+__all__ = ["Unit", "Program", "programs", "CONTROLLERS"]
 
 CONTROLLERS = ("hovercraft.c", "hovercraft_f32.c")
 FLOAT_CONTROLLER = "hovercraft_f32.c"
@@ -89,11 +87,6 @@ def _firmware(controllers: Path) -> Program:
         _controller(controllers, FLOAT_CONTROLLER),
         *(Unit(FIRMWARE_SOURCES / name, (controllers, FIRMWARE_SOURCES), False, True,
                "firmware") for name in TARGET_SOURCES)))
-
-
-def python_includes() -> tuple[Path, ...]:
-    """Python's and numpy's header folders, as the extensions are built with them."""
-    return (Path(sysconfig.get_paths()["include"]), Path(numpy.get_include()))
 
 
 def _binding(controllers: Path, prefix: str) -> Program:

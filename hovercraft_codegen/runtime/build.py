@@ -27,7 +27,8 @@ from ..paths import cache_root
 from ..toolchain import FLAG_SETS, BuildConfig
 
 __all__ = ["BuildConfig", "BuildError", "compile_shared", "build_extension",
-           "build_extension_from", "load_extension", "STRICT_FLAGS", "c_sources", "main"]
+           "build_extension_from", "load_extension", "python_includes", "STRICT_FLAGS",
+           "c_sources", "main"]
 
 BUILD = BuildConfig()
 STRICT_FLAGS = BUILD.strict
@@ -93,9 +94,13 @@ def _cached_extension(sources: Sequence[Path], module: str, root: Path,
     output = root / key / (module + suffix)
     if output.exists():
         return output
-    python = Path(sysconfig.get_paths()["include"])
     return compile_shared(sources, output, flags=EXTENSION_FLAGS,
-                          include=[*include, python, Path(np.get_include())])
+                          include=[*include, *python_includes()])
+
+
+def python_includes() -> tuple[Path, ...]:
+    """Python's and numpy's header folders, which the extensions are built with."""
+    return (Path(sysconfig.get_paths()["include"]), Path(np.get_include()))
 
 
 def build_extension_from(files: dict[str, str], module: str, root: Path) -> Path:
