@@ -20,16 +20,14 @@ import numpy as np
 from ..design import Design
 from .executor import Executor
 from .front import RANKINGS, pareto_front
-from .search import Candidate, current_gains, evaluate_all
+from .search import Candidate, current_gains, evaluate_all, violations
 
-__all__ = ["focus", "EXPLORE_FRACTION", "SIGMA"]
+__all__ = ["focus", "SIGMA"]
 
-EXPLORE_FRACTION = 0.3  # of the budget explored first (at least the start-up and a batch)
 SIGMA = 0.4  # the first step in log-gain (a factor of about 1.5)
 
 
-def _order(explored: Sequence[Candidate], objective: str,
-           violations: Callable[[Candidate], list[float]]) -> Callable[[Candidate], tuple]:
+def _order(explored: Sequence[Candidate], objective: str) -> Callable[[Candidate], tuple]:
     """Sort key of a generation: screened first by the objective, then by violation."""
     rank = RANKINGS[objective](pareto_front(explored))
     return lambda c: ((0, *rank(c)) if c.screened else
@@ -38,15 +36,15 @@ def _order(explored: Sequence[Candidate], objective: str,
 
 def focus(design: Design, explored: Sequence[Candidate], free: list[str], n: int, *,
           objective: str, seed: int, population: int, client: Executor,
-          violations: Callable[[Candidate], list[float]], progress) -> list[Candidate]:
+          progress) -> list[Candidate]:
     """`n` more candidates by CMA-ES from the explored candidates' best screened one by
     `objective` ([] when none is screened: nothing to start from)."""
     import cmaes
 
-    order = _order(explored, objective, violations)
     screened = [c for c in explored if c.screened]
     if not screened or n <= 0:
         return []
+    order = _order(explored, objective)
     start = min(screened, key=order)
     bounds = np.log([design.tuning.box(g) for g in free])
     mean = np.clip(np.log([start.gains[g] for g in free]), bounds[:, 0], bounds[:, 1])
@@ -59,7 +57,7 @@ def focus(design: Design, explored: Sequence[Candidate], free: list[str], n: int
         points = [{**base, **dict(zip(free, map(float, np.exp(x))))} for x in steps[:size]]
         batch = evaluate_all(design, points, client, progress)
         found += batch
-        if size == population:  # a whole generation: told in the order of its candidates
+        if size == population:  # a whole generation: told each candidate's rank in it
             ranks = sorted(range(size), key=lambda i: order(batch[i]))
             optimizer.tell([(steps[i], float(r)) for r, i in enumerate(ranks)])
     return found

@@ -27,7 +27,7 @@ import warnings
 from ..design import OBJECTIVES, Design, check_argument, one_of
 from . import STRATEGIES
 from .executor import Executor
-from .focus import EXPLORE_FRACTION, focus
+from .focus import focus
 from .refine import search
 from .search import (
     Candidate,
@@ -36,12 +36,14 @@ from .search import (
     evaluate_all,
     screened,
     start_search,
+    violations,
 )
 
 __all__ = ["optimise", "explored", "STRATEGIES", "BATCH", "objectives", "violations"]
 
 BATCH = 25     # trials asked, flown and told together (NSGA-II: its population)
 STARTUP = 100  # the first trials: the design's gains and screened points
+EXPLORE_FRACTION = 0.3  # of the budget explored before the focus stage
 WORST = 1e6    # an objective's value for a candidate without it (not flown, no bound)
 
 
@@ -56,17 +58,6 @@ def searched(c: Candidate) -> list[float]:
     and of its hypervolume."""
     rmse, bound = objectives(c)[:2]
     return [rmse, math.log10(bound)]
-
-
-def violations(c: Candidate) -> list[float]:
-    """Theorem 3 (how far min ϑ_i is below 0, squashed to (0, 1)), the observer (spectral
-    radius - 1), the flights (how many fail, the tuning scenarios' and the guards'; 0 for a
-    candidate not flown, whom the first two rule out): ≤ 0 each when it holds."""
-    theta = -c.min_theta / (1 + abs(c.min_theta)) if math.isfinite(c.min_theta) else 1.0
-    failed = sum(not f.passed for f in c.simulated.values()) + sum(
-        v != "pass" for v in c.guards.values())
-    return [theta if not c.feasible else -1.0, c.spectral_radius - 1.0,
-            float(failed) if failed else -1.0]
 
 
 def _sampler(strategy: str, seed: int):
@@ -177,8 +168,7 @@ def optimise(design: Design, *, budget: int | None = None, fix: tuple[str, ...] 
     study = _study(design, strategy, free, seed)
     candidates = _explore(design, study, free, [], explored(budget), client, progress)
     candidates += focus(design, candidates, free, budget - len(candidates), objective=objective,
-                        seed=seed, population=BATCH, client=client, violations=violations,
-                        progress=progress)
+                        seed=seed, population=BATCH, client=client, progress=progress)
     # nothing screened to focus from: the exploration goes on
     candidates = _explore(design, study, free, candidates, budget, client, progress)
     return TuneResult(candidates, free, client.executor, client.note)

@@ -45,7 +45,7 @@ from ..simulation.summary import FlightSummary
 from ..simulation.tracking import error_gains
 from .executor import Executor, Serial, chunks
 
-__all__ = ["SEARCHED", "BOUNDS", "Candidate", "evaluate", "CandidateBatch",
+__all__ = ["SEARCHED", "BOUNDS", "Candidate", "violations", "evaluate", "CandidateBatch",
            "candidate_design", "TuneResult", "check_search", "fly_candidates", "screened",
            "evaluate_all", "check_tuning", "start_search"]
 
@@ -154,6 +154,17 @@ class Candidate:
     def eligible(self) -> bool:
         """Screened, and the sampled loop's certificate meets the floors."""
         return self.screened and self.sampled is not None and self.sampled.holds
+
+
+def violations(c: Candidate) -> list[float]:
+    """Theorem 3 (how far min ϑ_i is below 0, squashed to (0, 1)), the observer (spectral
+    radius - 1), the flights (how many fail, the tuning scenarios' and the guards'; 0 for a
+    candidate not flown, whom the first two rule out): ≤ 0 each when it holds."""
+    theta = -c.min_theta / (1 + abs(c.min_theta)) if math.isfinite(c.min_theta) else 1.0
+    failed = sum(not f.passed for f in c.simulated.values()) + sum(
+        v != "pass" for v in c.guards.values())
+    return [theta if not c.feasible else -1.0, c.spectral_radius - 1.0,
+            float(failed) if failed else -1.0]
 
 
 class CandidateBatch:

@@ -50,8 +50,7 @@ def _start(**changes: float) -> Candidate:
 
 def _focus(design, start: list[Candidate], n: int, seed: int = 0) -> list[Candidate]:
     return focus_module.focus(design, start, list(SEARCHED), n, objective="tracking", seed=seed,
-                              population=25, client=Serial(), violations=optimise_module.violations,
-                              progress=lambda n: None)
+                              population=25, client=Serial(), progress=lambda n: None)
 
 
 def test_focus_finds_the_known_optimum_from_the_best_start(design, synthetic):
