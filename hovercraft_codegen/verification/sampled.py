@@ -343,12 +343,12 @@ def certify_sampled(design: Design, *, loss: bool = False) -> SampledCertificate
         # long one is left to run alone at the end
         tasks = [(searches.ratio_margin, "mass"), (loss_margin, design) if loss else None,
                  (searches.ratio_margin, "inertia"), (searches.delay_margin,)]
-        mass, lost, inertia, delay = (pool.submit(*task) if task and nominal.stable else None
-                                      for task in tasks)
+        mass, losses, inertia, delay = (pool.submit(*task) if task and nominal.stable else None
+                                        for task in tasks)
         min_rate = pool.submit(_min_rate, searches, nominal, top)
         found = [m.result() if m else None for m in (delay, mass, inertia)]
         results = continuous.result(), min_rate.result()
-        lost = lost.result() if lost else None
+        lost = losses.result() if losses else None
     delays = {s.name: s.delay for s in design.scenarios if s.delay}
     return SampledCertificate(rate, design.loop.discretisation, window, periodic, nominal,
                               results[0], results[1], top, *found, delays, lost)
