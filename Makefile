@@ -66,9 +66,10 @@ pil: $(STAMP) toolchain generate
 check-c: $(STAMP) toolchain
 	$(BIN)/python -m hovercraft_codegen.quality generated $(DESIGN)
 
+# pytest-xdist: one worker per core (at most 4: each cold worker builds its own caches' share)
 test: $(STAMP) toolchain check-c
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --maxprocesses 4
 
 # The documentation site (Sphinx; docs/), warnings as errors, into build/docs.
 docs: $(STAMP)
