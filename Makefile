@@ -80,16 +80,24 @@ bench: $(STAMP) toolchain
 
 # The mutation campaign (docs/testing.md; not part of `make test`: it takes hours over every
 # package). mutmut 3 runs the mutants named by MUTANTS (globs of mutant names; default all of
-# the stages listed in pyproject's [tool.mutmut]), each against the fast tests that reach it,
-# with its own cache (tests/mutants.py) under MUTATION_CACHE, then writes the report page.
+# the stages listed in pyproject's [tool.mutmut]) or, with MUTATION_SAMPLE=N, N drawn at random
+# from each package (MUTATION_SEED), each against the fast tests that reach it, with its own
+# cache (tests/mutants.py) under MUTATION_CACHE, then writes the report page. The sample's
+# first `mutmut run` names no mutant: it generates them and runs the stats.
 MUTANTS ?=
+MUTATION_SAMPLE ?=
+MUTATION_SEED ?= 0
 MUTATION_CACHE ?= $(CURDIR)/build/mutation-cache
 MUTATION_CHILDREN ?= 2
+MUTMUT = HOVERCRAFT_CODEGEN_CACHE=$(MUTATION_CACHE) $(BIN)/mutmut run --max-children $(MUTATION_CHILDREN)
 mutation: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,mutation]'
-	start=$$(date +%s); \
-	HOVERCRAFT_CODEGEN_CACHE=$(MUTATION_CACHE) $(BIN)/mutmut run --max-children $(MUTATION_CHILDREN) \
-	  $(MUTANTS) && \
+	start=$$(date +%s); names='$(MUTANTS)'; \
+	if [ -n "$(MUTATION_SAMPLE)" ]; then \
+	  $(MUTMUT) 'hovercraft_codegen.no_module.x_none__mutmut_0' && \
+	  names=$$($(BIN)/python benchmarks/mutation.py --sample $(MUTATION_SAMPLE) --seed $(MUTATION_SEED)) || exit 1; \
+	fi; \
+	$(MUTMUT) $$names && \
 	$(BIN)/python benchmarks/mutation.py --page docs/mutation-run.md --seconds $$(( $$(date +%s) - start ))
 
 clean:

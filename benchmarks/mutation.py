@@ -7,6 +7,11 @@ tests) and asks mutmut for each survivor's diff. A mutant counts as killed when 
 or time out, as not killed when they pass or when no selected test reaches it; one listed in
 benchmarks/mutation_equivalent.toml is equivalent (no test can tell it from the code) and is
 left out of the score, its reason printed beside it.
+
+With `--sample N` it prints instead the names of N mutants drawn at random from each package
+(all of a smaller one), for `make mutation MUTATION_SAMPLE=N`: a package's score on its sample
+estimates its score over all its mutants, with a 95 % Wilson interval, and the score over all
+packages weighs each package's estimate by its number of mutants.
 """
 
 from __future__ import annotations
@@ -14,8 +19,10 @@ from __future__ import annotations
 import argparse
 import ast
 import json
+import math
 import os
 import platform
+import random
 import re
 import shlex
 import time
@@ -30,6 +37,7 @@ EQUIVALENT = Path(__file__).with_name("mutation_equivalent.toml")
 KILLED = ("killed", "timeout", "segfault", "suspicious")
 NOT_KILLED = ("survived", "no tests")
 HUNK = re.compile(r"^@@ -(\d+)")
+Z95 = 1.959964  # the standard normal's 97.5 % quantile: two-sided 95 % intervals
 
 
 def statuses(mutants: Path) -> dict[str, str]:
@@ -104,10 +112,59 @@ def tally(found: dict[str, str], equivalent: dict[str, str]) -> dict[str, Counte
     return counts
 
 
-def score(counts: Counter) -> str:
+def killed_of(counts: Counter) -> tuple[int, int]:
+    """(killed, tested): the score's numerator and denominator, equivalents left out."""
     killed = sum(counts[s] for s in KILLED)
-    tested = killed + sum(counts[s] for s in NOT_KILLED)
-    return f"{100 * killed / tested:.1f}%" if tested else "—"
+    return killed, killed + sum(counts[s] for s in NOT_KILLED)
+
+
+def wilson(killed: int, tested: int) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a proportion killed / tested."""
+    p, n = killed / tested, tested
+    centre = (p + Z95**2 / (2 * n)) / (1 + Z95**2 / n)
+    half = Z95 * math.sqrt(p * (1 - p) / n + Z95**2 / (4 * n * n)) / (1 + Z95**2 / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def score(counts: Counter) -> str:
+    """The package's score on the mutants checked, with its interval when they are a sample."""
+    killed, tested = killed_of(counts)
+    if not tested:
+        return "—"
+    text = f"{100 * killed / tested:.1f}%"
+    if counts["not checked"]:
+        low, high = wilson(killed, tested)
+        text += f" ({100 * low:.1f}-{100 * high:.1f}%)"
+    return text
+
+
+def weighted_score(counts: dict[str, Counter]) -> str:
+    """The score over all packages: each package's score weighted by its share of the
+    mutants (a stratified estimate), with its normal 95 % interval."""
+    sizes = {p: c["generated"] - c["equivalent"] for p, c in counts.items() if killed_of(c)[1]}
+    if not sizes:
+        return "—"
+    total = sum(sizes.values())
+    estimate = variance = 0.0
+    for package, size in sizes.items():
+        killed, tested = killed_of(counts[package])
+        p, w = killed / tested, size / total
+        estimate += w * p
+        variance += w * w * p * (1 - p) / tested
+    half = Z95 * math.sqrt(variance)
+    return (f"{100 * estimate:.1f}% ({100 * max(0.0, estimate - half):.1f}-"
+            f"{100 * min(1.0, estimate + half):.1f}%)")
+
+
+def sample(names: list[str], per_package: int, seed: int) -> list[str]:
+    """`per_package` mutant names drawn at random from each package (all of a smaller one)."""
+    rng = random.Random(seed)
+    by_package: dict[str, list[str]] = defaultdict(list)
+    for name in sorted(names):
+        by_package[package_of(name)].append(name)
+    return [name for package in sorted(by_package)
+            for name in sorted(rng.sample(by_package[package],
+                                          min(per_package, len(by_package[package]))))]
 
 
 def table(counts: dict[str, Counter]) -> list[str]:
@@ -122,7 +179,8 @@ def table(counts: dict[str, Counter]) -> list[str]:
         rows.append(f"| {package} | {c['generated']} | {checked} | "
                     f"{sum(c[s] for s in KILLED)} | {c['timeout']} | "
                     f"{c['suspicious'] + c['segfault']} | {c['survived']} | {c['no tests']} | "
-                    f"{c['equivalent']} | {c['not checked']} | {score(c)} |")
+                    f"{c['equivalent']} | {c['not checked']} | "
+                    f"{weighted_score(counts) if package == '**all**' and c['not checked'] else score(c)} |")
     return rows
 
 
@@ -151,7 +209,10 @@ def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | Non
         "Written by `benchmarks/mutation.py --page` after `make mutation` (mutmut 3; how it runs "
         "and how each mutant gets its own cache: [Testing](testing.md)). Killed: the tests fail, "
         "time out, or cannot run (the mutant breaks the package's import). The score is "
-        "killed / (killed + survived + no test reaches), the equivalent mutants left out.", "",
+        "killed / (killed + survived + no test reaches), the equivalent mutants left out. Where "
+        "a package's mutants checked are a random sample (`make mutation MUTATION_SAMPLE=N`), "
+        "its score is the sample's, with its 95 % Wilson interval, and the score of all is "
+        "each package's weighted by its number of mutants, with its 95 % interval.", "",
         f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; machine: "
         f"{platform.machine()}, {os.cpu_count()} cores, load {load:.1f} when written",
         f"- the tests of each mutant: those of `pytest {selection()}` that reach its function "
@@ -167,8 +228,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--page", type=Path, metavar="FILE.md", help="write the report there")
     parser.add_argument("--seconds", type=float, help="the campaign's wall time")
+    parser.add_argument("--sample", type=int, metavar="N",
+                        help="print N mutant names drawn from each package, and stop")
+    parser.add_argument("--seed", type=int, default=0, help="the sample's seed (0)")
     args = parser.parse_args()
     os.chdir(ROOT)
+    if args.sample is not None:
+        print("\n".join(sample(list(statuses(ROOT / "mutants")), args.sample, args.seed)))
+        return
     equivalent = tomllib.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
     text = page(statuses(ROOT / "mutants"), equivalent, args.seconds)
     if args.page is not None:
