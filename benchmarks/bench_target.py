@@ -19,6 +19,9 @@ points = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5], [-0.5, 0.5
 times = [0.0, 5.0, 11.0, 16.0, 21.0, 26.0, 32.0]
 closed = true
 """, "hover": '[reference]\nkind = "point"\nposition = [0.5, -0.3]\n'}
+# the reference's code: the entry points branch to the static helper that holds the body
+REFERENCE_FUNCTIONS = ("hovercraft_f32_reference_at", "hovercraft_f32_reference_at_time",
+                       "reference_at_ticks")
 
 
 def _rows(path: str, summary: dict, trace) -> list[Row]:
@@ -31,18 +34,21 @@ def _rows(path: str, summary: dict, trace) -> list[Row]:
         rows.append(("  waypoint reference_at max ≤ step min", ref["max"] / step["min"], "×",
                      "≤ 1", ref["max"] <= step["min"], None))
     for key, name in (("step", "hovercraft_f32_step"), ("reference", "hovercraft_f32_reference_at")):
-        measured = int(trace.arrays(name)[1].max())
-        bound = worst["worst_case_cycles"][key]
-        rows.append((f"  worst-case cycles of {key} (measured max {measured})", bound, "cycles",
-                     "≥ measured", bound >= measured, None))
+        instructions, cycles, _ = trace.arrays(name)
+        for unit, traced in (("instructions", instructions), ("cycles", cycles)):
+            bound, measured = worst[f"worst_case_{unit}"][key], int(traced.max())
+            rows.append((f"  worst-case {unit} of {key} (traced max {measured})", bound,
+                         unit[:5] if unit == "instructions" else unit, "≥ traced",
+                         bound >= measured, None))
     rows.append(("  worst-case tick at 168 MHz, share of the period",
                  worst["worst_case_period_share"], "", "≤ 1", worst["worst_case_period_share"] <= 1,
                  None))
     sizes = summary["function_bytes"]
     rows.append(("  text of hovercraft_f32_step", sizes["hovercraft_f32_step"], "bytes", None, None,
                  None))
-    reference = sizes["hovercraft_f32_reference_at"] + sizes.get("hovercraft_f32_reference_at_time", 0)
-    rows.append(("  text of hovercraft_f32_reference_at(_time)", reference, "bytes", None, None, None))
+    reference = sum(sizes.get(name, 0) for name in REFERENCE_FUNCTIONS)
+    rows.append(("  text of the reference (reference_at, _at_time, _at_ticks)", reference, "bytes",
+                 None, None, None))
     return rows
 
 

@@ -4,9 +4,7 @@
  * arrays of double in place, for one vehicle or a batch; the batch calls take C-contiguous
  * buffers of double (numpy arrays) and loop in C. One exit per function: the result (NULL
  * with a Python exception set) is kept in `result`. */
-#define PY_SSIZE_T_CLEAN
 #include <Python.h>
-#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
 #include <numpy/arrayobject.h>
 
 #include <stdbool.h>

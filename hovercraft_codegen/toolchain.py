@@ -25,7 +25,10 @@ class BuildConfig:
     flight: the simulation's C flight loop, an extension whose runs OpenMP spreads over
     the cores;
     analysis: added to `strict` (host) and `embedded` (Cortex-M4F) by `make check-c`
-    (hovercraft_codegen.quality), with gcc's static analyser.
+    (hovercraft_codegen.quality), with gcc's static analyser;
+    python_api: the configuration of the Python and numpy C APIs every CPython binding is
+    compiled with (`extension`, `flight` and `make check-c` add it): sizes as Py_ssize_t,
+    numpy's API without its deprecated part.
     """
 
     compiler: str = "gcc"
@@ -40,6 +43,7 @@ class BuildConfig:
     flight: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-Wall", "-fopenmp")
     analysis: tuple[str, ...] = ("-Wconversion", "-Wshadow", "-Wcast-qual", "-Wstrict-prototypes",
                                  "-Wmissing-prototypes", "-Wfloat-equal", "-Wundef", "-fanalyzer")
+    python_api: tuple[str, ...] = ("-DPY_SSIZE_T_CLEAN", "-DNPY_NO_DEPRECATED_API=NPY_1_7_API_VERSION")
 
     def flags(self, name: str) -> tuple[str, ...]:
         """One set of flags by name (FLAG_SETS); `embedded` is strict + cortex_m4."""
@@ -55,4 +59,4 @@ class BuildConfig:
 
 
 FLAG_SETS = ("strict", "extension", "cortex_m4", "benchmark", "fmu", "flight", "analysis",
-             "embedded")
+             "python_api", "embedded")

@@ -9,6 +9,7 @@ wrapper `templates/fmu.c.jinja` and the standard's FMI 2.0 headers, which FMPy s
 from __future__ import annotations
 
 import platform
+import re
 import sys
 import tempfile
 import uuid
@@ -30,6 +31,9 @@ __all__ = ["Variable", "VARIABLES", "MODEL_IDENTIFIER", "FmuResult", "write_fmu"
 
 MODEL_IDENTIFIER = "hovercraft"
 HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+# fmi2Functions.h's declaration of each entry point by its type, and the standard's version
+ENTRY_POINT = re.compile(r"FMI2_Export\s+(fmi2\w+TYPE)\s+(fmi2\w+)\s*;")
+VERSION = re.compile(r'#define\s+fmi2Version\s+"([^"]+)"')
 FLAGS = BuildConfig().fmu
 
 
@@ -111,6 +115,24 @@ def fmi_headers() -> dict[str, str]:
     return {name: folder.joinpath(name).read_text() for name in HEADERS}
 
 
+def entry_points() -> list[tuple[str, str]]:
+    """(type, name) of every function the standard's fmi2Functions.h declares, in its order:
+    the wrapper declares them so, without the header's macros of their names."""
+    found = ENTRY_POINT.findall(fmi_headers()["fmi2Functions.h"])
+    if not found:
+        raise BuildError("fmi2Functions.h declares no FMI2_Export entry point: not the FMI 2.0 "
+                         "standard's header")
+    return found
+
+
+def fmi_version() -> str:
+    """The standard's version string (fmi2Functions.h's fmi2Version)."""
+    found = VERSION.search(fmi_headers()["fmi2Functions.h"])
+    if found is None:
+        raise BuildError("fmi2Functions.h defines no fmi2Version: not the FMI 2.0 standard's header")
+    return found.group(1)
+
+
 def _guid(design: Design) -> str:
     return "{" + str(uuid.UUID(design.digest[:32])) + "}"
 
@@ -120,7 +142,8 @@ def _wrapper(design: Design, guid: str) -> str:
     return environment(__package__).get_template("fmu.c.jinja").render(
         digest=design.digest, guid=guid, value_references=_value_references().items(),
         inputs=INPUTS, outputs=OUTPUTS, estimates=ESTIMATES, reference=REFERENCE_SHOWN,
-        period_text=f'"1/{design.loop.rate_hz:g}"')
+        period_text=f'"1/{design.loop.rate_hz:g}"', entry_points=entry_points(),
+        fmi_version=fmi_version())
 
 
 def model_description(design: Design, guid: str) -> str:

@@ -124,7 +124,8 @@ def kernel_lines(text: str) -> range:
 # {file}:{line}:{id}:{message}, as `tools.cppcheck` asks for it
 _CPPCHECK = re.compile(r"^(?P<file>[^:\n]+):(?P<line>\d+):(?P<rule>[\w.-]+):(?P<message>.*)$")
 # path:line:column: warning|error: message [check,...] (clang-tidy) or [-Wflag] (gcc)
-_DIAGNOSTIC = re.compile(r"^(?P<file>[^:\n]+):(?P<line>\d+):\d+: (?:warning|error): "
+# the preprocessor's diagnostics have no column ("f.c:7: error: \"X\" redefined [-Werror]")
+_DIAGNOSTIC = re.compile(r"^(?P<file>[^:\n]+):(?P<line>\d+):(?:\d+:)? (?:warning|error): "
                          r"(?P<message>.*?)(?: \[(?P<rule>[^\]\s]+)\])?$")
 # cppcheck's reports about itself, not about the code
 _CPPCHECK_INFORMATION = {"missingIncludeSystem", "checkersReport", "toomanyconfigs",

@@ -54,6 +54,12 @@ def _system_includes(unit: Unit) -> list[str]:
     return [f"-isystem{folder}" for folder in unit.system]
 
 
+def _python_api(units: Sequence[Unit]) -> tuple[str, ...]:
+    """The C APIs' configuration macros the bindings are built with (BuildConfig.python_api),
+    for the units that include Python's headers."""
+    return BUILD.python_api if any(unit.system for unit in units) else ()
+
+
 def _libraries(units: Sequence[Unit]) -> list[str]:
     """cppcheck's description of the Python C API for a program with a binding (it does not
     read Python's headers: `missingIncludeSystem` is suppressed)."""
@@ -83,6 +89,7 @@ def _cppcheck(program: Program, build: Path) -> Job:
         f"--cppcheck-build-dir={build}", "--max-configs=1",
         "--std=c99", "--quiet", "--template={file}:{line}:{id}:{message}",
         "--suppress=missingIncludeSystem", "--suppress=*:*fmi2*", *_libraries(program.units),
+        *_python_api(program.units),
         *_includes(*program.units),
         *(str(unit.path) for unit in program.units)), parse_cppcheck)
 
@@ -92,14 +99,16 @@ def _clang_tidy(unit: Unit, arm_includes: Sequence[str]) -> Job:
               "-mfpu=fpv4-sp-d16", *arm_includes) if not unit.host else ()
     return Job("clang-tidy", (unit,), (
         "clang-tidy", "--quiet", f"-checks={CLANG_TIDY_CHECKS}", str(unit.path), "--",
-        "-std=c99", *_includes(unit), *_system_includes(unit), *target), parse_clang_tidy)
+        "-std=c99", *_python_api((unit,)), *_includes(unit), *_system_includes(unit), *target),
+               parse_clang_tidy)
 
 
 def _gcc(unit: Unit, cross: bool) -> Job:
     compiler, flags = ((BUILD.cross_compiler, BUILD.flags("embedded")) if cross
                        else (BUILD.compiler, BUILD.strict))
     tool = "arm-none-eabi-gcc" if cross else "gcc"
-    return Job(tool, (unit,), (compiler, *flags, *BUILD.analysis, *_includes(unit),
+    return Job(tool, (unit,), (compiler, *flags, *BUILD.analysis, *_python_api((unit,)),
+                            *_includes(unit),
                             *_system_includes(unit), "-c", str(unit.path), "-o", "/dev/null"),
                parse_gcc)
 

@@ -32,7 +32,7 @@ __all__ = ["BuildConfig", "BuildError", "compile_shared", "build_extension",
 
 BUILD = BuildConfig()
 STRICT_FLAGS = BUILD.strict
-EXTENSION_FLAGS = BUILD.extension
+EXTENSION_FLAGS = BUILD.extension + BUILD.python_api
 
 
 def c_sources(generated: Path, variant: Variant) -> list[Path]:

@@ -118,7 +118,7 @@ def _build(files: dict[str, str], library: Path) -> None:
         (source / name).write_text(text)
     python = Path(sysconfig.get_paths()["include"])
     compile_shared(sorted(source / n for n in files if n.endswith(".c")), library,
-                   flags=BUILD.flight, include=[source, python])
+                   flags=BUILD.flight + BUILD.python_api, include=[source, python])
 
 
 def disturbance_arguments(scenario: Scenario, draw: DisturbanceDraw) -> tuple:

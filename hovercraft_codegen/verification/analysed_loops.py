@@ -72,7 +72,7 @@ LoopName = Literal["sampled", "continuous"]
 MODULE = "_loops"
 # the extensions' flags at -O1: these straight-line kernels compile much faster than at -O2
 # (one build per version of the code, inside a cold `verify`)
-FLAGS = tuple("-O1" if flag == "-O2" else flag for flag in BUILD.extension)
+FLAGS = tuple("-O1" if flag == "-O2" else flag for flag in BUILD.extension + BUILD.python_api)
 _VARIANT = Variant("loops", "double", "d")
 
 

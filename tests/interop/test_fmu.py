@@ -1,5 +1,6 @@
 """The FMI 2.0 co-simulation FMU of the generated controller, checked with FMPy."""
 
+import re
 import subprocess
 import zipfile
 
@@ -195,6 +196,25 @@ def test_sources_build_on_their_own(fmu, tmp_path):
     symbols = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "built.so")],
                              capture_output=True, text=True, check=True).stdout
     assert " fmi2DoStep" in symbols and " fmi2Instantiate" in symbols
+
+
+def test_an_entry_point_off_the_standards_signature_does_not_compile(fmu, tmp_path):
+    """fmu.c declares each entry point by the standard's fmi2...TYPE (not through
+    fmi2Functions.h, whose name macros it leaves out): the compiler checks every definition
+    against the FMI 2.0 signature."""
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(tmp_path)
+    source = tmp_path / "sources" / "fmu.c"
+    text = source.read_text()
+    right = "fmi2Status fmi2Terminate(fmi2Component c) {"
+    assert text.count(right) == 1 and '#include "fmi2Functions.h"' not in text
+    build = BuildConfig()
+    command = [build.compiler, *build.strict, f"-I{tmp_path / 'sources'}", "-c", str(source),
+               "-o", str(tmp_path / "fmu.o")]
+    assert subprocess.run(command, capture_output=True, text=True).returncode == 0
+    source.write_text(text.replace(right, "fmi2Status fmi2Terminate(fmi2Component c, int extra) {"))
+    result = subprocess.run(command, capture_output=True, text=True)
+    assert result.returncode != 0 and re.search(r"conflicting types for .fmi2Terminate.", result.stderr)
 
 
 def test_cli_writes_the_fmu(tmp_path, capsys):

@@ -82,9 +82,11 @@ def test_the_tools_output_is_read():
     assert parse_clang_tidy(tidy) == [("b.c", 3, "clang-analyzer-core.NullDereference",
                                        "Dereference of null pointer")]
     gcc = ("c.c:7:20: error: comparing floating-point with '==' or '!=' is unsafe "
-           "[-Werror=float-equal]\nc.c:9:1: error: expected ';' before '}' token\n")
+           "[-Werror=float-equal]\nc.c:9:1: error: expected ';' before '}' token\n"
+           'c.c:11: error: "X" redefined [-Werror]\n')
     assert parse_gcc(gcc) == [("c.c", 7, "-Wfloat-equal", "comparing floating-point with '==' or "
-                               "'!=' is unsafe"), ("c.c", 9, "error", "expected ';' before '}' token")]
+                               "'!=' is unsafe"), ("c.c", 9, "error", "expected ';' before '}' token"),
+                              ("c.c", 11, "-Werror", '"X" redefined')]
 
 
 def test_the_generators_own_c_deviates_nothing():
@@ -96,17 +98,17 @@ def test_the_generators_own_c_deviates_nothing():
     assert by_scope["generator"] == set()
     assert "uninitvar" not in by_scope["kernels"] and "misra-c2012-15.5" not in by_scope["kernels"]
     outside = {d.rule for d in deviations if d.scope in ("fmu", "firmware")}
-    assert outside == {"misra-c2012-5.5", "bugprone-easily-swappable-parameters"}
+    assert outside == {"misra-c2012-8.2", "bugprone-easily-swappable-parameters"}
     assert all(len(d.reason.split()) >= 6 for d in deviations)
 
 
 def test_the_bindings_deviate_only_what_the_c_api_forces():
-    """The CPython bindings' C satisfies the rules but for the Python and numpy C APIs' own
-    forms: their configuration macros read by headers cppcheck does not read (2.5), and the
-    buffer protocol's void * data (11.5)."""
+    """The CPython bindings' C satisfies the rules but for the buffer protocol's void * data
+    (11.5); the C APIs' configuration macros come from the build (BuildConfig.python_api),
+    not from a #define cppcheck would find unused (2.5)."""
     deviations = load_deviations(DEVIATIONS)
     binding = {(d.tool, d.rule) for d in deviations if d.scope == "binding"}
-    assert binding == {("cppcheck", "misra-c2012-2.5"), ("cppcheck", "misra-c2012-11.5")}
+    assert binding == {("cppcheck", "misra-c2012-11.5")}
 
 
 @pytest.mark.parametrize("text, expected", [

@@ -1,5 +1,4 @@
 /* CPython binding of the C flight loop (flight.c): fly(...) on numpy arrays, in place. */
-#define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
 #include "flight.h"
