@@ -83,7 +83,8 @@ bench: $(STAMP) toolchain
 # the stages listed in pyproject's [tool.mutmut]) or, with MUTATION_SAMPLE=N, N drawn at random
 # from each package (MUTATION_SEED), each against the fast tests that reach it, with its own
 # cache (tests/mutants.py) under MUTATION_CACHE, then writes the report page. The sample's
-# first `mutmut run` names no mutant: it generates them and runs the stats.
+# first `mutmut run` names a mutant that does not exist: it generates them all and runs the
+# stats, then stops (mutmut asserts that nothing matched; its log in build/).
 MUTANTS ?=
 MUTATION_SAMPLE ?=
 MUTATION_SEED ?= 0
@@ -92,9 +93,11 @@ MUTATION_CHILDREN ?= 2
 MUTMUT = HOVERCRAFT_CODEGEN_CACHE=$(MUTATION_CACHE) $(BIN)/mutmut run --max-children $(MUTATION_CHILDREN)
 mutation: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,mutation]'
+	mkdir -p build
 	start=$$(date +%s); names='$(MUTANTS)'; \
 	if [ -n "$(MUTATION_SAMPLE)" ]; then \
-	  $(MUTMUT) 'hovercraft_codegen.no_module.x_none__mutmut_0' && \
+	  $(MUTMUT) 'hovercraft_codegen.no_module.x_none__mutmut_0' > build/mutation-prepare.log 2>&1; \
+	  grep -q 'nothing matches' build/mutation-prepare.log || { tail -20 build/mutation-prepare.log; exit 1; }; \
 	  names=$$($(BIN)/python benchmarks/mutation.py --sample $(MUTATION_SAMPLE) --seed $(MUTATION_SEED)) || exit 1; \
 	fi; \
 	$(MUTMUT) $$names && \
