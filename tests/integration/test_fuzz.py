@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from hovercraft_codegen.cli import main
@@ -264,8 +264,16 @@ def _finite(values) -> bool:
     return all(np.all(np.isfinite(np.asarray(v, dtype=complex))) for v in values)
 
 
+_ZERO2 = np.zeros(2)
+# a NaN in the measurement alone: a missing measurement (COASTING), not an invalid input
+_NAN_MEASUREMENT = ("step", False, {"p": np.array([0.0, np.nan]), "psi": np.array(0.0),
+                                    "omega": np.array(0.0), "pd": _ZERO2, "pd1": _ZERO2,
+                                    "pd2": _ZERO2, "pd3": _ZERO2})
+
+
 @settings(max_examples=2000 if DEEP else 150)
 @given(call=calls())
+@example(call=_NAN_MEASUREMENT)
 def test_the_api_answers_or_raises_value_or_type_error(controller, call):
     function, batch, kwargs = call
     state = None
@@ -286,8 +294,12 @@ def test_the_api_answers_or_raises_value_or_type_error(controller, call):
         thrust, torque, status = (np.atleast_1d(r) for r in result)
         assert np.all(np.isfinite(thrust)) and np.all(np.isfinite(torque))  # a safe command
         invalid = (status.astype(int) & controller.INVALID_INPUT) != 0
-        if not _finite(kwargs.values()):
-            assert np.any(invalid)
+        coasted = (status.astype(int) & (controller.COASTING | controller.SAFE)) != 0
+        measurement = [kwargs[name] for name, _ in LAW[:3]]
+        if not _finite(v for name, v in kwargs.items() if name not in dict(LAW[:3])):
+            assert np.any(invalid)  # a non-finite reference: the safe command
+        elif not _finite(measurement):
+            assert np.any(coasted)  # a non-finite measurement is a missing one: coasted through
         rows = np.atleast_2d(state)[invalid]
         assert np.array_equal(rows, np.atleast_2d(before)[invalid])  # untouched on invalid input
     elif function == "init":
