@@ -84,7 +84,9 @@ bench: $(STAMP) toolchain
 # from each package (MUTATION_SEED), each against the fast tests that reach it, with its own
 # cache (tests/mutants.py) under MUTATION_CACHE, then writes the report page. The sample's
 # first `mutmut run` names a mutant that does not exist: it generates them all and runs the
-# stats, then stops (mutmut asserts that nothing matched; its log in build/).
+# stats, then stops (mutmut asserts that nothing matched; its log in build/). Each campaign
+# starts from a new mutants/: mutmut 3 does not copy again the files it leaves unmutated, so
+# a kept folder would test the stages against stale copies of the rest.
 MUTANTS ?=
 MUTATION_SAMPLE ?=
 MUTATION_SEED ?= 0
@@ -93,6 +95,7 @@ MUTATION_CHILDREN ?= 2
 MUTMUT = HOVERCRAFT_CODEGEN_CACHE=$(MUTATION_CACHE) $(BIN)/mutmut run --max-children $(MUTATION_CHILDREN)
 mutation: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,mutation]'
+	rm -rf mutants
 	mkdir -p build
 	start=$$(date +%s); names='$(MUTANTS)'; \
 	if [ -n "$(MUTATION_SAMPLE)" ]; then \
