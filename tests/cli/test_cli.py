@@ -9,7 +9,6 @@ from hovercraft_codegen import __version__
 from hovercraft_codegen.cli import COMMANDS, build_parser, main
 from hovercraft_codegen.cli.parser import subcommands
 from hovercraft_codegen.reports.progress import Progress
-from hovercraft_codegen.tuning import MIN_BUDGET
 
 
 def test_top_level_help_lists_every_command_with_examples(capsys):
@@ -50,13 +49,13 @@ def test_version(capsys):
     assert capsys.readouterr().out.strip() == f"hovercraft-codegen {__version__}"
 
 
-@pytest.mark.parametrize("budget", ["1", str(MIN_BUDGET - 1), "-5", "two"])
+@pytest.mark.parametrize("budget", ["1", "3", "-5", "two"])  # the minimum is 4
 def test_budget_below_the_minimum_is_refused_at_parse_time(budget, capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["tune", "--budget", budget])
     assert exit_.value.code == 2
     err = capsys.readouterr().err
-    assert "--budget" in err and (f"≥ {MIN_BUDGET}" in err or "whole number" in err)
+    assert "--budget" in err and ("≥ 4" in err or "whole number" in err)
 
 
 def test_progress_off_a_terminal_is_quiet_unless_asked():

@@ -11,7 +11,7 @@ import pytest
 
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.pil import REPLAY_TOLERANCE, fly
-from hovercraft_codegen.pil.cost import BRANCH_REFILL, cycles
+from hovercraft_codegen.pil.cost import cycles
 from hovercraft_codegen.pil.flight import _verdict
 from hovercraft_codegen.pil.image import Image, is_soft_double
 from hovercraft_codegen.pil.link import protocol
@@ -67,10 +67,11 @@ def test_cycle_model_follows_the_reference_manual():
     assert cycles("vdiv.f32", "s0, s1, s2", taken=True, after_memory=False) == 14
     assert cycles("vfma.f32", "s0, s1, s2", taken=True, after_memory=False) == 3
     assert cycles("vpush", "{d8-d12}", taken=True, after_memory=False) == 11
-    assert cycles("pop", "{r4, r5, pc}", taken=True, after_memory=False) == 4 + BRANCH_REFILL
+    # a taken branch (and a pop of pc) refills the pipeline: 2 cycles more
+    assert cycles("pop", "{r4, r5, pc}", taken=True, after_memory=False) == 4 + 2
     assert cycles("ldr.w", "r0, [r1]", taken=True, after_memory=False) == 2
     assert cycles("vldr", "s0, [r1]", taken=True, after_memory=True) == 1
-    assert cycles("bne.n", "0x10", taken=True, after_memory=False) == 1 + BRANCH_REFILL
+    assert cycles("bne.n", "0x10", taken=True, after_memory=False) == 1 + 2
     assert cycles("bne.n", "0x10", taken=False, after_memory=False) == 1
     assert cycles("vmovmi.f32", "s0, s1", taken=True, after_memory=False) == 1
 
