@@ -86,7 +86,8 @@ bench: $(STAMP) toolchain
 # first `mutmut run` names a mutant that does not exist: it generates them all and runs the
 # stats, then stops (mutmut asserts that nothing matched; its log in build/). Each campaign
 # starts from a new mutants/: mutmut 3 does not copy again the files it leaves unmutated, so
-# a kept folder would test the stages against stale copies of the rest.
+# a kept folder would test the stages against stale copies of the rest; and a new cache, so
+# that the stats run computes every derivation and sees which tests reach it.
 MUTANTS ?=
 MUTATION_SAMPLE ?=
 MUTATION_SEED ?= 0
@@ -95,7 +96,7 @@ MUTATION_CHILDREN ?= 2
 MUTMUT = HOVERCRAFT_CODEGEN_CACHE=$(MUTATION_CACHE) $(BIN)/mutmut run --max-children $(MUTATION_CHILDREN)
 mutation: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,mutation]'
-	rm -rf mutants
+	rm -rf mutants $(MUTATION_CACHE)
 	mkdir -p build
 	start=$$(date +%s); names='$(MUTANTS)'; \
 	if [ -n "$(MUTATION_SAMPLE)" ]; then \
