@@ -39,8 +39,7 @@ from ..symbolic.reference import (
 from .casadi_bridge import to_casadi
 
 __all__ = ["ReferenceTables", "reference_tables", "PhaseCount", "turns_per_tick",
-           "midpoint_coefficients", "reference_function", "reference_context", "reference_casadi",
-           "horner_rows",
+           "midpoint_coefficients", "reference_function", "reference_context", "horner_rows",
            "common_period"]
 
 TURN = 2**64  # one turn (or one loop period) as a 64-bit fraction
@@ -207,34 +206,3 @@ def reference_context(tables: ReferenceTables) -> dict:
         "knot_ticks": [f"{k}L" for k, _ in tables.knots], "knot_offsets": [o for _, o in tables.knots],
         "middle_ticks": [f"{k}L" for k, _ in tables.middles],
         "middle_offsets": [o for _, o in tables.middles], "first": tables.first, "last": tables.last}
-
-
-def _pieces_casadi(trajectory: PiecewiseTrajectory, t: ca.SX) -> ca.SX:
-    """The pieces as one CasADi expression of t: a selection of the piece by comparisons,
-    held at the ends (open) or repeated (closed), every derivative by Horner's scheme."""
-    knots = trajectory.knots
-    if trajectory.closed:
-        t = knots[0] + ca.fmod(ca.fmod(t - knots[0], trajectory.period) + trajectory.period,
-                               trajectory.period)
-    held = trajectory.evaluate([knots[0], knots[-1]])
-    outputs = []
-    for order in range(REFERENCE_ORDER):
-        scaled = derivative_coefficients(trajectory.coefficients, order)
-        for axis in range(2):
-            value = ca.SX(float(held[0, 2 * order + axis]))
-            for k in range(len(knots) - 1):
-                s, poly = t - knots[k], ca.SX(0.0)
-                for c in scaled[k, axis][::-1]:
-                    poly = poly * s + float(c)
-                value = ca.if_else(t >= knots[k], poly, value)
-            outputs.append(ca.if_else(t >= knots[-1], float(held[1, 2 * order + axis]), value)
-                           if not trajectory.closed else value)
-    return ca.vertcat(*outputs)
-
-
-def reference_casadi(trajectory: Trajectory, t: ca.SX) -> ca.SX:
-    """p_d .. p_d⁽⁴⁾ (10 rows) at t as a CasADi expression, for analyses that differentiate
-    or map the loop in CasADi (the C evaluates the tables instead)."""
-    if isinstance(trajectory, PiecewiseTrajectory):
-        return _pieces_casadi(trajectory, t)
-    return ca.vertcat(*(to_casadi(e, {T: t}) for e in trajectory.components))

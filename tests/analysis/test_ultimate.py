@@ -159,3 +159,16 @@ def test_bad_input():
     unstable, _ = scalar_system(9.5)
     with pytest.raises(ValueError, match="Hurwitz"):
         ultimate_radius(unstable, B[:, None])
+
+
+def test_a_disturbance_is_its_value_on_each_interval_and_its_tail_beyond():
+    """Disturbance.at: value[k] on [nodes[k], nodes[k+1]), the tail past the last node (and
+    before the first), for a scalar time or an array of them."""
+    from hovercraft_codegen.analysis.ultimate import Disturbance
+
+    worst = Disturbance(nodes=np.array([0.0, 1.0, 3.0]), value=np.array([[1.0, 0.0], [0.0, -1.0]]),
+                        tail=np.array([0.6, 0.8]), reached=np.zeros(4))
+    np.testing.assert_array_equal(worst.at(0.5), [1.0, 0.0])
+    np.testing.assert_array_equal(worst.at(np.array([0.0, 0.999, 1.0, 2.9, 3.0, 7.0, -0.1])),
+                                  [[1, 0], [1, 0], [0, -1], [0, -1], [0.6, 0.8], [0.6, 0.8],
+                                   [0.6, 0.8]])

@@ -97,3 +97,19 @@ def test_each_key_refuses_what_the_table_says_and_accepts_a_value_just_inside(
 def test_a_negative_torque_limit_is_refused_and_named(base):
     with pytest.raises(DesignError, match=r"\[limits\] torque_max = -0.5: must be"):
         parse_design(_with(base, "limits", "torque_max", -0.5), "table.toml")
+
+
+def test_a_searched_box_key_names_its_gain_and_takes_a_pair():
+    """`_box`, which builds [tuning]'s box keys when the section is defined: its meaning and
+    default, and a rule that takes [low, high] within the gain's range."""
+    import dataclasses
+
+    from hovercraft_codegen.design.rules import number
+    from hovercraft_codegen.design.sections import _box
+
+    field = _box(number(0.001, 1e4, "1/s"), (0.2, 10.0), "k1")
+    key = field.metadata["key"]
+    assert field.default == (0.2, 10.0) and field.default_factory is dataclasses.MISSING
+    assert key.meaning == "searched interval [low, high] of k1"
+    assert key.rule.accepts([0.5, 2.0]) and not key.rule.accepts(0.5)
+    assert not key.rule.accepts([0.5, 2e4])  # beyond the gain's range

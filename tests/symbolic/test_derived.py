@@ -62,6 +62,19 @@ def test_an_entry_is_derived_once_then_read(fresh):
     assert power_sum(5) != first and calls == [4, 5]  # arguments are part of the entry
 
 
+def test_the_versions_a_derivation_depends_on_join_its_entry(fresh):
+    """derived(versions_of=...) names the modules' versions in the entry, so that a new numpy
+    derives again instead of reading a result it might compute otherwise."""
+    def halve(n: int) -> float:
+        return n / 2
+
+    versioned = cache.derived(versions_of=("numpy", "sympy"))(halve)
+    assert versioned(3) == 1.5
+    name = f"{__name__}.{halve.__qualname__}(3) numpy={np.__version__} sympy={sp.__version__}"
+    assert cache._entry_path(name).is_file()
+    assert not cache._entry_path(f"{__name__}.{halve.__qualname__}(3)").exists()
+
+
 def test_the_written_entry_names_its_key_and_leaves_no_temporary_file(fresh):
     power_sum(3)
     stored = pickle.loads(stored_path(3).read_bytes())
