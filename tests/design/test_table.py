@@ -27,3 +27,9 @@ def test_a_searched_box_is_named_with_its_gain_and_default():
 def test_a_bar_inside_a_cell_is_escaped():
     row = _rows()["`[limits] torque_max`"]
     assert "largest \\|τ\\|, the torque's limit" in row and row.count(" | ") == 4
+
+
+def test_an_infinite_default_of_either_sign_is_unbounded():
+    rows = _rows()
+    assert rows["`[limits] thrust_min`"].endswith(" | unbounded |")  # -inf
+    assert rows["`[limits] thrust_max`"].endswith(" | unbounded |")  # +inf

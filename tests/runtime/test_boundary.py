@@ -31,6 +31,8 @@ def test_a_transposed_batch_is_refused_naming_the_argument(ctrl):
         ctrl.init(np.zeros((2, n)), np.zeros(n), np.zeros(n))
     with pytest.raises(ValueError, match=r"^psi: expected a number or shape \(N,\), found \(5, 1\)$"):
         ctrl.init(np.zeros((n, 2)), np.zeros((n, 1)), np.zeros(n))
+    with pytest.raises(ValueError, match=r"^psi: expected a number or shape \(N,\), found \(5, 1\)$"):
+        ctrl.control_law(np.zeros((n, 2)), np.zeros((n, 1)), 0.0, np.zeros((n, 2)), [0, 0], 0.0, *ref[:4])
 
 
 def test_complex_and_text_arguments_are_type_errors(ctrl):

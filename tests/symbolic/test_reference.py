@@ -119,6 +119,9 @@ INJECTIONS = [
     ("1/0", "not finite"),
     ("(-1)^0.5", "not real"),
     ("t; t", r"';' at column 2: not part of the grammar"),
+    ("", "empty formula"),
+    ("   ", "empty formula"),
+    ("(" * 60 + "t" + ")" * 60, "nested more than 60 deep"),  # one level beyond the limit
 ]
 
 
@@ -126,6 +129,12 @@ INJECTIONS = [
 def test_the_grammar_refuses_everything_but_formulas_in_t(text, message):
     with pytest.raises(DesignError, match=message):
         parse_expression(text)
+
+
+def test_nesting_up_to_the_limit_is_parsed_and_is_counted_per_branch():
+    assert parse_expression("(" * 59 + "t" + ")" * 59) == T  # 60 levels with the outer one
+    # a right operand is one level deeper; the levels are given back after each term
+    assert parse_expression(" + ".join(["(" * 58 + "t" + ")" * 58] * 3)) == 3 * T
 
 
 def test_the_grammar_builds_the_expected_sympy_nodes():

@@ -38,6 +38,12 @@ def test_findings(report, prefix, holds):
     assert finding(report, prefix)["holds"] is holds
 
 
+def test_the_printed_omega2_differs_only_in_the_disturbance_terms_sign(report):
+    """Ω2 as printed has -z3δ1z_ω3 where the exact one has +: the difference and nothing else."""
+    detail = finding(report, "Theorem 3 (proof): Ω2")["detail"]
+    assert detail.startswith("printed - exact = -2*delta_1*z3*zw3: ")
+
+
 def test_ramp_counterexample_to_theorem1_bound(report):
     assert "sqrt(19)" in finding(report, "Theorem 1: ‖z_v‖")["detail"]
 
