@@ -25,6 +25,9 @@ import platform
 import random
 import re
 import shlex
+import subprocess
+import sys
+import tempfile
 import time
 import tomllib
 from collections import Counter, defaultdict
@@ -32,9 +35,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 EQUIVALENT = Path(__file__).with_name("mutation_equivalent.toml")
+# survivors of mutmut's selection to run against tests it did not select (the stats give a
+# cached derivation only the test that computed it first), and the results of those runs
+RECHECK = Path(__file__).with_name("mutation_recheck.toml")
+RECHECKED = ROOT / "build" / "mutation-recheck.json"
 # a mutant whose tests could not run (the package no longer imports: mutmut's "suspicious",
 # an exception out of pytest) is caught as surely as one whose tests fail
-KILLED = ("killed", "timeout", "segfault", "suspicious")
+KILLED = ("killed", "timeout", "segfault", "suspicious", "killed on recheck")
 NOT_KILLED = ("survived", "no tests")
 HUNK = re.compile(r"^@@ -(\d+)")
 Z95 = 1.959964  # the standard normal's 97.5 % quantile: two-sided 95 % intervals
@@ -100,6 +107,33 @@ def change(name: str) -> tuple[str, int, str]:
             offset += 1
     line = start + offset - 1 if start else 0
     return str(source), line, f"`{' '.join(old)}` → `{' '.join(new)}`"
+
+
+def rechecked(found: dict[str, str]) -> dict[str, str]:
+    """The statuses with each survivor that failed its recheck counted as killed on recheck."""
+    runs = json.loads(RECHECKED.read_text()) if RECHECKED.is_file() else {}
+    return found | {name: "killed on recheck" for name, run in runs.items()
+                    if found.get(name) in NOT_KILLED and run["exit"] not in (0, 5)}
+
+
+def recheck(found: dict[str, str]) -> dict[str, dict]:
+    """Run each survivor listed in mutation_recheck.toml against its tests, in mutants/ with
+    the mutant selected (MUTANT_UNDER_TEST) and a cache of its own; the exit codes."""
+    listed = tomllib.loads(RECHECK.read_text()) if RECHECK.is_file() else {}
+    runs = {}
+    for name, tests in sorted(listed.items()):
+        if found.get(name) not in NOT_KILLED:
+            continue
+        with tempfile.TemporaryDirectory() as cache:
+            env = os.environ | {"MUTANT_UNDER_TEST": name, "HOVERCRAFT_CODEGEN_CACHE": cache}
+            done = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider",
+                                   "-q", "-x", *tests], cwd=ROOT / "mutants", env=env,
+                                  capture_output=True, text=True)
+        runs[name] = {"tests": tests, "exit": done.returncode}
+        print(f"{name}: exit {done.returncode} ({' '.join(tests)})")
+    RECHECKED.parent.mkdir(exist_ok=True)
+    RECHECKED.write_text(json.dumps(runs, indent=1))
+    return runs
 
 
 def tally(found: dict[str, str], equivalent: dict[str, str]) -> dict[str, Counter]:
@@ -169,8 +203,8 @@ def sample(names: list[str], per_package: int, seed: int) -> list[str]:
 
 def table(counts: dict[str, Counter]) -> list[str]:
     rows = ["| package | mutants | checked | killed | of which timed out | of which crashed "
-            "| survived | no test reaches | equivalent | not checked | score |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+            "| of which on recheck | survived | no test reaches | equivalent | not checked | score |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     total: Counter = Counter()
     for package in sorted(counts):
         total.update(counts[package])
@@ -178,17 +212,23 @@ def table(counts: dict[str, Counter]) -> list[str]:
         checked = c["generated"] - c["not checked"]
         rows.append(f"| {package} | {c['generated']} | {checked} | "
                     f"{sum(c[s] for s in KILLED)} | {c['timeout']} | "
-                    f"{c['suspicious'] + c['segfault']} | {c['survived']} | {c['no tests']} | "
+                    f"{c['suspicious'] + c['segfault']} | {c['killed on recheck']} | "
+                    f"{c['survived']} | {c['no tests']} | "
                     f"{c['equivalent']} | {c['not checked']} | "
                     f"{weighted_score(counts) if package == '**all**' and c['not checked'] else score(c)} |")
     return rows
 
 
 def survivors(found: dict[str, str], equivalent: dict[str, str]) -> list[str]:
+    """Every mutant mutmut's selection did not kill: survived, reached by no test, or killed
+    only on recheck (with the tests that killed it)."""
+    runs = json.loads(RECHECKED.read_text()) if RECHECKED.is_file() else {}
     rows = ["| mutant | file:line | change | status |", "|---|---|---|---|"]
-    for name in sorted(n for n, s in found.items() if s in NOT_KILLED):
+    for name in sorted(n for n, s in found.items() if s in NOT_KILLED or s == "killed on recheck"):
         path, line, what = change(name)
-        note = f"equivalent: {equivalent[name]}" if name in equivalent else found[name]
+        note = (f"equivalent: {equivalent[name]}" if name in equivalent and found[name] in NOT_KILLED
+                else f"killed on recheck by {', '.join(runs[name]['tests'])}"
+                if found[name] == "killed on recheck" else found[name])
         rows.append(f"| `{name.split('.', 1)[1]}` | {path}:{line} | {what.replace('|', '∣')} | "
                     f"{note} |")
     return rows if len(rows) > 2 else ["None among the mutants checked."]
@@ -231,13 +271,18 @@ def main() -> None:
     parser.add_argument("--sample", type=int, metavar="N",
                         help="print N mutant names drawn from each package, and stop")
     parser.add_argument("--seed", type=int, default=0, help="the sample's seed (0)")
+    parser.add_argument("--recheck", action="store_true",
+                        help="run the survivors listed in mutation_recheck.toml against their tests")
     args = parser.parse_args()
     os.chdir(ROOT)
     if args.sample is not None:
         print("\n".join(sample(list(statuses(ROOT / "mutants")), args.sample, args.seed)))
         return
     equivalent = tomllib.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
-    text = page(statuses(ROOT / "mutants"), equivalent, args.seconds)
+    found = statuses(ROOT / "mutants")
+    if args.recheck:
+        recheck(found)
+    text = page(rechecked(found), equivalent, args.seconds)
     if args.page is not None:
         args.page.write_text(text)
     print(text)
