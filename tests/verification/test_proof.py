@@ -1,7 +1,8 @@
 """`verify --prove`: the closed tick in ball arithmetic against CasADi, the hover and a
 periodic flight proved (their enclosures against the certificate's floating-point
-figures), and the proof refusing where it must: a lost loop, a wrong metric, a box too
-large, a quasi-periodic torus it does not enclose, python-flint missing."""
+figures), cells of the quasi-periodic torus proved, and the proof refusing where it must:
+a lost loop, a wrong metric, a box or tube too large or too small, an undecided wrap,
+python-flint missing. (The whole torus, 100 000 cells, is `benchmarks/bench_prove.py`'s.)"""
 
 from __future__ import annotations
 
@@ -17,8 +18,10 @@ from hovercraft_codegen.cli import main  # noqa: E402
 from hovercraft_codegen.design import load_design  # noqa: E402
 from hovercraft_codegen.verification import proof  # noqa: E402
 from hovercraft_codegen.verification.analysed_loops import fly  # noqa: E402
+from hovercraft_codegen.verification.proof import graph, torus  # noqa: E402
 from hovercraft_codegen.verification.proof.balls import balls, closed_tick, precision  # noqa: E402
 from hovercraft_codegen.verification.proof.hover import FREE, mirrored  # noqa: E402
+from hovercraft_codegen.verification.proof.phase import phase_tick  # noqa: E402
 from hovercraft_codegen.verification.sampled import nominal_flight, nominal_outcome  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "design" / "examples"
@@ -117,18 +120,91 @@ def test_the_lost_euler_loop_at_30_hz_is_refused(design):
     assert "unstable" not in result.verdict
 
 
-def test_the_quasi_periodic_torus_is_fitted_and_said_not_proved(design):
-    """The paper's ellipse at 45 Hz: the torus fits its flight, one lap's tube is proved
-    with a rate ρ just above the certificate's exponent, the torus's tube is not built."""
-    result = proof.prove(design)
-    fit, horizon, torus = result.steps
-    assert fit.name == "torus fit" and fit.figures["float_defect"] < 1e-6
-    assert fit.figures["ticks_per_lap"] == pytest.approx(282.74, abs=0.01)
-    assert horizon.proved and horizon.figures["cells"] == result.cells == 283
-    rate = math.log(horizon.figures["rho"]) * design.loop.rate_hz
-    assert nominal_outcome(design).exponent < rate < 0.9 * nominal_outcome(design).exponent
-    assert horizon.figures["float_norm_max"] < horizon.figures["rho"] < 1
-    assert result.verdict.startswith("not proved: torus tube:") and "unstable" not in result.verdict
+WRAP_CELL = 307  # of 100 000: the headings ψ, ψ̂ cross ±π at φ ≈ 0.01929 on the paper's ellipse
+
+
+@pytest.fixture(scope="module")
+def ellipse_torus(design):
+    """The paper's ellipse: its steady flight, torus refined and metric field (floats)."""
+    flight = nominal_flight(design)
+    flight.window(int(round(design.simulation.steady_from / flight.h)))
+    tick = closed_tick(design.simulation.substeps, turns=True)
+    fitted, residual = torus.refine(tick, flight, torus.fit_torus(flight, 2 * math.pi))
+    return flight, tick, fitted, residual, torus.metric_field(tick, flight, fitted, graph.RHO_METRIC)
+
+
+def _cells(design, parts, cells, settings=None, tick=None, field=None):
+    flight, wrapped, fitted, _, metric = parts
+    settings = settings or graph.Cover(graph.CELLS, graph.RADIUS, graph.RHO)
+    with precision(128):
+        return graph.cover(phase_tick(design), tick or wrapped, fitted, flight.params,
+                           field or metric, settings, only=cells)
+
+
+def test_the_torus_is_refined_below_double_precisions_fit(ellipse_torus, design):
+    """Collocation brings the one-tick defect from the flight's fit (5e-9) to 1e-11 or below,
+    measured by the compiled loop (independent of the ball code) at phases off the grid."""
+    flight, _, fitted, residual, _ = ellipse_torus
+    assert residual < 1e-11
+    for phase in (0.1234, 2.5, 5.9):
+        x = fitted.at(np.array([phase]))
+        row = flight.r(np.array([phase]))  # ω = 1 rad/s: t = φ
+        nxt = fly(design.simulation.substeps, "sampled", x[0], row, flight.params)[0]
+        gap = nxt - fitted.at(np.array([phase + flight.h]))[0]
+        gap[[4, 12]] = np.remainder(gap[[4, 12]] + math.pi, 2 * math.pi) - math.pi
+        assert np.abs(gap).max() < 1e-10
+
+
+def test_the_torus_cells_hold_in_the_phase_metric(ellipse_torus, design):
+    """Cells of the paper's ellipse (one where the headings wrap): (a) and (b) hold, the
+    defect's bound below (1 − ρ) r; the wrap cell is undecided when the wraps are not taken
+    modulo 2π, and then said so."""
+    found = _cells(design, ellipse_torus, [0, WRAP_CELL, 50_000])
+    assert found.why == "" and found.checked == 3
+    assert 0 < found.defect <= (1 - graph.RHO) * graph.RADIUS
+    strict = _cells(design, ellipse_torus, [WRAP_CELL], tick=closed_tick(design.simulation.substeps))
+    assert "undecided" in strict.why and "floor" in strict.why
+
+
+def test_a_wrong_metric_or_tube_fails_the_cells(ellipse_torus, design):
+    """The identity metric, a tube too large for (b) and one too small for (a) each fail
+    on a cell, after its halvings, saying which check and where."""
+    upper = np.zeros((2 * torus.METRIC_HARMONICS + 1, 120))
+    upper[0, [i for i, (a, b) in enumerate(zip(*np.triu_indices(15))) if a == b]] = 1000.0
+    wrong = _cells(design, ellipse_torus, [10], field=torus.MetricField(upper))
+    assert "ρ²M − JᵀMJ ≻ 0 fails" in wrong.why and wrong.checked == graph.SPLITS + 1
+    large = _cells(design, ellipse_torus, [10], graph.Cover(graph.CELLS, 1e-3, graph.RHO))
+    assert "ρ²M − JᵀMJ ≻ 0 fails" in large.why
+    small = _cells(design, ellipse_torus, [10], graph.Cover(graph.CELLS, 1e-12, graph.RHO))
+    assert "the defect" in small.why and "exceeds (1 − ρ) r" in small.why
+
+
+def test_the_ticks_wraps_are_whole_turns(design):
+    """The premise of taking an undecided wrap at any whole number: a whole turn of either
+    heading changes the tick only by whole turns of the headings."""
+    flight = nominal_flight(design)
+    tick, x = closed_tick(design.simulation.substeps), _state(3)
+    r = np.append(flight.r(np.array([1.0]))[0], 0.0)
+    base = tick.floats(x, r, flight.params)[0]
+    for heading in (4, 12):
+        turned = x.copy()
+        turned[heading] += 2 * math.pi
+        gap = tick.floats(turned, r, flight.params)[0] - base
+        assert np.allclose(np.remainder(gap[[4, 12]] + math.pi, 2 * math.pi) - math.pi, 0, atol=1e-12)
+        assert np.allclose(np.delete(gap, [4, 12]), 0, atol=1e-12)
+
+
+def test_the_quasi_periodic_torus_not_proved_says_where(design):
+    """A covering too coarse (1000 cells): "not proved: invariant torus: phase …" at the
+    first cell, after its halvings, never "unstable", with the figures of the tube tried."""
+    result = proof.prove(design, cover=graph.Cover(1000, graph.RADIUS, graph.RHO))
+    fit, torus_step = result.steps
+    assert fit.proved and fit.figures["ticks_per_lap"] == pytest.approx(282.74, abs=0.01)
+    assert fit.figures["float_defect"] < 1e-11
+    assert result.verdict.startswith("not proved: invariant torus: phase 0.00")
+    assert "unstable" not in result.verdict
+    assert torus_step.figures["metric_cells"] == 1000 and torus_step.figures["tube_radius"] == graph.RADIUS
+    assert result.cells == torus_step.figures["checks"] == graph.SPLITS + 1
 
 
 def test_prove_without_python_flint_is_unusable_input(monkeypatch, capsys):

@@ -75,9 +75,10 @@ def _flight_kind(design: Design, flight) -> str:
 
 
 def prove(design: Design, *, bits: int = BITS, box: float = BOX, metric: np.ndarray | None = None,
-          progress: Progress | None = None) -> Proof:
+          progress: Progress | None = None, cover=None) -> Proof:
     """The proof of the design's steady nominal flight (see the module's docstring).
-    metric: the hover's transverse metric P instead of the one solved for (a test's)."""
+    metric: the hover's transverse metric P instead of the one solved for (a test's);
+    cover: the torus's cells, radius and ρ (`graph.Cover`) instead of the default."""
     from ..sampled import nominal_flight, reference_period
 
     start = time.perf_counter()
@@ -91,16 +92,16 @@ def prove(design: Design, *, bits: int = BITS, box: float = BOX, metric: np.ndar
     elif kind == "fixed point":
         proof = _hover(design, flight, bits, box, metric)
     else:
-        proof = _cyclic(design, flight, kind, bits, reference_period(design), progress)
+        proof = _cyclic(design, flight, kind, bits, reference_period(design), progress, cover)
     return Proof(proof.flight, proof.steps, proof.precision_bits, proof.box, proof.cells,
                  time.perf_counter() - start)
 
 
 def _cyclic(design: Design, flight, kind: str, bits: int, lap_s: float | None,
-            progress: Progress | None) -> Proof:
+            progress: Progress | None, cover=None) -> Proof:
     from .balls import closed_tick
+    from .graph import torus_steps
     from .orbit import RADII, periodic_steps
-    from .torus import torus_steps
 
     tick = closed_tick(design.simulation.substeps)
     if kind == "periodic":
@@ -111,7 +112,9 @@ def _cyclic(design: Design, flight, kind: str, bits: int, lap_s: float | None,
                      f"{list(RADII)}" + (f", proved at {radius:g}" if radius else ""), cells)
     if lap_s is None or not math.isfinite(lap_s):
         return not_proved(kind, "steady flight", "the reference has no period", bits)
-    steps, cells = torus_steps(tick, flight, lap_s, bits=bits, progress=progress)
-    radius = next((s.figures.get("tube_radius") for s in steps if s.name == "finite tube"), None)
-    return Proof(kind, tuple(steps), bits, f"one lap's tube ‖x − X_k‖_(P_k) ≤ r, r tried in {list(RADII)}"
-                 + (f", proved at {radius:g}" if radius else ""), cells)
+    wrapped = closed_tick(design.simulation.substeps, turns=True)
+    steps, cells = torus_steps(design, wrapped, flight, lap_s, bits=bits, progress=progress,
+                               settings=cover)
+    radius = next((s.figures.get("tube_radius") for s in steps if s.name == "invariant torus"), None)
+    return Proof(kind, tuple(steps), bits, "the tube ‖X(φ) − X̃(φ)‖_M(φ) ≤ r over the phase"
+                 + (f", r = {radius:g}" if radius else ""), cells)

@@ -83,6 +83,14 @@ def _floor(k: str, a: arb) -> arb:
     return arb(whole)
 
 
+def _turn(k: str, a: arb) -> arb:
+    """floor where it is decided, else the floor of the midpoint: for a tick whose every
+    floor is a heading's wrap used only modulo 2π, any whole number gives the same tick
+    modulo 2π in the headings."""
+    whole = a.floor().unique_fmpz()
+    return arb(whole if whole is not None else a.mid().floor().unique_fmpz())
+
+
 _FORMS = {  # op → Python expression over operands a, b (k: the instruction)
     "add": "{a} + {b}", "sub": "{a} - {b}", "mul": "{a} * {b}", "div": "{a} / {b}",
     "neg": "-{a}", "twice": "2 * {a}", "sq": "{a} * {a}",  # arb's x**2 of a ball about 0 is NaN
@@ -127,15 +135,18 @@ def _input_name(which: int, index: int) -> str:
     return CONSTANTS[index - constants] if index >= constants else f"params[{index}]"
 
 
-def compile_balls(f: ca.Function, names: Callable[[int, int], str] = _input_name) -> BALL:
-    """An SX Function of three inputs as a Python function over lists of arb balls."""
+def compile_balls(f: ca.Function, names: Callable[[int, int], str] = _input_name,
+                  turns: bool = False) -> BALL:
+    """An SX Function of three inputs as a Python function over lists of arb balls; with
+    `turns`, a floor undecided on its ball is taken at its midpoint's (`_turn`)."""
     sizes = [f.nnz_out(i) for i in range(f.n_out())]
     body = [f"    o{i} = [None] * {n}" for i, n in enumerate(sizes)]
     origin: dict[int, str] = {}
     body += ["    " + _line(f, k, origin, names) for k in range(f.n_instructions())]
     body += [f"    return [{', '.join(f'o{i}' for i in range(len(sizes)))}]"]
     source = "def tick(x0, x1, x2):\n" + "\n".join(body) + "\n"
-    scope = {"arb": arb, "_less": _less, "_truth": _truth, "_pick": _pick, "_floor": _floor,
+    scope = {"arb": arb, "_less": _less, "_truth": _truth, "_pick": _pick,
+             "_floor": _turn if turns else _floor,
              "_ZERO": _ZERO, "_ONE": _ONE}
     exec(compile(source, f"<ball {f.name()}>", "exec"), scope)
     return scope["tick"]
@@ -181,10 +192,11 @@ class Tick:
 
 
 @cache
-def closed_tick(substeps: int) -> Tick:
-    """The closed tick of the loop that flies, compiled to balls once per process."""
+def closed_tick(substeps: int, turns: bool = False) -> Tick:
+    """The closed tick of the loop that flies, compiled to balls once per process (with
+    `turns`: its wraps taken modulo 2π, `_turn`)."""
     value, jacobian = _closed(substeps)
-    return Tick(compile_balls(value), compile_balls(jacobian), value, jacobian)
+    return Tick(compile_balls(value, turns=turns), compile_balls(jacobian, turns=turns), value, jacobian)
 
 
 def balls(values: Sequence[float] | np.ndarray, radius: float | Sequence[float] = 0.0) -> list[arb]:

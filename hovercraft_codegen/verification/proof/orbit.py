@@ -25,7 +25,7 @@ from .balls import Tick, Undecided, ball_matrix, balls, precision, upper
 from .linear import contraction
 from .result import Progress, Step
 
-__all__ = ["periodic_steps", "Ticks", "tube", "RHO_SHARE", "RADII", "SHOOT"]
+__all__ = ["periodic_steps", "Ticks", "tube", "norm_bound", "cell_widths", "RHO_SHARE", "RADII", "SHOOT"]
 
 RHO_SHARE = 0.05           # ρ = a + RHO_SHARE (1 − a), a = |μ|^(1/N) the mean rate per tick
 RADII = (1e-10, 1e-12, 1e-14)  # tube radii tried, in the metric's norm
@@ -96,13 +96,13 @@ def _metrics(jacobians: np.ndarray, rho: float) -> list[np.ndarray]:
     return [(m + m.T) / 2 for m in out]
 
 
-def _norm(d: list[arb], p: arb_mat) -> float:
+def norm_bound(d: list[arb], p: arb_mat) -> float:
     """An upper bound of ‖d‖_P = (dᵀPd)^½."""
     column = arb_mat([[v] for v in d])
     return math.sqrt(upper((column.transpose() * p * column)[0, 0]))
 
 
-def _cell(p: arb_mat, radius: float) -> list[float]:
+def cell_widths(p: arb_mat, radius: float) -> list[float]:
     """Half-widths of a box holding the ball ‖v‖_P ≤ radius: radius (P⁻¹)_ii^½."""
     inverse = p.inv()
     return [radius * math.sqrt(upper(inverse[i, i])) for i in range(p.nrows())]
@@ -113,10 +113,10 @@ def _tube_step(lap: Ticks, k: int, centre: list[arb], target: list[arb], metrics
     """Whether tick k maps its cell into the next (None), else why not."""
     row, params = lap.ball_rows[k], lap.ball_params
     defect = [a - b for a, b in zip(lap.tick.value(centre, row, params)[0], target)]
-    slack = _norm(defect, metrics[1])
+    slack = norm_bound(defect, metrics[1])
     if not slack + rho * radius <= radius:
         return f"tick {k}: the defect {slack:.3g} exceeds (1 − ρ) r = {(1 - rho) * radius:.3g}"
-    box = [c + arb(0, w) for c, w in zip(centre, _cell(metrics[0], radius))]
+    box = [c + arb(0, w) for c, w in zip(centre, cell_widths(metrics[0], radius))]
     try:
         jacobian = lap.tick.balls(box, row, params)[1]
     except Undecided as why:

@@ -1,137 +1,139 @@
-"""The quasi-periodic flight (a reference whose lap is not a whole number of ticks): what
-is built of its proof, and where it stops.
+"""The quasi-periodic flight's torus and metric, in floating point: what `graph` proves with.
 
-Built: the steady flight's invariant torus X(φ) fitted with harmonics of the reference's
-phase φ (the headings less their whole turns per lap), its one-tick defect
-‖F(X(φ), φ) − X(φ + νh)‖ measured in floating point; the phase-dependent metric
-P_k = J_kᵀP_(k+1)J_k/ρ² + I run backwards along the flight; and, with it, the tube over one
-lap of ticks of the flight proved in balls (`orbit.tube`: each tick maps its cell into the
-next, contracting by ρ), a claim over a finite horizon. Not built: the tube over phase
-cells covering the lap (Taylor models in φ, the torus refined beyond double precision), so
-the invariant torus is reported "not proved", never as a proof.
+The torus X̃(φ) (HARMONICS harmonics of the reference's phase φ = ωt, each heading less its
+whole turns per lap) is fitted by least squares to FIT_LAPS laps of the steady flight, then
+refined by Gauss-Newton on its coefficients (collocation of the invariance equation
+F(X̃(φ), φ) = X̃(φ + νh) at twice as many phases as unknowns per component). The metric field
+M(φ) is the phase metric P_k = J_kᵀP_(k+1)J_k/ρ_M² + I run backwards along the rotation's
+orbit on the torus (SWEEP_TICKS ticks from P = I), fitted with METRIC_HARMONICS harmonics
+of the phase, then taken affine on each phase cell (its value and slope at the cell's
+centre). Nothing here is an enclosure: `graph` proves the claims in balls.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
-from flint import arb
 
 from ..analysed_loops import CORE, LINK, fly
-from ..shooting import lap_difference
 from ..steady import AnalysedFlight, headings
-from .balls import Tick, precision
-from .orbit import RHO_SHARE, Ticks, tube
-from .result import Progress, Step
+from .balls import Tick
+from .phase import HARMONICS, basis
 
-__all__ = ["torus_steps", "finite_tube", "HARMONICS", "FIT_LAPS", "METRIC_AHEAD", "fit_torus",
-           "torus_defect"]
+__all__ = ["Torus", "fit_torus", "refine", "metric_field", "FIT_LAPS", "SWEEP_TICKS",
+           "METRIC_HARMONICS", "NEWTON"]
 
-HARMONICS = 20   # of the phase, per component
-FIT_LAPS = 5     # laps of the steady flight the torus is fitted to
-METRIC_AHEAD = 4  # the metric runs backwards from this many times the tube's ticks ahead
-
-
-def _basis(phases: np.ndarray) -> np.ndarray:
-    m = np.arange(1, HARMONICS + 1)
-    return np.hstack([np.ones((len(phases), 1)), np.cos(np.outer(phases, m)), np.sin(np.outer(phases, m))])
+FIT_LAPS = 5            # laps of the steady flight the torus is first fitted to
+NEWTON = 3              # Gauss-Newton steps of the collocation
+SWEEP_TICKS = 24_000    # the metric's backward sweep along the torus
+METRIC_KEEP = 3_000     # its first ticks, the fit's samples (the sweep forgets P = I by then)
+METRIC_HARMONICS = 12
 
 
-def fit_torus(flight: AnalysedFlight, lap_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """(coefficients (2H+1 × n), turns per lap of each component) of X(φ) fitted by least
-    squares to FIT_LAPS laps flown from here (copies); φ = 2π t / lap_s."""
+@dataclass(frozen=True)
+class Torus:
+    """X̃(φ) = basis(φ) · coefficients + φ τ; ω the phase's rate (rad/s), νh = ω h a tick's."""
+
+    coefficients: np.ndarray  # (2H+1) × n
+    turns: np.ndarray         # τ, whole turns per lap of each component
+    omega: float
+    h: float
+
+    @property
+    def step(self) -> float:
+        return self.omega * self.h
+
+    def at(self, phases: np.ndarray) -> np.ndarray:
+        return basis(phases) @ self.coefficients + np.outer(phases, self.turns)
+
+    def vector(self) -> np.ndarray:
+        """The phase function's coefficient input: the coefficients column-major, then τ."""
+        return np.concatenate([self.coefficients.ravel(order="F"), self.turns])
+
+
+def fit_torus(flight: AnalysedFlight, lap_s: float) -> Torus:
+    """X̃ fitted by least squares to FIT_LAPS laps flown from here (on copies)."""
     ticks = int(math.ceil(FIT_LAPS * lap_s / flight.h))
     times = flight.t + np.arange(ticks) * flight.h
     rows = np.hstack([flight.r(times), np.full((ticks, 1), LINK["measured"])])
     states = [flight.s[:CORE].copy()]
     for row in rows[:-1]:
         states.append(fly(flight.substeps, flight.loop, states[-1], row[None, :], flight.params)[0])
-    phase = 2 * math.pi * times / lap_s
+    omega = 2 * math.pi / lap_s
+    phase = omega * times
     x, head = np.array(states), headings(CORE)
     x[:, head] = np.unwrap(x[:, head], axis=0)  # the estimate's heading is kept in [-π, π)
     turns = np.zeros(CORE)
     turns[head] = np.round((x[-1, head] - x[0, head]) / (phase[-1] - phase[0]))
-    coefficients = np.linalg.lstsq(_basis(phase), x - np.outer(phase, turns), rcond=None)[0]
-    return coefficients, turns
+    coefficients = np.linalg.lstsq(basis(phase), x - np.outer(phase, turns), rcond=None)[0]
+    return Torus(coefficients, turns, omega, flight.h)
 
 
-def _torus(coefficients: np.ndarray, turns: np.ndarray, phases: np.ndarray) -> np.ndarray:
-    return _basis(phases) @ coefficients + np.outer(phases, turns)
+def _wrapped(d: np.ndarray) -> np.ndarray:
+    """d with each heading's difference taken in [-π, π)."""
+    head = headings(CORE)
+    d[..., head] = np.remainder(d[..., head] + math.pi, 2 * math.pi) - math.pi
+    return d
 
 
-def torus_defect(tick: Tick, flight: AnalysedFlight, lap_s: float, coefficients: np.ndarray,
-                 turns: np.ndarray, samples: int = 200) -> float:
-    """max over `samples` phases of ‖F(X(φ), φ) − X(φ + νh)‖ (floating point)."""
-    phases = 2 * math.pi * (np.arange(samples) + 0.5) / samples
-    rows = flight.r(phases * lap_s / (2 * math.pi))
-    start, end = _torus(coefficients, turns, phases), _torus(coefficients, turns,
-                                                            phases + 2 * math.pi * flight.h / lap_s)
-    worst = 0.0
-    for x, row, target in zip(start, rows, end):
-        nxt = tick.floats(x, np.append(row, LINK["measured"]), flight.params)[0]
-        worst = max(worst, float(np.linalg.norm(lap_difference(nxt, target, headings(CORE)))))
-    return worst
+def residual(tick: Tick, flight: AnalysedFlight, torus: Torus, phases: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """F(X̃(φ), φ) − X̃(φ + νh) (headings mod 2π) and ∂F/∂x at the phases, floating point."""
+    rows = flight.r(phases / torus.omega)
+    values, jacobians = zip(*(tick.floats(x, np.append(row, LINK["measured"]), flight.params)
+                              for x, row in zip(torus.at(phases), rows)))
+    return _wrapped(np.array(values) - torus.at(phases + torus.step)), np.array(jacobians)
 
 
-def _sweep(jacobians: np.ndarray, rho: float) -> list[np.ndarray]:
-    """P_0 … P_K by P_k = J_kᵀP_(k+1)J_k/ρ² + I backwards from P_K = I, symmetrised."""
-    out = [np.eye(CORE)]
-    for j in jacobians[::-1]:
-        p = j.T @ out[0] @ j / rho**2 + np.eye(CORE)
-        out.insert(0, (p + p.T) / 2)
-    return out
+def refine(tick: Tick, flight: AnalysedFlight, torus: Torus) -> tuple[Torus, float]:
+    """NEWTON Gauss-Newton steps of the collocation; the torus and its largest residual."""
+    size = 2 * HARMONICS + 1
+    phases = 2 * math.pi * (np.arange(2 * size) + 0.5) / (2 * size)
+    here, there = basis(phases), basis(phases + torus.step)
+    for _ in range(NEWTON):
+        g, jacobians = residual(tick, flight, torus, phases)
+        slope = np.vstack([np.kron(j, b) - np.kron(np.eye(CORE), c)
+                           for j, b, c in zip(jacobians, here, there)])
+        step = np.linalg.lstsq(slope, g.ravel(), rcond=None)[0]
+        torus = Torus(torus.coefficients - step.reshape(CORE, size).T, torus.turns, torus.omega,
+                      torus.h)
+    return torus, float(np.abs(residual(tick, flight, torus, phases)[0]).max())
 
 
-def _rate(jacobians: np.ndarray) -> float:
-    """The mean per-tick multiplier of the Jacobians' product: its spectral radius^(1/K)
-    (the product kept scaled)."""
-    product, logs = np.eye(CORE), 0.0
-    for j in jacobians:
-        product = j @ product
-        scale = float(np.abs(product).max())
-        product, logs = product / scale, logs + math.log(scale)
-    radius = float(np.abs(np.linalg.eigvals(product)).max())
-    return math.exp((logs + math.log(radius)) / len(jacobians))
+@dataclass(frozen=True)
+class MetricField:
+    """M(φ) from Fourier coefficients of its upper triangle."""
+
+    coefficients: np.ndarray  # (2K+1) × n(n+1)/2
+
+    def at(self, phase: float, order: int = 0) -> np.ndarray:
+        """M(φ) (order 0) or dM/dφ (order 1), symmetric."""
+        m = np.arange(1, METRIC_HARMONICS + 1)
+        if order == 0:
+            row = np.concatenate([[1.0], np.cos(m * phase), np.sin(m * phase)])
+        else:
+            row = np.concatenate([[0.0], -m * np.sin(m * phase), m * np.cos(m * phase)])
+        values, out = row @ self.coefficients, np.zeros((CORE, CORE))
+        upper = np.triu_indices(CORE)
+        out[upper] = values
+        out.T[upper] = values
+        return out
 
 
-def finite_tube(tick: Tick, flight: AnalysedFlight, cells: int, *, progress: Progress | None = None
-                ) -> Step:
-    """The tube over the next `cells` ticks of the flight proved in balls, the metric run
-    backwards from METRIC_LAPS × cells ticks ahead."""
-    ahead = Ticks(tick, flight, METRIC_AHEAD * cells)
-    states = ahead.states([arb(float(v)) for v in flight.s[:CORE]])
-    jacobians = np.array(ahead.jacobians(states[:-1]))
-    mean = _rate(jacobians)
-    rho = mean + RHO_SHARE * (1 - mean)
-    metrics = _sweep(jacobians, rho)
-    norms = [float(np.linalg.norm(np.linalg.cholesky(metrics[k + 1]).T @ j @
-                                  np.linalg.inv(np.linalg.cholesky(metrics[k]).T), 2))
-             for k, j in enumerate(jacobians[:cells])]
-    radius, why = tube(ahead, states, states[1:cells + 1], metrics, rho, progress)
-    figures = {"rho": rho, "cells": cells, "float_norm_max": max(norms), "tube_radius": radius}
-    if radius is None:
-        return Step("finite tube", False, why, figures)
-    return Step("finite tube", True, f"over the next {cells} ticks of the steady flight each tick "
-                f"maps its cell ‖x − X_k‖_(P_k) ≤ {radius:g} into the next, contracting by ρ = "
-                f"{rho:.7g} (the phase metric's per-tick norms ≤ {max(norms):.6g} in floating "
-                "point): a finite horizon, not the torus", figures)
-
-
-def torus_steps(tick: Tick, flight: AnalysedFlight, lap_s: float, *, bits: int,
-                progress: Progress | None = None) -> tuple[list[Step], int]:
-    """The torus fitted and measured, one lap's tube proved; the torus's tube over phase
-    cells not (see the module's docstring). The cells used."""
-    coefficients, turns = fit_torus(flight, lap_s)
-    defect = torus_defect(tick, flight, lap_s, coefficients, turns)
-    fitted = Step("torus fit", True, f"the steady flight fits an invariant torus X(φ) of "
-                  f"{HARMONICS} harmonics with a one-tick defect {defect:.2g} (floating point, "
-                  f"not an enclosure)", {"harmonics": HARMONICS, "float_defect": defect,
-                                         "ticks_per_lap": lap_s / flight.h})
-    cells = int(math.ceil(lap_s / flight.h))
-    with precision(bits):
-        horizon = finite_tube(tick, flight, cells, progress=progress)
-    return [fitted, horizon, Step("torus tube", False, "the tube over phase cells covering the "
-                                  "lap (Taylor models in the phase, the torus refined beyond double "
-                                  "precision) is not built in this version: no enclosure of the "
-                                  "invariant torus")], cells
+def metric_field(tick: Tick, flight: AnalysedFlight, torus: Torus, rho: float) -> MetricField:
+    """The phase metric of weight ρ along the rotation's orbit on X̃, fitted in the phase."""
+    phases = np.remainder(np.arange(SWEEP_TICKS) * torus.step, 2 * math.pi)
+    rows = np.hstack([flight.r(phases / torus.omega), np.full((SWEEP_TICKS, 1), LINK["measured"])])
+    states = torus.at(phases)
+    eye, p, kept = np.eye(CORE), np.eye(CORE), []
+    for k in range(SWEEP_TICKS - 1, -1, -1):
+        j = tick.floats(states[k], rows[k], flight.params)[1]
+        p = j.T @ p @ j / rho**2 + eye
+        p = (p + p.T) / 2
+        if k < METRIC_KEEP:
+            kept.append(p[np.triu_indices(CORE)])
+    samples = phases[:METRIC_KEEP]
+    fitted = np.linalg.lstsq(basis(samples, METRIC_HARMONICS), np.array(kept[::-1]), rcond=None)[0]
+    return MetricField(fitted)
