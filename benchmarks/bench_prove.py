@@ -31,6 +31,8 @@ def progress(done, total, note):
     bar = bar or Progress("prove", total, "cells")
     bar.update(done, note)
 result = prove(load_design(sys.argv[1]), progress=progress)
+for step in result.steps:
+    print(f"  {step.name}: {step.statement}", file=sys.stderr)
 print(json.dumps({"seconds": time.perf_counter() - start, "verdict": result.verdict,
                   "proved": result.proved, "cells": result.cells}))
 """

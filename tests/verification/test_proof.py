@@ -195,16 +195,16 @@ def test_the_ticks_wraps_are_whole_turns(design):
 
 
 def test_the_quasi_periodic_torus_not_proved_says_where(design):
-    """A covering too coarse (1000 cells): "not proved: invariant torus: phase …" at the
-    first cell, after its halvings, never "unstable", with the figures of the tube tried."""
+    """A covering too coarse (1000 cells): the affine metric is not positive definite over
+    the first cell, "not proved: invariant torus: …", never "unstable", with the figures of
+    the tube tried."""
     result = proof.prove(design, cover=graph.Cover(1000, graph.RADIUS, graph.RHO))
     fit, torus_step = result.steps
     assert fit.proved and fit.figures["ticks_per_lap"] == pytest.approx(282.74, abs=0.01)
     assert fit.figures["float_defect"] < 1e-11
-    assert result.verdict.startswith("not proved: invariant torus: phase 0.00")
-    assert "unstable" not in result.verdict
+    assert result.verdict == "not proved: invariant torus: the metric is not positive definite on cell 0"
     assert torus_step.figures["metric_cells"] == 1000 and torus_step.figures["tube_radius"] == graph.RADIUS
-    assert result.cells == torus_step.figures["checks"] == graph.SPLITS + 1
+    assert result.cells == torus_step.figures["checks"] == 0
 
 
 def test_prove_without_python_flint_is_unusable_input(monkeypatch, capsys):

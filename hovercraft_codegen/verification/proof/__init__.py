@@ -3,9 +3,11 @@
 
 A constant reference (a hover): the fixed point, its neutral pair and the transverse
 contraction (`hover`); a lap of whole ticks: the periodic flight's tube and lap map
-(`orbit`); otherwise a quasi-periodic flight, whose torus is fitted and measured but not
-proved (`torus`). A claim not proved says which step failed and why; it is "not proved",
-never "unstable". Deterministic: fixed precision, box, radii and cells, stated in the result.
+(`orbit`); otherwise a quasi-periodic flight: its torus fitted and refined with its metric
+field (`torus`), the tick composed with it as a function of the phase (`phase`), and the
+invariant torus proved by the graph transform over phase cells (`graph`). A claim not
+proved says which step failed and why; it is "not proved", never "unstable".
+Deterministic: fixed precision, box, radii and cells, stated in the result.
 """
 
 from __future__ import annotations

@@ -172,7 +172,7 @@ class _Checker:
             rest = spread.transpose() * target * mid + mid.transpose() * target * spread + \
                 spread.transpose() * target * spread
             for end in (-half, half):
-                test = rho * rho * pieces.over(piece, arb(offset + end)) - \
+                test = rho * rho * pieces.over(piece, arb(offset) + arb(end)) - \
                     mid.transpose() * pieces.over(k, shift + arb(end)) * mid - rest
                 pivot = positive_definite(test)
                 if pivot is not None:
@@ -194,6 +194,8 @@ def cover(phase: PhaseTick, tick: Tick, torus: Torus, params: np.ndarray, field:
     checked, worst = 0, 0.0
     for j in range(settings.cells) if only is None else only:
         pending = [(0.0, pieces.width / 2 * (1 + PAD), 0)]
+        if positive_definite(pieces.over(j, arb(0, pending[0][1]))) is not None:
+            return Cell(checked, worst, f"the metric is not positive definite on cell {j}")
         while pending:
             offset, half, depth = pending.pop()
             bound, why = checker.check(j, offset, half)
