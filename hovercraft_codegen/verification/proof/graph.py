@@ -133,7 +133,7 @@ class _Checker:
         defect = self._defect(at[2], at[3], over[4], half)
         images = self._images(centre, half)
         worst = max(norm_bound(defect, self.pieces.over(k, shift + arb(0, half))) for k, shift in images)
-        if not worst <= (1 - self.cover.rho) * self.cover.radius:
+        if not arb(worst) <= (1 - arb(self.cover.rho)) * arb(self.cover.radius):
             return worst, (f"{where}: the defect {worst:.3g} exceeds (1 − ρ) r = "
                            f"{(1 - self.cover.rho) * self.cover.radius:.3g}")
         why = self._contraction(over[0], over[1], piece, offset, half, images)
@@ -147,7 +147,7 @@ class _Checker:
 
     def _defect(self, d: Sequence[arb], d1: Sequence[arb], d2: Sequence[arb], half: float) -> list[arb]:
         """d(Φ) by the Taylor form, the headings less their whole turns (decided at the centre)."""
-        spread, square = arb(0, half), arb(half * half / 2, half * half / 2)
+        spread, square = arb(0, half), arb(half) * arb(half) * arb(0.5, 0.5)  # s, s² ∈ [0, half²]
         out = []
         for i, (v, v1, v2) in enumerate(zip(d, d1, d2)):
             if i in headings(CORE):

@@ -99,7 +99,7 @@ def _metrics(jacobians: np.ndarray, rho: float) -> list[np.ndarray]:
 def norm_bound(d: list[arb], p: arb_mat) -> float:
     """An upper bound of ‖d‖_P = (dᵀPd)^½."""
     column = arb_mat([[v] for v in d])
-    return math.sqrt(upper((column.transpose() * p * column)[0, 0]))
+    return math.nextafter(math.sqrt(upper((column.transpose() * p * column)[0, 0])), math.inf)
 
 
 def cell_widths(p: arb_mat, radius: float) -> list[float]:
