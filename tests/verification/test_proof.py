@@ -108,6 +108,7 @@ def test_a_periodic_flight_is_proved():
     assert result.proved, result.verdict
     lap = result.steps[-1].figures
     assert result.cells == 1260 and lap["cells"] == 1260
+    assert result.box.endswith(", proved at 1e-10")  # the first radius tried
     multiplier = nominal_outcome(design).multipliers[0]
     assert multiplier <= lap["multiplier_bound"] < multiplier + 0.05
     assert "unique periodic flight" in result.steps[-1].statement
