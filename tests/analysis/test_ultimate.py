@@ -172,3 +172,18 @@ def test_a_disturbance_is_its_value_on_each_interval_and_its_tail_beyond():
     np.testing.assert_array_equal(worst.at(np.array([0.0, 0.999, 1.0, 2.9, 3.0, 7.0, -0.1])),
                                   [[1, 0], [1, 0], [0, -1], [0, -1], [0.6, 0.8], [0.6, 0.8],
                                    [0.6, 0.8]])
+
+
+def test_the_search_starts_from_directions_covering_the_half_sphere():
+    """The scalar radius's 96 start directions (a Fibonacci lattice): unit vectors on the
+    upper half-sphere with no direction farther than 0.3 rad from one of them (an even
+    spread of 96 caps of 2π/96 sr has radius about 0.15 rad)."""
+    from hovercraft_codegen.analysis.ultimate import _sphere
+
+    points = _sphere(96, 3)
+    np.testing.assert_allclose(np.linalg.norm(points, axis=1), 1.0)
+    assert np.all(points[:, 2] > 0)
+    probes = np.random.default_rng(1).normal(size=(4000, 3))
+    probes /= np.linalg.norm(probes, axis=1, keepdims=True)
+    probes[:, 2] = np.abs(probes[:, 2])
+    assert np.arccos(np.clip((probes @ points.T).max(axis=1), -1.0, 1.0)).max() < 0.3
