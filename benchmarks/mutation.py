@@ -118,12 +118,15 @@ def rechecked(found: dict[str, str]) -> dict[str, str]:
 
 def recheck(found: dict[str, str]) -> dict[str, dict]:
     """Run each survivor listed in mutation_recheck.toml against its tests, in mutants/ with
-    the mutant selected (MUTANT_UNDER_TEST) and a cache of its own; the exit codes."""
+    the mutant selected (MUTANT_UNDER_TEST) and a cache of its own (again only where an
+    earlier recheck with the same tests did not kill it); the exit codes."""
     listed = tomllib.loads(RECHECK.read_text()) if RECHECK.is_file() else {}
-    runs = {}
+    runs = json.loads(RECHECKED.read_text()) if RECHECKED.is_file() else {}
     for name, tests in sorted(listed.items()):
-        if found.get(name) not in NOT_KILLED:
-            continue
+        done = runs.get(name)
+        if found.get(name) not in NOT_KILLED or (done and done["tests"] == tests
+                                                  and done["exit"] not in (0, 5)):
+            continue  # killed by mutmut, or already on an earlier recheck with these tests
         with tempfile.TemporaryDirectory() as cache:
             env = os.environ | {"MUTANT_UNDER_TEST": name, "HOVERCRAFT_CODEGEN_CACHE": cache}
             done = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider",
