@@ -129,11 +129,11 @@ def recheck(found: dict[str, str]) -> dict[str, dict]:
             continue  # killed by mutmut, or already on an earlier recheck with these tests
         with tempfile.TemporaryDirectory() as cache:
             env = os.environ | {"MUTANT_UNDER_TEST": name, "HOVERCRAFT_CODEGEN_CACHE": cache}
-            done = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider",
+            result = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider",
                                    "-q", "-x", *tests], cwd=ROOT / "mutants", env=env,
                                   capture_output=True, text=True)
-        runs[name] = {"tests": tests, "exit": done.returncode}
-        print(f"{name}: exit {done.returncode} ({' '.join(tests)})")
+        runs[name] = {"tests": tests, "exit": result.returncode}
+        print(f"{name}: exit {result.returncode} ({' '.join(tests)})")
     RECHECKED.parent.mkdir(exist_ok=True)
     RECHECKED.write_text(json.dumps(runs, indent=1))
     return runs
