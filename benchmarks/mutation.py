@@ -130,8 +130,8 @@ def recheck(found: dict[str, str]) -> dict[str, dict]:
         with tempfile.TemporaryDirectory() as cache:
             env = os.environ | {"MUTANT_UNDER_TEST": name, "HOVERCRAFT_CODEGEN_CACHE": cache}
             result = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider",
-                                   "-q", "-x", *tests], cwd=ROOT / "mutants", env=env,
-                                  capture_output=True, text=True)
+                                     "-q", "-x", *tests], cwd=ROOT / "mutants", env=env,
+                                    capture_output=True, text=True)
         runs[name] = {"tests": tests, "exit": result.returncode}
         print(f"{name}: exit {result.returncode} ({' '.join(tests)})")
     RECHECKED.parent.mkdir(exist_ok=True)
