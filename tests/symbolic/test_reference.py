@@ -71,7 +71,7 @@ BAD = [
      r"needs times \(s, at each point\) or speed \(m/s along the legs\)"),
     ({"kind": "waypoints", "points": [[0, 0], [1, 1]], "speed": 1.0, "closed": "yes"},
      "closed = 'yes': must be true or false"),
-    ({"kind": "waypoints", "points": [[0, 0], [0, 0]], "speed": 1.0}, "consecutive points must differ"),
+    ({"kind": "waypoints", "points": [[0, 0], [0, 0]], "speed": 1.0}, "consecutive points must differ \\(a leg of zero length has no time\\)"),
     ({"kind": "waypoints", "points": [[0, 0], [float("nan"), 1]], "speed": 1.0},
      r"points = \[\[0, 0\], \[nan, 1\]\]"),
     ({"kind": "waypoints", "points": [[0, 0], [1, 1]], "speed": 1.0, "closed": 1},
