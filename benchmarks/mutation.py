@@ -139,6 +139,22 @@ def recheck(found: dict[str, str]) -> dict[str, dict]:
     return runs
 
 
+def removed(found: dict[str, str]) -> dict[str, str]:
+    """The statuses with each survivor whose function is no longer in the source (code
+    removed since the run) marked removed: left out of the score, as the equivalent ones."""
+    gone = {}
+    for name, status in found.items():
+        if status in NOT_KILLED:
+            module = module_of(name)
+            path = ROOT / Path(*module.split(".")).with_suffix(".py")
+            if not path.exists():
+                path = path.with_suffix("") / "__init__.py"
+            mangled = name.split("__mutmut_")[0].rsplit(".", 1)[1]
+            if not path.exists() or not function_line(path, mangled):
+                gone[name] = "removed"
+    return found | gone
+
+
 def tally(found: dict[str, str], equivalent: dict[str, str]) -> dict[str, Counter]:
     """Counts per package: generated, each status, equivalent."""
     counts: dict[str, Counter] = defaultdict(Counter)
@@ -206,8 +222,9 @@ def sample(names: list[str], per_package: int, seed: int) -> list[str]:
 
 def table(counts: dict[str, Counter]) -> list[str]:
     rows = ["| package | mutants | checked | killed | of which timed out | of which crashed "
-            "| of which on recheck | survived | no test reaches | equivalent | not checked | score |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+            "| of which on recheck | survived | no test reaches | equivalent | code removed "
+            "| not checked | score |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     total: Counter = Counter()
     for package in sorted(counts):
         total.update(counts[package])
@@ -217,7 +234,7 @@ def table(counts: dict[str, Counter]) -> list[str]:
                     f"{sum(c[s] for s in KILLED)} | {c['timeout']} | "
                     f"{c['suspicious'] + c['segfault']} | {c['killed on recheck']} | "
                     f"{c['survived']} | {c['no tests']} | "
-                    f"{c['equivalent']} | {c['not checked']} | "
+                    f"{c['equivalent']} | {c['removed']} | {c['not checked']} | "
                     f"{weighted_score(counts) if package == '**all**' and c['not checked'] else score(c)} |")
     return rows
 
@@ -227,11 +244,14 @@ def survivors(found: dict[str, str], equivalent: dict[str, str]) -> list[str]:
     only on recheck (with the tests that killed it)."""
     runs = json.loads(RECHECKED.read_text()) if RECHECKED.is_file() else {}
     rows = ["| mutant | file:line | change | status |", "|---|---|---|---|"]
-    for name in sorted(n for n, s in found.items() if s in NOT_KILLED or s == "killed on recheck"):
+    for name in sorted(n for n, s in found.items()
+                       if s in NOT_KILLED or s in ("killed on recheck", "removed")):
         path, line, what = change(name)
         note = (f"equivalent: {equivalent[name]}" if name in equivalent and found[name] in NOT_KILLED
                 else f"killed on recheck by {', '.join(runs[name]['tests'])}"
-                if found[name] == "killed on recheck" else found[name])
+                if found[name] == "killed on recheck"
+                else "its function is no longer in the source: removed since the run"
+                if found[name] == "removed" else found[name])
         rows.append(f"| `{name.split('.', 1)[1]}` | {path}:{line} | {what.replace('|', '∣')} | "
                     f"{note} |")
     return rows if len(rows) > 2 else ["None among the mutants checked."]
@@ -285,7 +305,7 @@ def main() -> None:
     found = statuses(ROOT / "mutants")
     if args.recheck:
         recheck(found)
-    text = page(rechecked(found), equivalent, args.seconds)
+    text = page(removed(rechecked(found)), equivalent, args.seconds)
     if args.page is not None:
         args.page.write_text(text)
     print(text)
