@@ -69,8 +69,7 @@ def module_of(name: str) -> str:
 
 def function_line(path: Path, mangled: str) -> int:
     """The line of `def` of mutmut's mangled function (x_f, xǁClassǁmethod) in `path`."""
-    parts = mangled.removeprefix("x").lstrip("_ǁ").split("ǁ") if "ǁ" in mangled else \
-        [mangled.removeprefix("x_")]
+    parts = mangled.split("ǁ")[1:] if "ǁ" in mangled else [mangled.removeprefix("x_")]
     tree = ast.parse(path.read_text())
     scope: list = tree.body
     for part in parts:
