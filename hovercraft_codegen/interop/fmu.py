@@ -115,19 +115,20 @@ def fmi_headers() -> dict[str, str]:
     return {name: folder.joinpath(name).read_text() for name in HEADERS}
 
 
-def entry_points() -> list[tuple[str, str]]:
-    """(type, name) of every function the standard's fmi2Functions.h declares, in its order:
-    the wrapper declares them so, without the header's macros of their names."""
-    found = ENTRY_POINT.findall(fmi_headers()["fmi2Functions.h"])
+def entry_points(header: str) -> list[tuple[str, str]]:
+    """(type, name) of every function the standard's fmi2Functions.h (`header`, its text)
+    declares, in its order: the wrapper declares them so, without the header's macros of
+    their names."""
+    found = ENTRY_POINT.findall(header)
     if not found:
         raise BuildError("fmi2Functions.h declares no FMI2_Export entry point: not the FMI 2.0 "
                          "standard's header")
     return found
 
 
-def fmi_version() -> str:
-    """The standard's version string (fmi2Functions.h's fmi2Version)."""
-    found = VERSION.search(fmi_headers()["fmi2Functions.h"])
+def fmi_version(header: str) -> str:
+    """The standard's version string (fmi2Functions.h's fmi2Version; `header`, its text)."""
+    found = VERSION.search(header)
     if found is None:
         raise BuildError("fmi2Functions.h defines no fmi2Version: not the FMI 2.0 standard's header")
     return found.group(1)
@@ -139,11 +140,12 @@ def _guid(design: Design) -> str:
 
 def _wrapper(design: Design, guid: str) -> str:
     """fmu.c: the value references, and switches over the layout's reals."""
+    header = fmi_headers()["fmi2Functions.h"]
     return environment(__package__).get_template("fmu.c.jinja").render(
         digest=design.digest, guid=guid, value_references=_value_references().items(),
         inputs=INPUTS, outputs=OUTPUTS, estimates=ESTIMATES, reference=REFERENCE_SHOWN,
-        period_text=f'"1/{design.loop.rate_hz:g}"', entry_points=entry_points(),
-        fmi_version=fmi_version())
+        period_text=f'"1/{design.loop.rate_hz:g}"', entry_points=entry_points(header),
+        fmi_version=fmi_version(header))
 
 
 def model_description(design: Design, guid: str) -> str:

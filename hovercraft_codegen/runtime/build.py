@@ -27,7 +27,7 @@ from ..paths import cache_root
 from ..toolchain import FLAG_SETS, BuildConfig
 
 __all__ = ["BuildConfig", "BuildError", "compile_shared", "build_extension",
-           "build_extension_from", "load_extension", "python_includes", "STRICT_FLAGS",
+           "build_extension_from", "load_extension", "python_includes", "STRICT_FLAGS", "EXTENSION_FLAGS",
            "c_sources", "main"]
 
 BUILD = BuildConfig()

@@ -32,7 +32,7 @@ from ..analysis.values import parameter_values
 from ..design import Design
 from ..layout import ESTIMATE, MEASUREMENT, PLANT, REFERENCE, Field, Struct, Variant
 from ..paths import cache_root
-from ..runtime.build import BUILD, compile_shared, load_extension
+from ..runtime.build import BUILD, EXTENSION_FLAGS, compile_shared, load_extension
 from ..symbolic.derived import code_key
 
 __all__ = ["LOOP_STATE", "LOOP_PARAMETERS", "LOOP_OUTPUTS", "CORE", "MEASURED", "OBSERVER_INPUTS",
@@ -72,7 +72,7 @@ LoopName = Literal["sampled", "continuous"]
 MODULE = "_loops"
 # the extensions' flags at -O1: these straight-line kernels compile much faster than at -O2
 # (one build per version of the code, inside a cold `verify`)
-FLAGS = tuple("-O1" if flag == "-O2" else flag for flag in BUILD.extension + BUILD.python_api)
+FLAGS = tuple("-O1" if flag == "-O2" else flag for flag in EXTENSION_FLAGS)
 _VARIANT = Variant("loops", "double", "d")
 
 
