@@ -63,6 +63,11 @@ def package_of(name: str) -> str:
     return name.split(".")[1]
 
 
+def function_of(name: str) -> str:
+    """mutmut's mangled function of a mutant (`x_f`, `xǁClassǁmethod`)."""
+    return name.split("__mutmut_")[0].rsplit(".", 1)[1]
+
+
 def module_of(name: str) -> str:
     return name.split("__mutmut_")[0].rsplit(".", 1)[0]
 
@@ -91,7 +96,7 @@ def change(name: str) -> tuple[str, int, str]:
     diff = get_diff_for_mutant(name, path=found.path).splitlines()
     source = Path(str(found.path)).relative_to(Path.cwd() / "mutants") \
         if Path(str(found.path)).is_absolute() else Path(str(found.path))
-    mangled = name.split("__mutmut_")[0].rsplit(".", 1)[1]
+    mangled = function_of(name)
     start = function_line(ROOT / source, mangled)
     offset, old, new = 0, [], []
     for text in diff:
@@ -108,11 +113,22 @@ def change(name: str) -> tuple[str, int, str]:
     return str(source), line, f"`{' '.join(old)}` → `{' '.join(new)}`"
 
 
+def recheck_runs() -> dict[str, dict]:
+    """The survivors' recheck runs on record: name -> tests and exit code."""
+    return json.loads(RECHECKED.read_text()) if RECHECKED.is_file() else {}
+
+
+def killed_by(run: dict) -> bool:
+    """Whether a recheck run killed its mutant: its tests failed or could not run (pytest's
+    0 is a pass, 5 no test collected)."""
+    return run["exit"] not in (0, 5)
+
+
 def rechecked(found: dict[str, str]) -> dict[str, str]:
     """The statuses with each survivor that failed its recheck counted as killed on recheck."""
-    runs = json.loads(RECHECKED.read_text()) if RECHECKED.is_file() else {}
+    runs = recheck_runs()
     return found | {name: "killed on recheck" for name, run in runs.items()
-                    if found.get(name) in NOT_KILLED and run["exit"] not in (0, 5)}
+                    if found.get(name) in NOT_KILLED and killed_by(run)}
 
 
 def recheck(found: dict[str, str]) -> dict[str, dict]:
@@ -120,11 +136,11 @@ def recheck(found: dict[str, str]) -> dict[str, dict]:
     the mutant selected (MUTANT_UNDER_TEST) and a cache of its own (again only where an
     earlier recheck with the same tests did not kill it); the exit codes."""
     listed = tomllib.loads(RECHECK.read_text()) if RECHECK.is_file() else {}
-    runs = json.loads(RECHECKED.read_text()) if RECHECKED.is_file() else {}
+    runs = recheck_runs()
     for name, tests in sorted(listed.items()):
         done = runs.get(name)
         if found.get(name) not in NOT_KILLED or (done and done["tests"] == tests
-                                                  and done["exit"] not in (0, 5)):
+                                                  and killed_by(done)):
             continue  # killed by mutmut, or already on an earlier recheck with these tests
         with tempfile.TemporaryDirectory() as cache:
             env = os.environ | {"MUTANT_UNDER_TEST": name, "HOVERCRAFT_CODEGEN_CACHE": cache}
@@ -148,7 +164,7 @@ def removed(found: dict[str, str]) -> dict[str, str]:
             path = ROOT / Path(*module.split(".")).with_suffix(".py")
             if not path.exists():
                 path = path.with_suffix("") / "__init__.py"
-            mangled = name.split("__mutmut_")[0].rsplit(".", 1)[1]
+            mangled = function_of(name)
             if not path.exists() or not function_line(path, mangled):
                 gone[name] = "removed"
     return found | gone
@@ -241,7 +257,7 @@ def table(counts: dict[str, Counter]) -> list[str]:
 def survivors(found: dict[str, str], equivalent: dict[str, str]) -> list[str]:
     """Every mutant mutmut's selection did not kill: survived, reached by no test, or killed
     only on recheck (with the tests that killed it)."""
-    runs = json.loads(RECHECKED.read_text()) if RECHECKED.is_file() else {}
+    runs = recheck_runs()
     rows = ["| mutant | file:line | change | status |", "|---|---|---|---|"]
     for name in sorted(n for n, s in found.items()
                        if s in NOT_KILLED or s in ("killed on recheck", "removed")):
