@@ -2,23 +2,26 @@
 periodic flight proved (their enclosures against the certificate's floating-point
 figures), cells of the quasi-periodic torus proved, and the proof refusing where it must:
 a lost loop, a wrong metric, a box or tube too large or too small, an undecided wrap,
-python-flint missing. (The whole torus, 100 000 cells, is `benchmarks/bench_prove.py`'s.)"""
+python-flint missing; the Taylor forms the torus's cells stand on against CasADi's
+derivatives and literal forms."""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
 pytest.importorskip("flint")
+from flint import arb, arb_mat  # noqa: E402
 
 from hovercraft_codegen.cli import main  # noqa: E402
 from hovercraft_codegen.design import load_design  # noqa: E402
 from hovercraft_codegen.verification import proof  # noqa: E402
 from hovercraft_codegen.verification.analysed_loops import fly  # noqa: E402
-from hovercraft_codegen.verification.proof import graph, torus  # noqa: E402
+from hovercraft_codegen.verification.proof import graph, taylor, torus  # noqa: E402
 from hovercraft_codegen.verification.proof.balls import balls, closed_tick, precision  # noqa: E402
 from hovercraft_codegen.verification.proof.hover import FREE, mirrored  # noqa: E402
 from hovercraft_codegen.verification.proof.phase import phase_tick  # noqa: E402
@@ -121,7 +124,7 @@ def test_the_lost_euler_loop_at_30_hz_is_refused(design):
     assert "unstable" not in result.verdict
 
 
-WRAP_CELL = 307  # of 100 000: the headings ψ, ψ̂ cross ±π at φ ≈ 0.01929 on the paper's ellipse
+WRAP_CELL = 0  # of 256: the headings ψ, ψ̂ cross ±π at φ ≈ 0.01929 on the paper's ellipse
 
 
 @pytest.fixture(scope="module")
@@ -134,12 +137,12 @@ def ellipse_torus(design):
     return flight, tick, fitted, residual, torus.metric_field(tick, flight, fitted, graph.RHO_METRIC)
 
 
-def _cells(design, parts, cells, settings=None, tick=None, field=None):
-    flight, wrapped, fitted, _, metric = parts
+def _cells(design, parts, cells, settings=None, phase=None, field=None):
+    flight, _, fitted, _, metric = parts
     settings = settings or graph.Cover(graph.CELLS, graph.RADIUS, graph.RHO)
     with precision(128):
-        return graph.cover(phase_tick(design), tick or wrapped, fitted, flight.params,
-                           field or metric, settings, only=cells)
+        return graph.cover(phase or phase_tick(design), fitted, flight.params, field or metric,
+                           settings, only=cells)
 
 
 def test_the_torus_is_refined_below_double_precisions_fit(ellipse_torus, design):
@@ -156,14 +159,58 @@ def test_the_torus_is_refined_below_double_precisions_fit(ellipse_torus, design)
         assert np.abs(gap).max() < 1e-10
 
 
-def test_the_torus_cells_hold_in_the_phase_metric(ellipse_torus, design):
-    """Cells of the paper's ellipse (one where the headings wrap): (a) and (b) hold, the
-    defect's bound below (1 − ρ) r; the wrap cell is undecided when the wraps are not taken
-    modulo 2π, and then said so."""
-    found = _cells(design, ellipse_torus, [0, WRAP_CELL, 50_000])
-    assert found.why == "" and found.checked == 3
-    assert 0 < found.defect <= (1 - graph.RHO) * graph.RADIUS
-    strict = _cells(design, ellipse_torus, [WRAP_CELL], tick=closed_tick(design.simulation.substeps))
+def test_the_phase_functions_taylor_coefficients_are_casadis_derivatives(ellipse_torus, design):
+    """The series walk's coefficients of d and ∂F/∂x at a phase are CasADi's forward
+    derivatives of the same function in floating point (f′ and f″/2), off the torus too."""
+    flight, _, fitted, _, _ = ellipse_torus
+    phase, phi = phase_tick(design), ca.SX.sym("phi")
+    offset = np.linspace(-1e-3, 1e-3, 15)
+    rest = np.concatenate([flight.params, [fitted.omega, fitted.step], offset])
+    outputs = phase.floats(phi, fitted.vector(), rest)
+    values = ca.vertcat(outputs[2], outputs[3])
+    first = ca.jacobian(values, phi)
+    function = ca.Function("f", [phi], [values, first, ca.jacobian(first, phi) / 2])
+    expected = [np.array(v).ravel() for v in function(0.7)]
+    with precision(128):
+        d, j = phase.taylor(arb(0.7), balls(fitted.vector()), balls(rest[:-15]), balls(offset), 3)
+    found = np.array([[float(c.mid()) for c in entry] for entry in d + j])
+    for k in range(3):
+        assert np.allclose(found[:, k], expected[k], rtol=1e-9, atol=1e-12), k
+
+
+def test_a_matrix_form_is_positive_on_its_interval_just_inside_its_bound():
+    """positive_on proves 1 − c s² > 0 on |s| ≤ 1 for c = 0.49 (its bound: 1 − 2c), not
+    for c = 0.51; a form positive at both ends but not between, −0.1 + 1.1 s², is refused;
+    and a matrix form's congruence leaves a badly scaled but definite form provable."""
+    one = lambda *c: [arb_mat([[arb(v)]]) for v in c]  # noqa: E731
+    assert taylor.positive_on(one(1, 0, -0.49), 1.0) is None
+    assert taylor.positive_on(one(1, 0, -0.51), 1.0) == 0
+    assert taylor.positive_on(one(-0.1, 0, 1.1), 1.0) == 0
+    scaled = [arb_mat([[arb(1e4), arb(0)], [arb(0), arb(1)]]),
+              arb_mat([[arb(1e3), arb(0)], [arb(0), arb(0.1)]])]
+    assert taylor.positive_on(scaled, 0.5) is None  # 1e4 ± 500 and 1 ± 0.05: definite
+    assert taylor.positive_on(scaled, 11.0) == 0    # 1e4 − 1.1e4 < 0 at s = −11
+
+
+def test_the_paper_ellipse_is_proved(design):
+    """The whole torus of the paper's ellipse: every cell holds at its first check, the
+    defect's bound below (1 − ρ) r, and the fibre exponent's bound is ln ρ / h."""
+    result = proof.prove(design)
+    assert result.proved, result.verdict
+    fit, step = result.steps
+    assert fit.figures["ticks_per_lap"] == pytest.approx(282.74, abs=0.01)
+    figures = step.figures
+    assert result.cells == figures["checks"] == figures["phase_cells"] == graph.CELLS
+    assert 0 < figures["defect_bound"] <= (1 - graph.RHO) * graph.RADIUS
+    assert figures["exponent_upper_per_s"] == pytest.approx(45 * math.log(graph.RHO), rel=1e-9)
+    assert "a unique invariant torus in the tube" in step.statement
+
+
+def test_the_torus_cells_need_the_wraps_taken_modulo_a_turn(ellipse_torus, design):
+    """The cell where the headings wrap holds with the wraps taken modulo 2π and is
+    undecided, and said so, when they are not."""
+    assert _cells(design, ellipse_torus, [WRAP_CELL]).why == ""
+    strict = _cells(design, ellipse_torus, [WRAP_CELL], phase=phase_tick(design, turns=False))
     assert "undecided" in strict.why and "floor" in strict.why
 
 
@@ -180,32 +227,12 @@ def test_a_wrong_metric_or_tube_fails_the_cells(ellipse_torus, design):
     assert "the defect" in small.why and "exceeds (1 − ρ) r" in small.why
 
 
-def test_the_ticks_wraps_are_whole_turns(design):
-    """The premise of taking an undecided wrap at any whole number: a whole turn of either
-    heading changes the tick only by whole turns of the headings."""
-    flight = nominal_flight(design)
-    tick, x = closed_tick(design.simulation.substeps), _state(3)
-    r = np.append(flight.r(np.array([1.0]))[0], 0.0)
-    base = tick.floats(x, r, flight.params)[0]
-    for heading in (4, 12):
-        turned = x.copy()
-        turned[heading] += 2 * math.pi
-        gap = tick.floats(turned, r, flight.params)[0] - base
-        assert np.allclose(np.remainder(gap[[4, 12]] + math.pi, 2 * math.pi) - math.pi, 0, atol=1e-12)
-        assert np.allclose(np.delete(gap, [4, 12]), 0, atol=1e-12)
-
-
-def test_the_quasi_periodic_torus_not_proved_says_where(design):
-    """A covering too coarse (1000 cells): the affine metric is not positive definite over
-    the first cell, "not proved: invariant torus: …", never "unstable", with the figures of
-    the tube tried."""
-    result = proof.prove(design, cover=graph.Cover(1000, graph.RADIUS, graph.RHO))
-    fit, torus_step = result.steps
-    assert fit.proved and fit.figures["ticks_per_lap"] == pytest.approx(282.74, abs=0.01)
-    assert fit.figures["float_defect"] < 1e-11
-    assert result.verdict == "not proved: invariant torus: the metric is not positive definite on cell 0"
-    assert torus_step.figures["metric_cells"] == 1000 and torus_step.figures["tube_radius"] == graph.RADIUS
-    assert result.cells == torus_step.figures["checks"] == 0
+def test_a_cover_too_coarse_is_not_proved_and_says_where(ellipse_torus, design):
+    """Eight cells: over the first, even halved three times, the torque's saturation is not
+    decided; it says so, with the phase and the instruction."""
+    coarse = _cells(design, ellipse_torus, [0], graph.Cover(8, graph.RADIUS, graph.RHO))
+    assert coarse.why.startswith("phase ") and coarse.checked == graph.SPLITS + 1
+    assert "undecided" in coarse.why and "torque_max" in coarse.why
 
 
 def test_prove_without_python_flint_is_unusable_input(monkeypatch, capsys):

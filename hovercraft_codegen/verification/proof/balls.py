@@ -1,8 +1,11 @@
 """The closed-loop tick of `loops` evaluated in ball arithmetic (python-flint's arb): the
 CasADi SX algorithm walked instruction by instruction, compiled once into straight-line
-Python over arb balls. Every comparison, `if_else`, `fmin`/`fmax` (the saturations and
-clips) and `floor` (the heading's wrap) is decided on the balls it meets; one that is not
-raises `Undecided`, naming the instruction and its operands.
+Python over arb balls, or over truncated Taylor series of balls (arb_series: the same
+walk then carries a function's derivatives in one variable). Every comparison, `if_else`,
+`fmin`/`fmax` (the saturations and clips) and `floor` (the heading's wrap) is decided on
+the balls it meets (a series' constant term: its value over the whole ball of the
+variable, so that the branch taken holds on all of it and its derivatives are the
+branch's); one that is not raises `Undecided`, naming the instruction and its operands.
 
 Also the few matrix tools the proofs need: balls from floats (exact), Cholesky positivity,
 norms' upper bounds.
@@ -18,13 +21,13 @@ from functools import cache
 import casadi as ca
 import flint
 import numpy as np
-from flint import arb, arb_mat
+from flint import arb, arb_mat, arb_series
 
 from ..analysed_loops import CONSTANTS, CORE, LINK, LOOP_PARAMETERS, LOOP_STATE, LOOPS, PARAMETERS
 from ..loops import loop_functions
 
-__all__ = ["Undecided", "precision", "closed_tick", "Tick", "balls", "ball_matrix", "to_float",
-           "positive_definite", "upper", "widest"]
+__all__ = ["Undecided", "precision", "terms", "value_of", "closed_tick", "Tick", "balls",
+           "ball_matrix", "to_float", "positive_definite", "upper", "widest"]
 
 BALL = Callable[[Sequence[arb], Sequence[arb], Sequence[arb]], list[arb]]
 _NAMES = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}
@@ -47,12 +50,35 @@ def precision(bits: int) -> Iterator[None]:
         flint.ctx.prec = before
 
 
+@contextmanager
+def terms(n: int) -> Iterator[None]:
+    """arb_series' truncation (n terms: to order n − 1) within the block."""
+    before = flint.ctx.cap
+    flint.ctx.cap = n
+    try:
+        yield
+    finally:
+        flint.ctx.cap = before
+
+
 def _undecided(k: str, op: str, *operands: arb) -> Undecided:
     shown = ", ".join(a.str(5, radius=True) for a in operands)
     return Undecided(f"branch {op} at instruction {k} undecided on the box (operands {shown})")
 
 
-def _less(k: str, a: arb, b: arb, strict: bool) -> arb:
+Value = arb | arb_series
+
+
+def value_of(a: Value) -> arb:
+    """A ball's value, or a series' constant term."""
+    if isinstance(a, arb):
+        return a
+    terms = a.coeffs()
+    return terms[0] if terms else _ZERO
+
+
+def _less(k: str, a: Value, b: Value, strict: bool) -> arb:
+    a, b = value_of(a), value_of(b)
     if (a < b) if strict else (a <= b):
         return _ONE
     if (a >= b) if strict else (a > b):
@@ -60,7 +86,8 @@ def _less(k: str, a: arb, b: arb, strict: bool) -> arb:
     raise _undecided(k, "<" if strict else "<=", a, b)
 
 
-def _truth(k: str, c: arb) -> bool:
+def _truth(k: str, c: Value) -> bool:
+    c = value_of(c)
     if c.is_zero():
         return False
     if not c.contains(0):
@@ -68,25 +95,28 @@ def _truth(k: str, c: arb) -> bool:
     raise _undecided(k, "if_else", c)
 
 
-def _pick(k: str, a: arb, b: arb, low: bool) -> arb:
-    if a <= b:
+def _pick(k: str, a: Value, b: Value, low: bool) -> Value:
+    x, y = value_of(a), value_of(b)
+    if x <= y:
         return a if low else b
-    if a >= b:
+    if x >= y:
         return b if low else a
-    raise _undecided(k, "fmin" if low else "fmax", a, b)
+    raise _undecided(k, "fmin" if low else "fmax", x, y)
 
 
-def _floor(k: str, a: arb) -> arb:
+def _floor(k: str, a: Value) -> arb:
+    a = value_of(a)
     whole = a.floor().unique_fmpz()
     if whole is None:
         raise _undecided(k, "floor (a heading's wrap)", a)
     return arb(whole)
 
 
-def _turn(k: str, a: arb) -> arb:
+def _turn(k: str, a: Value) -> arb:
     """floor where it is decided, else the floor of the midpoint: for a tick whose every
     floor is a heading's wrap used only modulo 2π, any whole number gives the same tick
     modulo 2π in the headings."""
+    a = value_of(a)
     whole = a.floor().unique_fmpz()
     return arb(whole if whole is not None else a.mid().floor().unique_fmpz())
 
@@ -137,8 +167,9 @@ def _input_name(which: int, index: int) -> str:
 
 def compile_balls(f: ca.Function, names: Callable[[int, int], str] = _input_name,
                   turns: bool = False) -> BALL:
-    """An SX Function of three inputs as a Python function over lists of arb balls; with
-    `turns`, a floor undecided on its ball is taken at its midpoint's (`_turn`)."""
+    """An SX Function of three inputs as a Python function over lists of arb balls (or of
+    arb_series, to the context's `cap` terms); with `turns`, a floor undecided on its ball
+    is taken at its midpoint's (`_turn`)."""
     sizes = [f.nnz_out(i) for i in range(f.n_out())]
     body = [f"    o{i} = [None] * {n}" for i, n in enumerate(sizes)]
     origin: dict[int, str] = {}

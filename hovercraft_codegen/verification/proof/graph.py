@@ -4,8 +4,8 @@ phase cells in ball arithmetic.
 The loop is a skew product over a rotation: x⁺ = F(x, φ), φ⁺ = φ + νh (mod 2π), the phase
 entering F only through the reference (F depends on each heading modulo 2π: the loop is
 invariant under whole turns). X̃ is the fitted torus, d(φ) = F(X̃(φ), φ) − X̃(φ + νh) its
-defect (headings mod 2π), M(φ) a positive definite metric, here affine on each of N equal
-phase cells (M(φ) = M_j + (φ − φ_j) M′_j on Φ_j = [φ_j − w, φ_j + w), w = π / N). If for
+defect (headings mod 2π), M(φ) the metric field: a trigonometric polynomial of the phase
+(`torus.metric_field`, its float coefficients taken exact), smooth and 2π-periodic. If for
 every φ
 
   (a) ‖d(φ)‖_M(φ+νh) ≤ (1 − ρ) r, and
@@ -14,19 +14,24 @@ every φ
 then for X in the tube 𝒯 = {X continuous: ‖X(φ) − X̃(φ)‖_M(φ) ≤ r for all φ} the graph
 transform (𝒢X)(φ + νh) = F(X(φ), φ) lies in 𝒯 (mean-value inequality on the convex ball,
 then (a)) and ‖𝒢X − 𝒢Y‖ ≤ ρ ‖X − Y‖ in the sup over φ of the M(φ)-norms, a norm
-equivalent to the uniform one (M is bounded and uniformly positive), in which 𝒯 is closed.
-By Banach's theorem there is exactly one continuous invariant graph X(φ + νh) = F(X(φ), φ)
-in 𝒯; every orbit starting in the tube stays in it and approaches the torus by a factor ρ
-per tick in these norms, so every fibre exponent is ≤ ln ρ / h.
+equivalent to the uniform one (M is continuous and positive definite on the circle), in
+which 𝒯 is closed. By Banach's theorem there is exactly one continuous invariant graph
+X(φ + νh) = F(X(φ), φ) in 𝒯; every orbit starting in the tube stays in it and approaches
+the torus by a factor ρ per tick in these norms, so every fibre exponent is ≤ ln ρ / h.
 
-(a) and (b) are checked on cells Φ (a metric cell, or half of one where a check fails, to
-SPLITS halvings): (a) by the Taylor form in φ, d(Φ) ⊂ d(φ_c) + d′(φ_c)(Φ − φ_c)
-+ ½ d″(Φ)(Φ − φ_c)², d and d′ at the centre, d″ enclosed over the cell (`phase`; that
-evaluation decides every branch of F along X̃(Φ)); (b) with J the Jacobian enclosed over the
-box holding the tube about X̃(Φ), J₀ its midpoint and N(s) the image cell's affine metric:
-ρ²M(φ) − J₀ᵀN J₀ is affine in φ, so it suffices that ρ²M − J₀ᵀN J₀ − R ≻ 0 at both ends
-of the cell (Cholesky in balls), R ∋ JᵀNJ − J₀ᵀNJ₀ enclosed over the cell; by convexity it
-then holds on the whole cell, for every J of the enclosure.
+(a) and (b) are checked on N equal cells Φ = φ_c ± w covering the circle (or halves of one
+where a check fails, to SPLITS halvings), with Taylor forms in s = φ − φ_c (`taylor`):
+coefficients at the centre, the last one enclosed over the cell (the phase function walked
+over Taylor series, `phase`, which decides every branch of F over the cell's box):
+
+  - the metric to order METRIC_ORDER, at φ and at φ + νh; M(φ) ⪰ μ I on the cell (μ half
+    its least eigenvalue at the centre, proved by `taylor.positive_on`), so the tube's ball
+    lies in the box |δ_i| ≤ r / √μ;
+  - (a) the defect to order DEFECT_ORDER at δ = 0, its values over the cell bounded in the
+    image's metric (each heading less the whole turns of its centre value);
+  - (b) the Jacobian to order JACOBIAN_ORDER, every coefficient enclosed over the tube's
+    offsets δ, and ρ²M(φ) − JᵀM(φ + νh)J ≻ 0 proved for every |s| ≤ w and every J of the
+    form by `taylor.positive_on`.
 """
 
 from __future__ import annotations
@@ -42,20 +47,26 @@ from ...analysis.trajectory import reference_trajectory
 from ...design import Design
 from ..analysed_loops import CORE
 from ..steady import AnalysedFlight, headings
-from .balls import Tick, Undecided, ball_matrix, balls, positive_definite, precision, to_float, upper
-from .orbit import cell_widths, norm_bound
+from . import taylor
+from .balls import Tick, Undecided, ball_matrix, balls, precision, to_float, upper
+from .orbit import norm_bound
 from .phase import HARMONICS, PhaseTick, phase_tick
 from .result import Progress, Step
 from .torus import METRIC_HARMONICS, MetricField, Torus, fit_torus, metric_field, refine
 
-__all__ = ["Cover", "cover", "torus_steps", "SPLITS", "Cell", "CELLS", "RADIUS", "RHO", "RHO_METRIC"]
+__all__ = ["Cover", "cover", "torus_steps", "SPLITS", "Cell", "CELLS", "RADIUS", "RHO", "RHO_METRIC",
+           "DEFECT_ORDER", "JACOBIAN_ORDER", "METRIC_ORDER"]
 
-SPLITS = 3  # halvings of a cell where a check fails
+SPLITS = 3          # halvings of a cell where a check fails
+DEFECT_ORDER = 8    # the Taylor forms' orders in the phase (their remainder's power)
+JACOBIAN_ORDER = 3
+METRIC_ORDER = 3
+PAD = 1e-9          # relative widening of each cell
 
 
 @dataclass(frozen=True)
 class Cover:
-    """The check's settings: N metric cells, the tube radius r and rate ρ."""
+    """The check's settings: N phase cells, the tube radius r and rate ρ."""
 
     cells: int
     radius: float
@@ -71,137 +82,120 @@ class Cell:
     why: str = ""
 
 
-PAD = 1e-9  # relative widening of each cell and of each image's search window
+class _Metric:
+    """M(φ): the field's trigonometric polynomial, its coefficients exact balls."""
+
+    def __init__(self, field: MetricField):
+        self.coefficients = ball_matrix(field.coefficients)
+        self.upper = list(zip(*np.triu_indices(CORE)))
+
+    def _taylor(self, phi: arb, k: int) -> arb_mat:
+        """M⁽ᵏ⁾/k! over the ball φ: d^k/dφ^k cos mφ = m^k cos(mφ + kπ/2), sin likewise."""
+        cosines, sines = [], []
+        for m in range(1, METRIC_HARMONICS + 1):
+            c, s = (m * phi).cos(), (m * phi).sin()
+            scale = arb(m) ** k / math.factorial(k)
+            cosines.append(scale * (c, -s, -c, s)[k % 4])
+            sines.append(scale * (s, c, -s, -c)[k % 4])
+        values = (arb_mat([[arb(1 if k == 0 else 0), *cosines, *sines]]) * self.coefficients).tolist()[0]
+        out = [[arb(0)] * CORE for _ in range(CORE)]
+        for (i, j), v in zip(self.upper, values):
+            out[i][j] = out[j][i] = v
+        return arb_mat(out)
+
+    def form(self, centre: arb, half: float) -> taylor.Form:
+        """M(centre + s) to order METRIC_ORDER, the last coefficient over |s| ≤ half."""
+        return [*(self._taylor(centre, k) for k in range(METRIC_ORDER)),
+                self._taylor(centre + arb(0, half), METRIC_ORDER)]
 
 
-class _Pieces:
-    """The affine metric on the N cells Φ_k = [kW, (k+1)W), W = 2π/N, centres φ_k exact balls."""
-
-    def __init__(self, field: MetricField, cells: int):
-        self.n, self.width, self.field = cells, 2 * math.pi / cells, field
-        self._made: dict[int, tuple[arb, arb_mat, arb_mat]] = {}
-
-    def _piece(self, k: int) -> tuple[arb, arb_mat, arb_mat]:
-        """(φ_k, M_k, M′_k), made when first asked for (the last few kept)."""
-        if k not in self._made:
-            if len(self._made) > 64:
-                self._made.pop(next(iter(self._made)))
-            centre = (arb(k) + arb(0.5)) * 2 * arb.pi() / self.n
-            at = float(centre.mid())
-            self._made[k] = centre, ball_matrix(self.field.at(at)), ball_matrix(self.field.at(at, 1))
-        return self._made[k]
-
-    def centre(self, k: int) -> arb:
-        return self._piece(k)[0]
-
-    def over(self, k: int, offset: arb) -> arb_mat:
-        """M_k + s M′_k for s in the ball `offset` (from the cell's centre)."""
-        _, value, slope = self._piece(k)
-        return value + offset * slope
-
-    def images(self, low: float, high: float) -> list[tuple[int, arb]]:
-        """The cells the phases [low, high] (not reduced) may meet, with each one's centre in
-        the turn of those phases."""
-        pad = PAD * self.width
-        first, last = math.floor((low - pad) / self.width), math.floor((high + pad) / self.width)
-        return [(k % self.n, self.centre(k % self.n) + 2 * arb.pi() * (k // self.n))
-                for k in range(first, last + 1)]
+def _identity(scale: arb) -> arb_mat:
+    return arb_mat([[scale if i == j else arb(0) for j in range(CORE)] for i in range(CORE)])
 
 
 class _Checker:
     """(a) and (b) on one cell of a given tube."""
 
-    def __init__(self, phase: PhaseTick, tick: Tick, torus: Torus, params: np.ndarray,
-                 pieces: _Pieces, cover: Cover):
-        self.phase, self.tick, self.pieces, self.cover = phase, tick, pieces, cover
-        self.coefficients = balls(torus.vector())
-        self.params = balls(params)
+    def __init__(self, phase: PhaseTick, torus: Torus, params: np.ndarray, metric: _Metric,
+                 cover: Cover):
+        self.phase, self.metric, self.cover = phase, metric, cover
+        self.torus = balls(torus.vector())
         self.step = arb(torus.omega) * arb(torus.h)
-        self.rest = [*self.params, arb(torus.omega), self.step]
-        self.float_step = torus.step
+        self.rest = [*balls(params), arb(torus.omega), self.step]
 
-    def check(self, piece: int, offset: float, half: float) -> tuple[float, str]:
-        """(‖d‖_M's bound, "") when (a) and (b) hold on φ_piece + offset ± half, else
-        (the bound or nan, why not)."""
-        centre = self.pieces.centre(piece) + arb(offset)
+    def check(self, centre: arb, half: float) -> tuple[float, str]:
+        """(‖d‖_M's bound, "") when (a) and (b) hold on centre ± half, else (the bound or
+        nan, why not)."""
         where = f"phase {float(centre.mid()):.6f} ± {half:.2g}"
+        own, image = self.metric.form(centre, half), self.metric.form(centre + self.step, half)
+        floor = self._floor(own, half)
+        if floor is None:
+            return math.nan, f"{where}: the metric is not positive definite on the cell"
+        offset = [arb(0, self.cover.radius / math.sqrt(floor))] * CORE
         try:
-            at = self.phase.at(centre, self.coefficients, self.rest)
-            over = self.phase.along(centre + arb(0, half), self.coefficients, self.rest)
+            defect, jacobian = self._forms(centre, half, offset)
         except Undecided as why:
             return math.nan, f"{where}: {why}"
-        defect = self._defect(at[2], at[3], over[4], half)
-        images = self._images(centre, half)
-        worst = max(norm_bound(defect, self.pieces.over(k, shift + arb(0, half))) for k, shift in images)
+        worst = norm_bound([taylor.over(d, half) for d in defect], taylor.at(image, arb(0, half)))
         if not arb(worst) <= (1 - arb(self.cover.rho)) * arb(self.cover.radius):
             return worst, (f"{where}: the defect {worst:.3g} exceeds (1 − ρ) r = "
                            f"{(1 - self.cover.rho) * self.cover.radius:.3g}")
-        why = self._contraction(over[0], over[1], piece, offset, half, images)
-        return worst, "" if why is None else f"{where}: {why}"
+        rho = arb(self.cover.rho)
+        test = taylor.combine(rho * rho, own, arb(-1),
+                              taylor.product(taylor.product([m.transpose() for m in jacobian], image),
+                                             jacobian))
+        pivot = taylor.positive_on(test, half)
+        if pivot is not None:
+            return worst, (f"{where}: ρ²M − JᵀMJ ≻ 0 fails (Cholesky pivot {pivot}); the Jacobian's "
+                           f"Taylor remainder coefficient reaches {_widest(jacobian[-1]):.2g}")
+        return worst, ""
 
-    def _images(self, centre: arb, half: float) -> list[tuple[int, arb]]:
-        """The image cells k of the cell and the offset of its centre's image from φ_k."""
-        mid = float(centre.mid()) + self.float_step
-        return [(k, centre + self.step - image) for k, image in
-                self.pieces.images(mid - half, mid + half)]
+    def _floor(self, own: taylor.Form, half: float) -> float | None:
+        """μ > 0 with M ⪰ μ I on the cell (half the least eigenvalue at the centre), or None."""
+        least = float(np.linalg.eigvalsh(to_float(own[0])).min())
+        if not least > 0:
+            return None
+        floor = least / 2
+        shifted = [own[0] - _identity(arb(floor)), *own[1:]]
+        return floor if taylor.positive_on(shifted, half) is None else None
 
-    def _defect(self, d: Sequence[arb], d1: Sequence[arb], d2: Sequence[arb], half: float) -> list[arb]:
-        """d(Φ) by the Taylor form, the headings less their whole turns (decided at the centre)."""
-        spread, square = arb(0, half), arb(half) * arb(half) * arb(0.5, 0.5)  # s, s² ∈ [0, half²]
-        out = []
-        for i, (v, v1, v2) in enumerate(zip(d, d1, d2)):
+    def _forms(self, centre: arb, half: float, offset: list[arb]) -> tuple[list[list[arb]], list[arb_mat]]:
+        """The defect's form per component (at δ = 0) and the Jacobian's (over the offsets)."""
+        n, m = DEFECT_ORDER + 1, JACOBIAN_ORDER + 1
+        zero = [arb(0)] * CORE
+        at_centre = self.phase.taylor(centre, self.torus, self.rest, zero, n - 1)[0]
+        jacobian = self.phase.taylor(centre, self.torus, self.rest, offset, m - 1)[1]
+        rest_d, rest_j = self.phase.taylor(centre + arb(0, half), self.torus, self.rest, offset, max(n, m))
+        defect = []
+        for i, (terms, last) in enumerate(zip(at_centre, rest_d)):
             if i in headings(CORE):
-                v = v - 2 * arb.pi() * round(float(v.mid()) / (2 * math.pi))
-            out.append(v + v1 * spread + v2 * square / 2)
-        return out
-
-    def _contraction(self, x: Sequence[arb], row: Sequence[arb], piece: int, offset: float,
-                     half: float, images: list[tuple[int, arb]]) -> str | None:
-        """(b) on the cell, or why not."""
-        pieces, rho = self.pieces, arb(self.cover.rho)
-        own = pieces.over(piece, arb(offset) + arb(0, half))
-        box = [v + arb(0, w) for v, w in zip(x, cell_widths(own, self.cover.radius))]
-        try:
-            jacobian = self.tick.balls(box, row, self.params)[1]
-        except Undecided as why:
-            return f"the tube's Jacobian: {why}"
-        mid = ball_matrix(to_float(jacobian))
-        spread = jacobian - mid
-        for k, shift in images:
-            target = pieces.over(k, shift + arb(0, half))
-            rest = spread.transpose() * target * mid + mid.transpose() * target * spread + \
-                spread.transpose() * target * spread
-            for end in (-half, half):
-                test = rho * rho * pieces.over(piece, arb(offset) + arb(end)) - \
-                    mid.transpose() * pieces.over(k, shift + arb(end)) * mid - rest
-                pivot = positive_definite(test)
-                if pivot is not None:
-                    return (f"ρ²M − JᵀMJ ≻ 0 fails (Cholesky pivot {pivot}) towards cell {k}; "
-                            f"the Jacobian's widest radius {_widest(jacobian):.2g}")
-        return None
+                terms[0] -= 2 * arb.pi() * round(float(terms[0].mid()) / (2 * math.pi))
+            defect.append([*terms, last[n - 1]])
+        columns = [[*terms, last[m - 1]] for terms, last in zip(jacobian, rest_j)]
+        return defect, [arb_mat([[columns[i + CORE * j][k] for j in range(CORE)] for i in range(CORE)])
+                        for k in range(m)]
 
 
 def _widest(m: arb_mat) -> float:
-    return max(float(v.rad()) for row in m.tolist() for v in row)
+    return max(float(v.rad()) + abs(float(v.mid())) for row in m.tolist() for v in row)
 
 
-def cover(phase: PhaseTick, tick: Tick, torus: Torus, params: np.ndarray, field: MetricField,
-          settings: Cover, progress: Progress | None = None, only: Sequence[int] | None = None) -> Cell:
+def cover(phase: PhaseTick, torus: Torus, params: np.ndarray, field: MetricField, settings: Cover,
+          progress: Progress | None = None, only: Sequence[int] | None = None) -> Cell:
     """(a) and (b) over the N cells, or `only` those (a test's), each split up to SPLITS times
     where a check fails."""
-    pieces = _Pieces(field, settings.cells)
-    checker = _Checker(phase, tick, torus, params, pieces, settings)
+    checker = _Checker(phase, torus, params, _Metric(field), settings)
     checked, worst = 0, 0.0
     for j in range(settings.cells) if only is None else only:
-        pending = [(0.0, pieces.width / 2 * (1 + PAD), 0)]
-        if positive_definite(pieces.over(j, arb(0, pending[0][1]))) is not None:
-            return Cell(checked, worst, f"the metric is not positive definite on cell {j}")
+        centre = (arb(j) + arb(0.5)) * 2 * arb.pi() / settings.cells
+        pending = [(centre, math.pi / settings.cells * (1 + PAD), 0)]
         while pending:
-            offset, half, depth = pending.pop()
-            bound, why = checker.check(j, offset, half)
+            middle, half, depth = pending.pop()
+            bound, why = checker.check(middle, half)
             checked += 1
             if why and depth < SPLITS:
-                pending += [(offset + side * half / 2, half / 2 * (1 + PAD), depth + 1) for side in (-1, 1)]
+                pending += [(middle + arb(side * half / 2), half / 2 * (1 + PAD), depth + 1)
+                            for side in (-1, 1)]
             elif why:
                 return Cell(checked, worst, why)
             else:
@@ -211,10 +205,10 @@ def cover(phase: PhaseTick, tick: Tick, torus: Torus, params: np.ndarray, field:
     return Cell(checked, worst)
 
 
-CELLS = 100_000   # metric cells: W = 2π/N
+CELLS = 256       # phase cells: each 2π/N wide
 RADIUS = 3e-6     # the tube's radius r in the metric's norm
-RHO = 0.99995     # the proved rate per tick
-RHO_METRIC = 0.9999  # the metric's weight ρ_M (ρ − ρ_M the margin (b) works in)
+RHO = 0.99975     # the proved rate per tick
+RHO_METRIC = 0.9997  # the metric's weight ρ_M (ρ − ρ_M the margin (b) works in)
 
 
 def _whole_laps(design: Design, omega: float) -> str | None:
@@ -244,11 +238,12 @@ def torus_steps(design: Design, tick: Tick, flight: AnalysedFlight, lap_s: float
                {"harmonics": HARMONICS, "float_defect": residual, "ticks_per_lap": lap_s / flight.h})
     field = metric_field(tick, flight, torus, RHO_METRIC)
     with precision(bits):
-        found = cover(phase, tick, torus, flight.params, field, settings, progress)
-    figures = {"rho": settings.rho, "tube_radius": settings.radius, "metric_cells": settings.cells,
+        found = cover(phase, torus, flight.params, field, settings, progress)
+    figures = {"rho": settings.rho, "tube_radius": settings.radius, "phase_cells": settings.cells,
                "cell_width": 2 * math.pi / settings.cells, "checks": found.checked,
                "defect_bound": found.defect, "metric_rho": RHO_METRIC,
-               "metric_harmonics": METRIC_HARMONICS}
+               "metric_harmonics": METRIC_HARMONICS,
+               "taylor_orders": {"defect": DEFECT_ORDER, "jacobian": JACOBIAN_ORDER, "metric": METRIC_ORDER}}
     if found.why:
         return [fit, Step("invariant torus", False, found.why, figures)], found.checked
     exponent = upper(arb(settings.rho).log() / arb(flight.h))

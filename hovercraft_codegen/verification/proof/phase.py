@@ -1,10 +1,12 @@
 """The closed tick along a torus of the quasi-periodic flight, as one function of the phase.
 
 For the torus X̃(φ) = c₀ + Σ_m (a_m cos mφ + b_m sin mφ) + τφ (τ the whole turns per lap of
-each heading) and the reference r(φ/ω) (ω = 2π / lap): the SX of `balls`' closed tick (the
-certificate's and the C's) composed with both, giving X̃(φ), the reference row, the defect
-d(φ) = F(X̃(φ), φ) − X̃(φ + νh) and its first two derivatives in φ (CasADi's forward
-derivatives of the same SX), compiled once into straight-line Python over balls.
+each heading) and the reference r(φ/ω) (ω = 2π / lap): the SX of `balls`' closed tick and
+its Jacobian (the certificate's and the C's) composed with both, at an offset δ from the
+torus, giving X̃(φ), the reference row, d(φ, δ) = F(X̃(φ) + δ, φ) − X̃(φ + νh) (the defect
+at δ = 0) and ∂F/∂x (X̃(φ) + δ, φ), compiled once into straight-line Python over balls.
+Walked over Taylor series in φ (arb_series), it gives their Taylor coefficients in φ,
+enclosed over a ball of phases and of offsets.
 """
 
 from __future__ import annotations
@@ -16,15 +18,15 @@ from functools import cache
 import casadi as ca
 import numpy as np
 import sympy as sp
-from flint import arb
+from flint import arb, arb_series
 
 from ...analysis.trajectory import reference_trajectory
 from ...design import Design
 from ...symbolic.expression import T
 from ..analysed_loops import CORE, LINK, PARAMETERS
-from .balls import BALL, _closed, _input_name, compile_balls
+from .balls import BALL, _closed, _input_name, compile_balls, terms
 
-__all__ = ["HARMONICS", "PhaseTick", "phase_tick", "basis"]
+__all__ = ["HARMONICS", "PhaseTick", "phase_tick", "basis", "coefficients"]
 
 HARMONICS = 20  # of the phase, per component of the torus
 COEFFICIENTS = (2 * HARMONICS + 1) * CORE  # column-major (2H+1 × n), then the turns τ
@@ -58,22 +60,30 @@ def _names(which: int, index: int) -> str:
         return "φ"
     if which == 1:
         return f"the torus's coefficient {index}"
-    return ("ω", "νh")[index - PARAMETERS] if index >= PARAMETERS else \
-        _input_name(2, index)
+    if index >= PARAMETERS + 2:
+        return f"the offset δ of core[{index - PARAMETERS - 2}]"
+    return ("ω", "νh")[index - PARAMETERS] if index >= PARAMETERS else _input_name(2, index)
 
 
 @cache
 def _phase_function(substeps: int, components: tuple[sp.Expr, ...]) -> ca.Function:
-    """(φ, coefficients ‖ τ, params ‖ (ω, νh)) → (X̃(φ), r, d, d′, d″)."""
+    """(φ, coefficients ‖ τ, params ‖ (ω, νh) ‖ δ) → (X̃(φ), r, d(φ, δ), ∂F/∂x column-major)."""
     phi, c = ca.SX.sym("phi"), ca.SX.sym("c", COEFFICIENTS + CORE)
-    rest = ca.SX.sym("p", PARAMETERS + 2)
-    params, omega, step = rest[:PARAMETERS], rest[-2], rest[-1]
+    rest = ca.SX.sym("p", PARAMETERS + 2 + CORE)
+    params, omega, step = rest[:PARAMETERS], rest[PARAMETERS], rest[PARAMETERS + 1]
     row = ca.vertcat(_reference(components, phi / omega), LINK["measured"])
     here = _torus_sx(phi, c)
-    defect = _closed(substeps)[0](here, row, params) - _torus_sx(phi + step, c)
-    first = ca.jtimes(defect, phi, ca.SX(1))
-    second = ca.jtimes(first, phi, ca.SX(1))
-    return ca.Function("phase_tick", [phi, c, rest], [here, row, defect, first, second])
+    after, jacobian = _closed(substeps)[1](here + rest[PARAMETERS + 2:], row, params)
+    return ca.Function("phase_tick", [phi, c, rest],
+                       [here, row, after - _torus_sx(phi + step, c), jacobian])
+
+
+def coefficients(value: arb | arb_series, n: int) -> list[arb]:
+    """The first n Taylor coefficients of a ball (a constant) or a series."""
+    if isinstance(value, arb):
+        return [value] + [arb(0)] * (n - 1)
+    found = value.coeffs()[:n]
+    return found + [arb(0)] * (n - len(found))
 
 
 @dataclass(frozen=True)
@@ -81,32 +91,30 @@ class PhaseTick:
     """The phase function in balls and in floats (CasADi)."""
 
     balls: BALL
-    centre: BALL
     floats: ca.Function
 
-    def along(self, phi: arb, coefficients: Sequence[arb], rest: Sequence[arb]) -> list[list[arb]]:
-        """[X̃(φ), r, d, d′, d″] enclosed over the ball φ."""
-        return self.balls([phi], coefficients, rest)
-
-    def at(self, phi: arb, coefficients: Sequence[arb], rest: Sequence[arb]) -> list[list[arb]]:
-        """[X̃(φ), r, d, d′] enclosed over the ball φ (without d″: cheaper)."""
-        return self.centre([phi], coefficients, rest)
+    def taylor(self, phi: arb, torus: Sequence[arb], rest: Sequence[arb], offset: Sequence[arb],
+               n: int) -> tuple[list[list[arb]], list[list[arb]]]:
+        """The first n Taylor coefficients in φ of d and of ∂F/∂x (column-major), entry by
+        entry, about every phase of the ball φ and every offset of the balls δ (so that the
+        n-th, over a cell, bounds the Taylor remainder)."""
+        with terms(n):
+            out = self.balls([arb_series([phi, 1])], torus, [*rest, *offset])
+        return ([coefficients(v, n) for v in out[2]], [coefficients(v, n) for v in out[3]])
 
 
 @cache
-def _compiled(substeps: int, components: tuple[sp.Expr, ...]) -> PhaseTick:
+def _compiled(substeps: int, components: tuple[sp.Expr, ...], turns: bool) -> PhaseTick:
     function = _phase_function(substeps, components)
-    inputs = [ca.SX.sym("phi"), ca.SX.sym("c", function.nnz_in(1)), ca.SX.sym("p", function.nnz_in(2))]
-    centre = ca.Function("phase_centre", inputs, function(*inputs)[:4])
-    return PhaseTick(compile_balls(function, _names, turns=True),
-                     compile_balls(centre, _names, turns=True), function)
+    return PhaseTick(compile_balls(function, _names, turns=turns), function)
 
 
-def phase_tick(design: Design) -> PhaseTick | None:
-    """The design's phase function, compiled once per process; None when its reference is
-    not a formula in t (waypoints)."""
+def phase_tick(design: Design, turns: bool = True) -> PhaseTick | None:
+    """The design's phase function, compiled once per process (with `turns`, its heading
+    wraps taken modulo 2π, `balls._turn`); None when its reference is not a formula in t
+    (waypoints)."""
     components = getattr(reference_trajectory(design), "components", None)
     if components is None:
         return None
-    return _compiled(design.simulation.substeps, tuple(components[:8]))
+    return _compiled(design.simulation.substeps, tuple(components[:8]), turns)
 
