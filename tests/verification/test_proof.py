@@ -178,6 +178,23 @@ def test_the_phase_functions_taylor_coefficients_are_casadis_derivatives(ellipse
         assert np.allclose(found[:, k], expected[k], rtol=1e-9, atol=1e-12), k
 
 
+def test_the_metrics_taylor_form_is_the_fields_value_and_slope(ellipse_torus):
+    """The metric's form about a phase: its first two coefficients are the floating field's
+    M(φ) and dM/dφ, its remainder over φ ± 0.01 encloses ½ M″ there (central differences)."""
+    field = ellipse_torus[4]
+    with precision(128):
+        form = graph._Metric(field).form(arb(0.7), 0.01)
+    values = [np.array([[float(v.mid()) for v in row] for row in m.tolist()]) for m in form]
+    assert np.allclose(values[0], field.at(0.7), rtol=1e-12, atol=1e-9)
+    assert np.allclose(values[1], field.at(0.7, 1), rtol=1e-12, atol=1e-9)
+    step = 1e-3
+    second = (field.at(0.7 + step, 1) - field.at(0.7 - step, 1)) / (4 * step)
+    assert np.allclose(values[2], second, rtol=1e-4, atol=1e-3)
+    third = form[3]
+    inside = (field.at(0.705, 1) - 2 * field.at(0.7, 1) + field.at(0.695, 1)) / (6 * 0.005**2)
+    assert all(third[i, j].contains(arb(float(inside[i, j]))) for i in range(15) for j in range(15))
+
+
 def test_a_matrix_form_is_positive_on_its_interval_just_inside_its_bound():
     """positive_on proves 1 − c s² > 0 on |s| ≤ 1 for c = 0.49 (its bound: 1 − 2c), not
     for c = 0.51; a form positive at both ends but not between, −0.1 + 1.1 s², is refused;

@@ -130,8 +130,8 @@ class _Checker:
         own, image = self.metric.form(centre, half), self.metric.form(centre + self.step, half)
         floor = self._floor(own, half)
         if floor is None:
-            return math.nan, f"{where}: the metric is not positive definite on the cell"
-        offset = [arb(0, self.cover.radius / math.sqrt(floor))] * CORE
+            return math.nan, f"{where}: the metric is not proved ⪰ μI on the cell (μ half its least eigenvalue)"
+        offset = [arb(0, upper(arb(self.cover.radius) / arb(floor).sqrt()))] * CORE
         try:
             defect, jacobian = self._forms(centre, half, offset)
         except Undecided as why:
