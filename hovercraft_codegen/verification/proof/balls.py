@@ -14,7 +14,7 @@ norms' upper bounds.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 from functools import cache
 
@@ -40,25 +40,24 @@ class Undecided(ValueError):
 
 
 @contextmanager
-def precision(bits: int) -> Iterator[None]:
+def _setting(name: str, value: int) -> Iterator[None]:
+    """python-flint's context setting `name` at `value` within the block."""
+    before = getattr(flint.ctx, name)
+    setattr(flint.ctx, name, value)
+    try:
+        yield
+    finally:
+        setattr(flint.ctx, name, before)
+
+
+def precision(bits: int) -> AbstractContextManager[None]:
     """arb's working precision within the block."""
-    before = flint.ctx.prec
-    flint.ctx.prec = bits
-    try:
-        yield
-    finally:
-        flint.ctx.prec = before
+    return _setting("prec", bits)
 
 
-@contextmanager
-def terms(n: int) -> Iterator[None]:
+def terms(n: int) -> AbstractContextManager[None]:
     """arb_series' truncation (n terms: to order n − 1) within the block."""
-    before = flint.ctx.cap
-    flint.ctx.cap = n
-    try:
-        yield
-    finally:
-        flint.ctx.cap = before
+    return _setting("cap", n)
 
 
 def _undecided(k: str, op: str, *operands: arb) -> Undecided:

@@ -130,25 +130,33 @@ class _Checker:
         own, image = self.metric.form(centre, half), self.metric.form(centre + self.step, half)
         floor = self._floor(own, half)
         if floor is None:
-            return math.nan, f"{where}: the metric is not proved ⪰ μI on the cell (μ half its least eigenvalue)"
+            return math.nan, (f"{where}: the metric is not proved ⪰ μI on the cell (μ: half its "
+                              "least eigenvalue at the centre)")
         offset = [arb(0, upper(arb(self.cover.radius) / arb(floor).sqrt()))] * CORE
         try:
             defect, jacobian = self._forms(centre, half, offset)
         except Undecided as why:
             return math.nan, f"{where}: {why}"
         worst = norm_bound([taylor.over(d, half) for d in defect], taylor.at(image, arb(0, half)))
-        if not arb(worst) <= (1 - arb(self.cover.rho)) * arb(self.cover.radius):
-            return worst, (f"{where}: the defect {worst:.3g} exceeds (1 − ρ) r = "
-                           f"{(1 - self.cover.rho) * self.cover.radius:.3g}")
+        why = self._invariance(worst) or self._contraction(own, image, jacobian, half)
+        return worst, f"{where}: {why}" if why else ""
+
+    def _invariance(self, defect: float) -> str | None:
+        """(a), given the defect's bound over the cell, or why not."""
+        if arb(defect) <= (1 - arb(self.cover.rho)) * arb(self.cover.radius):
+            return None
+        return f"the defect {defect:.3g} exceeds (1 − ρ) r = {(1 - self.cover.rho) * self.cover.radius:.3g}"
+
+    def _contraction(self, own: taylor.Form, image: taylor.Form, jacobian: taylor.Form,
+                     half: float) -> str | None:
+        """(b): ρ²M(φ) − JᵀM(φ + νh)J ≻ 0 over the cell, or why not."""
         rho = arb(self.cover.rho)
-        test = taylor.combine(rho * rho, own, arb(-1),
-                              taylor.product(taylor.product([m.transpose() for m in jacobian], image),
-                                             jacobian))
-        pivot = taylor.positive_on(test, half)
-        if pivot is not None:
-            return worst, (f"{where}: ρ²M − JᵀMJ ≻ 0 fails (Cholesky pivot {pivot}); the Jacobian's "
-                           f"Taylor remainder coefficient reaches {_widest(jacobian[-1]):.2g}")
-        return worst, ""
+        pulled = taylor.product(taylor.product([m.transpose() for m in jacobian], image), jacobian)
+        pivot = taylor.positive_on(taylor.combine(rho * rho, own, arb(-1), pulled), half)
+        if pivot is None:
+            return None
+        return (f"ρ²M − JᵀMJ ≻ 0 fails (Cholesky pivot {pivot}); the Jacobian's Taylor remainder "
+                f"coefficient reaches {_largest(jacobian[-1]):.2g}")
 
     def _floor(self, own: taylor.Form, half: float) -> float | None:
         """μ > 0 with M ⪰ μ I on the cell (half the least eigenvalue at the centre), or None."""
@@ -176,7 +184,8 @@ class _Checker:
                         for k in range(m)]
 
 
-def _widest(m: arb_mat) -> float:
+def _largest(m: arb_mat) -> float:
+    """The largest |entry| of a ball matrix (upper, as a float)."""
     return max(float(v.rad()) + abs(float(v.mid())) for row in m.tolist() for v in row)
 
 
