@@ -99,6 +99,7 @@ class ExpressionTrajectory:
     frequencies: tuple[float, ...] = ()
     phased: tuple[sp.Matrix, ...] | None = None
     numeric: NumericSource | None = None  # the printed code of `evaluate`, when kept
+    exact_frequencies: tuple[sp.Expr, ...] = ()  # the frequencies as SymPy numbers
 
     @property
     def components(self) -> list[sp.Expr]:
@@ -205,9 +206,9 @@ def _linear_argument(node: sp.Basic) -> tuple[sp.Expr, sp.Expr] | None:
     return None
 
 
-def _phased(derivatives: tuple[sp.Matrix, ...]) -> tuple[tuple[float, ...], tuple | None]:
-    """The phase frequencies and the derivatives in the phases, or ((), None) when t also
-    enters otherwise."""
+def _phased(derivatives: tuple[sp.Matrix, ...]) -> tuple[tuple[sp.Expr, ...], tuple | None]:
+    """The phase frequencies (exact) and the derivatives in the phases, or ((), None) when
+    t also enters otherwise."""
     frequencies: list[sp.Expr] = []
     nodes = set().union(*(m.atoms(*_PERIODIC) for m in derivatives))
     for node in nodes:
@@ -229,7 +230,7 @@ def _phased(derivatives: tuple[sp.Matrix, ...]) -> tuple[tuple[float, ...], tupl
     phased = tuple(m.xreplace(mapping) for m in derivatives)
     if any(m.has(T) for m in phased):
         return (), None
-    return tuple(float(w) for w in frequencies), phased
+    return tuple(frequencies), phased
 
 
 MEMORY = "<memory>"
@@ -248,12 +249,14 @@ def expression_trajectory(ref: Reference, source: str = MEMORY) -> ExpressionTra
 
 @derived
 def _expression_parts(ref: Reference) -> tuple:
-    """(derivatives, frequencies, phased, numeric source) of an expression kind."""
+    """(derivatives, frequencies, phased, numeric source, exact frequencies) of an
+    expression kind."""
     pd = position_expression(ref, MEMORY)
     derivatives = tuple(pd.diff(T, k) if k else pd for k in range(REFERENCE_ORDER))
-    frequencies, phased = _phased(derivatives)
+    exact, phased = _phased(derivatives)
     components = [e for m in derivatives for e in m]
-    return derivatives, frequencies, phased, _numeric_source(components, [T])
+    return (derivatives, tuple(float(w) for w in exact), phased, _numeric_source(components, [T]),
+            exact)
 
 
 # --- finiteness on the flight's time span ---------------------------------------

@@ -13,6 +13,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+import sympy as sp
 
 pytest.importorskip("flint")
 from flint import arb, arb_mat  # noqa: E402
@@ -22,6 +23,7 @@ from hovercraft_codegen.design import load_design  # noqa: E402
 from hovercraft_codegen.verification import proof  # noqa: E402
 from hovercraft_codegen.verification.analysed_loops import fly  # noqa: E402
 from hovercraft_codegen.verification.proof import graph, taylor, torus  # noqa: E402
+from hovercraft_codegen.verification.proof import phase as phase_module  # noqa: E402
 from hovercraft_codegen.verification.proof.balls import balls, closed_tick, precision  # noqa: E402
 from hovercraft_codegen.verification.proof.hover import FREE, mirrored  # noqa: E402
 from hovercraft_codegen.verification.proof.phase import phase_tick  # noqa: E402
@@ -165,7 +167,7 @@ def test_the_phase_functions_taylor_coefficients_are_casadis_derivatives(ellipse
     flight, _, fitted, _, _ = ellipse_torus
     phase, phi = phase_tick(design), ca.SX.sym("phi")
     offset = np.linspace(-1e-3, 1e-3, 15)
-    rest = np.concatenate([flight.params, [fitted.omega, fitted.step], offset])
+    rest = np.concatenate([flight.params, [fitted.step], offset])
     outputs = phase.floats(phi, fitted.vector(), rest)
     values = ca.vertcat(outputs[2], outputs[3])
     first = ca.jacobian(values, phi)
@@ -207,6 +209,33 @@ def test_a_matrix_form_is_positive_on_its_interval_just_inside_its_bound():
               arb_mat([[arb(1e3), arb(0)], [arb(0), arb(0.1)]])]
     assert taylor.positive_on(scaled, 0.5) is None  # 1e4 ± 500 and 1 ± 0.05: definite
     assert taylor.positive_on(scaled, 11.0) == 0    # 1e4 − 1.1e4 < 0 at s = −11
+
+
+@pytest.mark.parametrize("frequencies, base", [
+    ((sp.Rational(2, 5), sp.Rational(6, 5)), sp.Rational(2, 5)),
+    ((sp.Rational(2, 3), sp.Rational(3, 4)), sp.Rational(1, 12)),
+    ((sp.pi / 5, 2 * sp.pi / 5), sp.pi / 5),
+    ((sp.Float(0.5), sp.Float(1.0)), sp.Rational(1, 2)),  # floats that are the rationals
+    ((sp.Integer(1), sp.Rational(65, 64)), sp.Rational(1, 64)),  # the largest denominator
+])
+def test_the_base_frequency_is_exact(frequencies, base):
+    """ω₀ of which every frequency is a whole multiple, exactly, floats taken as the
+    rationals they are."""
+    trajectory = type("T", (), {"exact_frequencies": frequencies})()
+    assert phase_module.base_frequency(trajectory) == base
+
+
+@pytest.mark.parametrize("frequencies, said", [
+    ((sp.Float(0.4), sp.Float(1.2)), "(0.40000000000000002, 1.2, as the numbers the loop flies)"),
+    ((sp.sqrt(2), sp.Integer(1)), "are in no whole ratio of denominator ≤ 64"),
+    ((sp.Integer(1), sp.Rational(129, 128)), "are in no whole ratio of denominator ≤ 64"),
+    ((), "not a formula of periodic functions of t"),
+])
+def test_frequencies_in_no_whole_ratio_are_refused(frequencies, said):
+    """The doubles 0.4 and 1.2 are not in the ratio 3 (1.2 / 0.4 = 2.9999999999999996 in
+    doubles); √2 : 1 is in none; 129/128 is past the denominator limit (65/64 is within)."""
+    trajectory = type("T", (), {"exact_frequencies": frequencies})()
+    assert said in phase_module.base_frequency(trajectory)
 
 
 def test_the_paper_ellipse_is_proved(design):

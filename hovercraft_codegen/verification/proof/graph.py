@@ -43,7 +43,6 @@ from dataclasses import dataclass
 import numpy as np
 from flint import arb, arb_mat
 
-from ...analysis.trajectory import reference_trajectory
 from ...design import Design
 from ..analysed_loops import CORE
 from ..steady import AnalysedFlight, headings
@@ -120,8 +119,8 @@ class _Checker:
                  cover: Cover):
         self.phase, self.metric, self.cover = phase, metric, cover
         self.torus = balls(torus.vector())
-        self.step = arb(torus.omega) * arb(torus.h)
-        self.rest = [*balls(params), arb(torus.omega), self.step]
+        self.step = phase.step(torus.h)
+        self.rest = [*balls(params), self.step]
 
     def check(self, centre: arb, half: float) -> tuple[float, str]:
         """(‖d‖_M's bound, "") when (a) and (b) hold on centre ± half, else (the bound or
@@ -220,27 +219,24 @@ RHO = 0.99975     # the proved rate per tick
 RHO_METRIC = 0.9997  # the metric's weight ρ_M (ρ − ρ_M the margin (b) works in)
 
 
-def _whole_laps(design: Design, omega: float) -> str | None:
-    """Why the reference is not 2π-periodic in φ = ωt exactly (or None)."""
-    frequencies = getattr(reference_trajectory(design), "frequencies", ())
-    if not frequencies:
-        return "the reference is not a formula of periodic functions of t"
-    if any(f / omega != round(f / omega) for f in frequencies):
-        return f"the reference's frequencies {list(frequencies)} are not whole multiples of ω = {omega:g}"
-    return None
-
-
-def torus_steps(design: Design, tick: Tick, flight: AnalysedFlight, lap_s: float, *, bits: int,
+def torus_steps(design: Design, tick: Tick, flight: AnalysedFlight, *, bits: int,
                 progress: Progress | None = None, settings: Cover | None = None
                 ) -> tuple[list[Step], int]:
     """The torus fitted and refined, then its invariance proved over phase cells (see the
     module's docstring); the cells used."""
     settings = settings or Cover(CELLS, RADIUS, RHO)
-    phase, fitted = phase_tick(design), fit_torus(flight, lap_s)
-    why = "the reference is not a formula in t" if phase is None else _whole_laps(design, fitted.omega)
-    if why is not None:
-        return [Step("torus fit", False, why)], 0
-    torus, residual = refine(tick, flight, fitted)
+    phase = phase_tick(design)
+    if isinstance(phase, str):
+        return [Step("torus fit", False, phase)], 0
+    lap_s = 2 * math.pi / phase.omega
+    torus, residual = refine(tick, flight, fit_torus(flight, lap_s))
+    if not residual <= (1 - settings.rho) * settings.radius:
+        return [Step("torus fit", False, (
+            f"collocation leaves a one-tick defect {residual:.2g} (floating point), above the "
+            f"(1 − ρ) r = {(1 - settings.rho) * settings.radius:.2g} the tube must absorb: no torus "
+            f"of {HARMONICS} harmonics fits the steady flight that closely: it is not a smooth "
+            "invariant circle of the reference's phase to that precision (a command saturating "
+            "along it, for one, leaves it only piecewise smooth)"), {"float_defect": residual})], 0
     fit = Step("torus fit", True, f"an invariant torus X̃(φ) of {HARMONICS} harmonics fitted to "
                f"the steady flight and refined by collocation: one-tick defect {residual:.2g} "
                "(floating point, not an enclosure)",

@@ -11,6 +11,7 @@ enclosed over a ball of phases and of offsets.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -26,9 +27,10 @@ from ...symbolic.expression import T
 from ..analysed_loops import CORE, LINK, PARAMETERS
 from .balls import BALL, _closed, _input_name, compile_balls, terms
 
-__all__ = ["HARMONICS", "PhaseTick", "phase_tick", "basis", "coefficients"]
+__all__ = ["HARMONICS", "PhaseTick", "phase_tick", "base_frequency", "basis", "coefficients"]
 
 HARMONICS = 20  # of the phase, per component of the torus
+MAX_RATIO = 64  # the largest denominator of a frequency's ratio to the slowest
 COEFFICIENTS = (2 * HARMONICS + 1) * CORE  # column-major (2H+1 × n), then the turns τ
 _CASADI = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "exp": ca.exp, "log": ca.log,
            "sqrt": ca.sqrt, "atan": ca.atan, "asin": ca.asin, "acos": ca.acos,
@@ -44,10 +46,50 @@ def basis(phases: np.ndarray | ca.SX, harmonics: int = HARMONICS):
     return np.hstack([np.ones((len(phases), 1)), np.cos(np.outer(phases, m)), np.sin(np.outer(phases, m))])
 
 
-def _reference(components: Sequence[sp.Expr], t: ca.SX) -> ca.SX:
-    """(p_d, ṗ_d, p̈_d, p⃛_d) of the trajectory's expressions in CasADi, at t."""
-    function = sp.lambdify([T], list(components), modules=[_CASADI])
-    return ca.vertcat(*(ca.SX(v) if isinstance(v, (int, float)) else v for v in function(t)))
+def _exact(value: sp.Expr) -> sp.Expr:
+    """The expression with each float replaced by the rational it is (its binary value)."""
+    return value.xreplace({f: sp.Rational(float(f)) for f in value.atoms(sp.Float)})
+
+
+def base_frequency(trajectory) -> sp.Expr | str:
+    """ω₀, exact, with every frequency of the reference a whole multiple of it (so that the
+    reference, its numbers taken as the exact values they are, is 2π-periodic in φ = ω₀t),
+    or why there is none. A float frequency is the rational it is."""
+    exact = [_exact(w) for w in getattr(trajectory, "exact_frequencies", ()) if w != 0]
+    if not exact:
+        return "the reference is not a formula of periodic functions of t"
+    slowest = min(exact, key=float)
+    ratios = [sp.simplify(w / slowest) for w in exact]
+    if not all(r.is_Rational and r.q <= MAX_RATIO for r in ratios):
+        shown = ", ".join(f"{float(w):.17g}" for w in exact)
+        return (f"the reference's frequencies ({shown}, as the numbers the loop flies) are in no "
+                f"whole ratio of denominator ≤ {MAX_RATIO}")
+    base = slowest / math.lcm(*(int(r.q) for r in ratios))
+    if _ball(base) is None:
+        return f"the reference's base frequency {base} is neither rational nor a rational multiple of π"
+    return base
+
+
+def _ball(value: sp.Expr) -> arb | None:
+    """A ball of c or c·π, c rational; None for any other number."""
+    c, rest = sp.Rational(1), value
+    if value.is_Rational:
+        c, rest = value, sp.Integer(1)
+    elif isinstance(value, sp.Mul):
+        c, rest = value.as_coeff_Mul()
+    if not c.is_Rational or rest not in (1, sp.pi):
+        return None
+    ball = arb(int(c.p)) / arb(int(c.q))
+    return ball * arb.pi() if rest == sp.pi else ball
+
+
+def _reference(components: Sequence[sp.Expr], base: sp.Expr, phi: ca.SX) -> ca.SX:
+    """(p_d, ṗ_d, p̈_d, p⃛_d) of the trajectory's expressions in CasADi at t = φ/ω₀, the
+    substitution exact (each periodic function's argument a whole multiple of φ)."""
+    angle = sp.Symbol("phi")
+    in_phase = [sp.expand_mul(_exact(c).subs(T, angle / base)) for c in components]
+    function = sp.lambdify([angle], in_phase, modules=[_CASADI])
+    return ca.vertcat(*(ca.SX(v) if isinstance(v, (int, float)) else v for v in function(phi)))
 
 
 def _torus_sx(phi: ca.SX, c: ca.SX) -> ca.SX:
@@ -60,20 +102,20 @@ def _names(which: int, index: int) -> str:
         return "φ"
     if which == 1:
         return f"the torus's coefficient {index}"
-    if index >= PARAMETERS + 2:
-        return f"the offset δ of core[{index - PARAMETERS - 2}]"
-    return ("ω", "νh")[index - PARAMETERS] if index >= PARAMETERS else _input_name(2, index)
+    if index > PARAMETERS:
+        return f"the offset δ of core[{index - PARAMETERS - 1}]"
+    return "νh" if index == PARAMETERS else _input_name(2, index)
 
 
 @cache
-def _phase_function(substeps: int, components: tuple[sp.Expr, ...]) -> ca.Function:
-    """(φ, coefficients ‖ τ, params ‖ (ω, νh) ‖ δ) → (X̃(φ), r, d(φ, δ), ∂F/∂x column-major)."""
+def _phase_function(substeps: int, components: tuple[sp.Expr, ...], base: sp.Expr) -> ca.Function:
+    """(φ, coefficients ‖ τ, params ‖ νh ‖ δ) → (X̃(φ), r, d(φ, δ), ∂F/∂x column-major)."""
     phi, c = ca.SX.sym("phi"), ca.SX.sym("c", COEFFICIENTS + CORE)
-    rest = ca.SX.sym("p", PARAMETERS + 2 + CORE)
-    params, omega, step = rest[:PARAMETERS], rest[PARAMETERS], rest[PARAMETERS + 1]
-    row = ca.vertcat(_reference(components, phi / omega), LINK["measured"])
+    rest = ca.SX.sym("p", PARAMETERS + 1 + CORE)
+    params, step = rest[:PARAMETERS], rest[PARAMETERS]
+    row = ca.vertcat(_reference(components, base, phi), LINK["measured"])
     here = _torus_sx(phi, c)
-    after, jacobian = _closed(substeps)[1](here + rest[PARAMETERS + 2:], row, params)
+    after, jacobian = _closed(substeps)[1](here + rest[PARAMETERS + 1:], row, params)
     return ca.Function("phase_tick", [phi, c, rest],
                        [here, row, after - _torus_sx(phi + step, c), jacobian])
 
@@ -88,10 +130,19 @@ def coefficients(value: arb | arb_series, n: int) -> list[arb]:
 
 @dataclass(frozen=True)
 class PhaseTick:
-    """The phase function in balls and in floats (CasADi)."""
+    """The phase function in balls and in floats (CasADi), for the phase φ = ω₀t."""
 
     balls: BALL
     floats: ca.Function
+    base: sp.Expr  # ω₀, exact
+
+    @property
+    def omega(self) -> float:
+        return float(self.base)
+
+    def step(self, h: float) -> arb:
+        """νh = ω₀h, a ball (h the tick's float)."""
+        return _ball(self.base) * arb(h)
 
     def taylor(self, phi: arb, torus: Sequence[arb], rest: Sequence[arb], offset: Sequence[arb],
                n: int) -> tuple[list[list[arb]], list[list[arb]]]:
@@ -104,17 +155,18 @@ class PhaseTick:
 
 
 @cache
-def _compiled(substeps: int, components: tuple[sp.Expr, ...], turns: bool) -> PhaseTick:
-    function = _phase_function(substeps, components)
-    return PhaseTick(compile_balls(function, _names, turns=turns), function)
+def _compiled(substeps: int, components: tuple[sp.Expr, ...], base: sp.Expr, turns: bool) -> PhaseTick:
+    function = _phase_function(substeps, components, base)
+    return PhaseTick(compile_balls(function, _names, turns=turns), function, base)
 
 
-def phase_tick(design: Design, turns: bool = True) -> PhaseTick | None:
+def phase_tick(design: Design, turns: bool = True) -> PhaseTick | str:
     """The design's phase function, compiled once per process (with `turns`, its heading
-    wraps taken modulo 2π, `balls._turn`); None when its reference is not a formula in t
-    (waypoints)."""
-    components = getattr(reference_trajectory(design), "components", None)
-    if components is None:
-        return None
-    return _compiled(design.simulation.substeps, tuple(components[:8]), turns)
+    wraps taken modulo 2π, `balls._turn`), or why its reference has none (not a formula in
+    t, or of frequencies in no whole ratios)."""
+    trajectory = reference_trajectory(design)
+    base = base_frequency(trajectory)
+    if isinstance(base, str):
+        return base
+    return _compiled(design.simulation.substeps, tuple(trajectory.components[:8]), base, turns)
 
