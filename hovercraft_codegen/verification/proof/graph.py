@@ -215,8 +215,8 @@ def cover(phase: PhaseTick, torus: Torus, params: np.ndarray, field: MetricField
 
 CELLS = 256       # phase cells: each 2π/N wide
 RADIUS = 3e-6     # the tube's radius r in the metric's norm
-RHO = 0.99975     # the proved rate per tick
-RHO_METRIC = 0.9997  # the metric's weight ρ_M (ρ − ρ_M the margin (b) works in)
+RHO = 0.99966     # the proved rate per tick
+RHO_METRIC = 0.99962  # the metric's weight ρ_M (ρ − ρ_M the margin (b) works in)
 
 
 def torus_steps(design: Design, tick: Tick, flight: AnalysedFlight, *, bits: int,
