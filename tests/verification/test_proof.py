@@ -16,15 +16,23 @@ import pytest
 import sympy as sp
 
 pytest.importorskip("flint")
-from flint import arb, arb_mat  # noqa: E402
+from flint import arb, arb_mat, arb_series  # noqa: E402
 
+from hovercraft_codegen.analysis.trajectory import reference_trajectory  # noqa: E402
 from hovercraft_codegen.cli import main  # noqa: E402
 from hovercraft_codegen.design import load_design  # noqa: E402
 from hovercraft_codegen.verification import proof  # noqa: E402
 from hovercraft_codegen.verification.analysed_loops import fly  # noqa: E402
 from hovercraft_codegen.verification.proof import graph, taylor, torus  # noqa: E402
 from hovercraft_codegen.verification.proof import phase as phase_module  # noqa: E402
-from hovercraft_codegen.verification.proof.balls import balls, closed_tick, precision  # noqa: E402
+from hovercraft_codegen.verification.proof.balls import (  # noqa: E402
+    Undecided,
+    balls,
+    closed_tick,
+    compile_balls,
+    precision,
+    terms,
+)
 from hovercraft_codegen.verification.proof.hover import FREE, mirrored  # noqa: E402
 from hovercraft_codegen.verification.proof.phase import phase_tick  # noqa: E402
 from hovercraft_codegen.verification.sampled import nominal_flight, nominal_outcome  # noqa: E402
@@ -197,18 +205,67 @@ def test_the_metrics_taylor_form_is_the_fields_value_and_slope(ellipse_torus):
     assert all(third[i, j].contains(arb(float(inside[i, j]))) for i in range(15) for j in range(15))
 
 
-def test_a_matrix_form_is_positive_on_its_interval_just_inside_its_bound():
-    """positive_on proves 1 − c s² > 0 on |s| ≤ 1 for c = 0.49 (its bound: 1 − 2c), not
-    for c = 0.51; a form positive at both ends but not between, −0.1 + 1.1 s², is refused;
-    and a matrix form's congruence leaves a badly scaled but definite form provable."""
-    one = lambda *c: [arb_mat([[arb(v)]]) for v in c]  # noqa: E731
-    assert taylor.positive_on(one(1, 0, -0.49), 1.0) is None
-    assert taylor.positive_on(one(1, 0, -0.51), 1.0) == 0
-    assert taylor.positive_on(one(-0.1, 0, 1.1), 1.0) == 0
-    scaled = [arb_mat([[arb(1e4), arb(0)], [arb(0), arb(1)]]),
-              arb_mat([[arb(1e3), arb(0)], [arb(0), arb(0.1)]])]
-    assert taylor.positive_on(scaled, 0.5) is None  # 1e4 ± 500 and 1 ± 0.05: definite
-    assert taylor.positive_on(scaled, 11.0) == 0    # 1e4 − 1.1e4 < 0 at s = −11
+def _scalar(*coefficients):
+    return [arb_mat([[arb(v)]]) for v in coefficients]
+
+
+@pytest.mark.parametrize("form, half, proved", [
+    ((1, 0, -1.98), 0.5, True),    # 1 − c s² on |s| ≤ ½: proved iff 1 − c h² − c h² > 0, c < 2
+    ((1, 0, -2.02), 0.5, False),
+    ((1, 0, 0, 3.9), 0.5, True),   # 1 + a s³: slack ⌊3/2⌋ a h, proved iff 2 a h³ < 1, a < 4
+    ((1, 0, 0, 4.1), 0.5, False),  # (its worse end is s = −h)
+    ((-0.1, 0, 1.1), 1.0, False),  # positive at both ends, not between
+])
+def test_a_matrix_form_is_positive_on_its_interval_just_inside_its_bound(form, half, proved):
+    """positive_on's bound, Q(±h) − h² Σ ⌊k/2⌋ h^(k−2) ‖Q_k‖ ≻ 0, at literal thresholds."""
+    assert (taylor.positive_on(_scalar(*form), half) is None) == proved
+
+
+def test_a_badly_scaled_definite_form_is_proved_after_its_congruence():
+    """diag(1e4, 1) − s² diag(1e3, 0.1) on |s| ≤ 1 is definite (9000 and 0.9 at the ends).
+    Unscaled, the s² term's norm (1000) would swamp the small entry; relative to Q_0 it is
+    0.1 and the form is proved. At |s| ≤ 3.3 (1e4 − 1.089e4 < 0) it is refused."""
+    diagonal = lambda a, b: arb_mat([[arb(a), arb(0)], [arb(0), arb(b)]])  # noqa: E731
+    scaled = [diagonal(1e4, 1), diagonal(0, 0), diagonal(-1e3, -0.1)]
+    assert taylor.positive_on(scaled, 1.0) is None
+    assert taylor.positive_on(scaled, 3.3) is not None
+
+
+def test_the_tube_box_holds_the_tubes_ball(ellipse_torus, design):
+    """Over a cell, the box |δ_i| ≤ w holds every δ with ‖δ‖_M ≤ r: w ≥ r √(M⁻¹)_ii at the
+    cell's centre and ends, M the floating field (the extreme δ along e_i reaches it)."""
+    flight, _, fitted, _, field = ellipse_torus
+    settings = graph.Cover(graph.CELLS, graph.RADIUS, graph.RHO)
+    with precision(128):
+        metric = graph._Metric(field)
+        checker = graph._Checker(phase_tick(design), fitted, flight.params, metric, settings)
+        half = math.pi / graph.CELLS
+        box = checker.tube_box(metric.form(arb(1.0), half), half)
+        small = torus.MetricField(np.zeros_like(field.coefficients))  # M = I/4: reach 2r
+        small.coefficients[0, [i for i, (a, b) in enumerate(zip(*np.triu_indices(15))) if a == b]] = 0.25
+        quarter = graph._Metric(small)
+        small_box = checker.tube_box(quarter.form(arb(1.0), half), half)
+    width = float(box[0].rad())
+    for phase in (1.0 - half, 1.0, 1.0 + half):
+        reach = graph.RADIUS * np.sqrt(np.diag(np.linalg.inv(field.at(phase))))
+        assert np.all(width >= reach) and width < 2 * reach.max()
+    assert 2 * graph.RADIUS <= float(small_box[0].rad()) < 3 * graph.RADIUS
+
+
+def test_the_scalar_forms_arithmetic_on_literals():
+    """Products, combinations, Horner's rule, a form's range (even powers in [0, h^k]) and
+    the Frobenius bound, against values worked by hand."""
+    mid = lambda values: [float(v.mid()) for v in values]  # noqa: E731
+    assert mid(taylor.product([arb(1), arb(2)], [arb(3), arb(4)])) == [3, 10, 8]
+    assert mid(taylor.combine(arb(2), [arb(1), arb(1)], arb(3), [arb(1)])) == [5, 2]
+    assert float(taylor.at([arb(1), arb(2), arb(3)], arb(2)).mid()) == 17
+    span = taylor.over([arb(1), arb(1), arb(1)], 0.5)  # 1 + s + s², |s| ≤ ½: [0.5, 1.75]
+    assert span.contains(arb(0.5)) and span.contains(arb(1.75))
+    low, high = float(span.mid() - span.rad()), float(span.mid() + span.rad())  # arb's radius: 30 bits
+    assert 0.5 - 1e-8 <= low and high <= 1.75 + 1e-8
+    norm = taylor.frobenius(arb_mat([[arb(3), arb(4)], [arb(0), arb(0, 1e-20)]]))
+    assert 5 <= float(norm.mid()) < 5 + 1e-12
+    assert phase_module.coefficients(arb(2), 3) == [arb(2), arb(0), arb(0)]
 
 
 @pytest.mark.parametrize("frequencies, base", [
@@ -238,6 +295,58 @@ def test_frequencies_in_no_whole_ratio_are_refused(frequencies, said):
     assert said in phase_module.base_frequency(trajectory)
 
 
+def test_the_expressions_reference_is_exactly_periodic_in_the_phase():
+    """`design/examples/expression.toml` (0.4 and 1.2 rad/s): ω₀ = 2/5, every sine's and
+    cosine's argument a whole multiple of φ, and the reference at φ + 2π is the reference at
+    φ, exactly (SymPy)."""
+    trajectory = reference_trajectory(load_design(EXAMPLES / "expression.toml"))
+    base = phase_module.base_frequency(trajectory)
+    assert base == sp.Rational(2, 5)
+    expressions = phase_module.in_phase(trajectory.components[:8], base)
+    phi = phase_module.PHI
+    for e in expressions:
+        for node in e.atoms(sp.sin, sp.cos):
+            assert (node.args[0] / phi).is_Integer, node
+        assert sp.simplify(e.subs(phi, phi + 2 * sp.pi) - e) == 0
+
+
+def test_the_ball_compiler_decides_fmin_fmax_and_comparisons_over_series():
+    """A literal SX function, fmin(x, 1) + fmax(x, 0) + (x < 0.5): on balls, on a Taylor
+    series (the branch taken over the whole ball, its derivative the branch's), and
+    undecided where the ball straddles a switch."""
+    x, y, z = ca.SX.sym("x"), ca.SX.sym("y"), ca.SX.sym("z")
+    f = ca.Function("f", [x, y, z], [ca.fmin(x, 1) + ca.fmax(x, 0) + (x < 0.5)])
+    walk = compile_balls(f)
+    value = lambda v: float(walk([v], [arb(0)], [arb(0)])[0][0].mid())  # noqa: E731
+    assert value(arb(2.0)) == 1 + 2 + 0 and value(arb(0.25)) == 0.25 + 0.25 + 1
+    assert value(arb(-1.0)) == -1 + 0 + 1
+    with terms(2):
+        series = walk([arb_series([arb(2.0, 0.1), 1])], [arb(0)], [arb(0)])[0][0]
+    assert [float(c.mid()) for c in series.coeffs()] == [3.0, 1.0]  # 1 + x: slope 1
+    for straddling in (arb(1.0, 0.1), arb(0.0, 0.1), arb(0.5, 0.1)):
+        with pytest.raises(Undecided):
+            walk([straddling], [arb(0)], [arb(0)])
+
+
+def test_the_forms_remainders_enclose_the_derivatives_over_the_cell(ellipse_torus, design):
+    """A cell's defect form's last coefficient holds d⁽⁸⁾/8! at the cell's centre and ends,
+    and its Jacobian form's last coefficient J⁽³⁾/3! there (thin walks at those points)."""
+    flight, _, fitted, _, field = ellipse_torus
+    phase, half = phase_tick(design), math.pi / graph.CELLS
+    settings = graph.Cover(graph.CELLS, graph.RADIUS, graph.RHO)
+    with precision(128):
+        checker = graph._Checker(phase, fitted, flight.params, graph._Metric(field), settings)
+        zero = [arb(0)] * 15
+        defect, jacobian = checker._forms(arb(2.0), half, zero)
+        for at in (2.0 - half, 2.0, 2.0 + half):
+            d, j = phase.taylor(arb(at), checker.torus, checker.rest, zero, graph.DEFECT_ORDER + 1)
+            assert all(form[-1].contains(thin[graph.DEFECT_ORDER]) for form, thin in zip(defect, d))
+            last = jacobian[-1]
+            assert all(last[i, k].contains(j[i + 15 * k][graph.JACOBIAN_ORDER])
+                       for i in range(15) for k in range(15))
+        assert max(float(v[-1].rad()) for v in defect) > 0
+
+
 def test_the_paper_ellipse_is_proved(design):
     """The whole torus of the paper's ellipse: every cell holds at its first check, the
     defect's bound below (1 − ρ) r, and the fibre exponent's bound is ln ρ / h."""
@@ -261,15 +370,16 @@ def test_the_torus_cells_need_the_wraps_taken_modulo_a_turn(ellipse_torus, desig
 
 
 def test_a_wrong_metric_or_tube_fails_the_cells(ellipse_torus, design):
-    """The identity metric, a tube too large for (b) and one too small for (a) each fail
-    on a cell, after its halvings, saying which check and where."""
+    """The identity metric, a tube too large for (b) and one too small for (a) (r = 1e-9:
+    (1 − ρ) r = 3.4e-13 against a defect of 3e-12, below r itself) each fail on a cell,
+    after its halvings, saying which check and where."""
     upper = np.zeros((2 * torus.METRIC_HARMONICS + 1, 120))
     upper[0, [i for i, (a, b) in enumerate(zip(*np.triu_indices(15))) if a == b]] = 1000.0
     wrong = _cells(design, ellipse_torus, [10], field=torus.MetricField(upper))
     assert "ρ²M − JᵀMJ ≻ 0 fails" in wrong.why and wrong.checked == graph.SPLITS + 1
     large = _cells(design, ellipse_torus, [10], graph.Cover(graph.CELLS, 1e-3, graph.RHO))
     assert "ρ²M − JᵀMJ ≻ 0 fails" in large.why
-    small = _cells(design, ellipse_torus, [10], graph.Cover(graph.CELLS, 1e-12, graph.RHO))
+    small = _cells(design, ellipse_torus, [10], graph.Cover(graph.CELLS, 1e-9, graph.RHO))
     assert "the defect" in small.why and "exceeds (1 − ρ) r" in small.why
 
 

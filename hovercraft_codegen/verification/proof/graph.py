@@ -127,11 +127,10 @@ class _Checker:
         nan, why not)."""
         where = f"phase {float(centre.mid()):.6f} ± {half:.2g}"
         own, image = self.metric.form(centre, half), self.metric.form(centre + self.step, half)
-        floor = self._floor(own, half)
-        if floor is None:
+        offset = self.tube_box(own, half)
+        if offset is None:
             return math.nan, (f"{where}: the metric is not proved ⪰ μI on the cell (μ: half its "
                               "least eigenvalue at the centre)")
-        offset = [arb(0, upper(arb(self.cover.radius) / arb(floor).sqrt()))] * CORE
         try:
             defect, jacobian = self._forms(centre, half, offset)
         except Undecided as why:
@@ -157,14 +156,16 @@ class _Checker:
         return (f"ρ²M − JᵀMJ ≻ 0 fails (Cholesky pivot {pivot}); the Jacobian's Taylor remainder "
                 f"coefficient reaches {_largest(jacobian[-1]):.2g}")
 
-    def _floor(self, own: taylor.Form, half: float) -> float | None:
-        """μ > 0 with M ⪰ μ I on the cell (half the least eigenvalue at the centre), or None."""
+    def tube_box(self, own: taylor.Form, half: float) -> list[arb] | None:
+        """Offsets |δ_i| ≤ r/√μ holding the tube's ball ‖δ‖_M(φ) ≤ r over the cell, μ > 0 with
+        M ⪰ μ I there (half the least eigenvalue at the centre); None when that fails."""
         least = float(np.linalg.eigvalsh(to_float(own[0])).min())
         if not least > 0:
             return None
         floor = least / 2
-        shifted = [own[0] - _identity(arb(floor)), *own[1:]]
-        return floor if taylor.positive_on(shifted, half) is None else None
+        if taylor.positive_on([own[0] - _identity(arb(floor)), *own[1:]], half) is not None:
+            return None
+        return [arb(0, upper(arb(self.cover.radius) / arb(floor).sqrt()))] * CORE
 
     def _forms(self, centre: arb, half: float, offset: list[arb]) -> tuple[list[list[arb]], list[arb_mat]]:
         """The defect's form per component (at δ = 0) and the Jacobian's (over the offsets)."""

@@ -27,7 +27,8 @@ from ...symbolic.expression import T
 from ..analysed_loops import CORE, LINK, PARAMETERS
 from .balls import BALL, _closed, _input_name, compile_balls, terms
 
-__all__ = ["HARMONICS", "PhaseTick", "phase_tick", "base_frequency", "basis", "coefficients"]
+__all__ = ["HARMONICS", "PhaseTick", "phase_tick", "base_frequency", "in_phase", "PHI", "basis",
+           "coefficients"]
 
 HARMONICS = 20  # of the phase, per component of the torus
 MAX_RATIO = 64  # the largest denominator of a frequency's ratio to the slowest
@@ -83,12 +84,18 @@ def _ball(value: sp.Expr) -> arb | None:
     return ball * arb.pi() if rest == sp.pi else ball
 
 
+PHI = sp.Symbol("phi")
+
+
+def in_phase(components: Sequence[sp.Expr], base: sp.Expr) -> list[sp.Expr]:
+    """The trajectory's expressions at t = φ/ω₀ (φ: PHI), exactly: each periodic function's
+    argument a whole multiple of φ plus its offset."""
+    return [sp.expand_mul(_exact(c).subs(T, PHI / base)) for c in components]
+
+
 def _reference(components: Sequence[sp.Expr], base: sp.Expr, phi: ca.SX) -> ca.SX:
-    """(p_d, ṗ_d, p̈_d, p⃛_d) of the trajectory's expressions in CasADi at t = φ/ω₀, the
-    substitution exact (each periodic function's argument a whole multiple of φ)."""
-    angle = sp.Symbol("phi")
-    in_phase = [sp.expand_mul(_exact(c).subs(T, angle / base)) for c in components]
-    function = sp.lambdify([angle], in_phase, modules=[_CASADI])
+    """(p_d, ṗ_d, p̈_d, p⃛_d) of the trajectory's expressions in CasADi at t = φ/ω₀."""
+    function = sp.lambdify([PHI], in_phase(components, base), modules=[_CASADI])
     return ca.vertcat(*(ca.SX(v) if isinstance(v, (int, float)) else v for v in function(phi)))
 
 
