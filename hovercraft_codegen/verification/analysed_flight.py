@@ -105,11 +105,17 @@ class AnalysedFlight:
         A = M - np.eye(n)
         _, values, rows = np.linalg.svd(A @ A)
         basis = rows[values < NEUTRAL * max(1.0, values[0])].T
-        turn = _rotation(self.s, r[0, :2])
-        if basis.shape[1] == 0 or np.linalg.norm(turn - basis @ (basis.T @ turn)) > \
-                1e-6 * np.linalg.norm(turn):
+        if basis.shape[1] == 0 or not _spans(basis, _rotation(self.s, r[0, :2])):
             return None
         return basis
+
+
+def _spans(basis: np.ndarray, direction: np.ndarray) -> bool:
+    """Whether `direction` lies in the span of the orthonormal `basis` (n × m), to 1e-6 of
+    its length. Written so that it holds only on a comparison that holds: a NaN in either
+    makes it False, never True."""
+    residual = np.linalg.norm(direction - basis @ (basis.T @ direction))
+    return bool(residual <= 1e-6 * np.linalg.norm(direction))
 
 
 def _rotation(state: np.ndarray, centre: np.ndarray) -> np.ndarray:
