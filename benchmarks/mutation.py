@@ -25,6 +25,7 @@ import platform
 import random
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -132,11 +133,14 @@ def rechecked(found: dict[str, str]) -> dict[str, str]:
 
 
 def recheck(found: dict[str, str]) -> dict[str, dict]:
-    """Run each survivor listed in mutation_recheck.toml against its tests, in mutants/ with
-    the mutant selected (MUTANT_UNDER_TEST) and a cache of its own (again only where an
-    earlier recheck with the same tests did not kill it); the exit codes."""
+    """Run each survivor listed in mutation_recheck.toml against its tests (the checkout's),
+    in mutants/ with the mutant selected (MUTANT_UNDER_TEST) and a cache of its own (again
+    only where an earlier recheck with the same tests did not kill it); the exit codes."""
     listed = tomllib.loads(RECHECK.read_text()) if RECHECK.is_file() else {}
     runs = recheck_runs()
+    # the tests as the checkout has them now, over mutmut's copy taken when the run began:
+    # those written for its survivors come after it (mutmut mutates none of them)
+    shutil.copytree(ROOT / "tests", ROOT / "mutants" / "tests", dirs_exist_ok=True)
     for name, tests in sorted(listed.items()):
         done = runs.get(name)
         if found.get(name) not in NOT_KILLED or (done and done["tests"] == tests
