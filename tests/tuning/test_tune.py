@@ -12,7 +12,7 @@ import pytest
 from hovercraft_codegen.analysis.conditions import certify, feasible_eps
 from hovercraft_codegen.cli import main
 from hovercraft_codegen.design import DesignError, load_design, parse_design
-from hovercraft_codegen.emit.kernels import tuning_parameters
+from hovercraft_codegen.emit.kernels import tuning_parameters, tuning_step
 from hovercraft_codegen.reports.tuning import no_winner
 from hovercraft_codegen.simulation.sim import run, simulate
 from hovercraft_codegen.simulation.tracking import error_gains
@@ -71,6 +71,18 @@ def test_candidate_batch_flies_like_the_generated_c(design):
     single = simulate(design, duration=10.0, scenario="constant")
     assert np.allclose(batch.errors["z1"][:, 0], single.errors["z1"], atol=1e-8)
     assert np.allclose(batch.errors["z1"][:, 1], single.errors["z1"], atol=1e-8)
+
+
+def test_the_tuning_step_takes_and_gives_the_step_kernels_names(design):
+    """The step kernel's interface, the gains as one more input (`params`): called by name,
+    its outputs are those of the call by position."""
+    step = tuning_step(design)
+    assert step.name_in() == ["y", "xhat", "r", "params"]
+    assert step.name_out() == ["u", "u_applied", "xhat_next"]
+    inputs = dict(y=[0.1, -0.2, 0.3, 0.05], xhat=np.linspace(-0.2, 0.2, 9), r=np.zeros(8),
+                  params=tuning_parameters(design))
+    named, positional = step(**inputs), step(*inputs.values())
+    assert all(np.array_equal(named[k], v) for k, v in zip(step.name_out(), positional))
 
 
 def test_the_c_tuning_step_flies_like_the_casadi_map(design):
