@@ -1,5 +1,5 @@
-"""The plant's RK4 kernels against SciPy's DOP853 at tight tolerances: one period, and the
-integration error over a flight."""
+"""The plant's RK4 kernels against SciPy's DOP853 at tight tolerances: one period (no
+disturbance, and one ramping within it), and the integration error over a flight."""
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -46,3 +46,24 @@ def test_plant_kernel_matches_scipy_for_one_period():
     assert np.allclose(x[0], exact, atol=1e-9)
     assert stage_fractions(2).tolist() == [0, 0.25, 0.5, 0.75, 1.0]
 
+
+
+def test_plant_kernel_matches_scipy_under_a_disturbance_ramping_within_the_period():
+    """f(t) = f0 + f1·t over one period of 4 substeps: each RK4 stage reads f at its own time
+    (the stage fractions 0, 1/8, …, 1 of the period), so the kernel meets DOP853 on the
+    forced field to 1e-9; one stage reading a neighbour's sample is 1.6e-4 off."""
+    plant = load_plant(4, 0.05)
+    x = np.array([[0.1, -0.2, 0.3, 0.1, 0.5, -0.4]])
+    u, theta = np.array([[0.7, 0.01]]), np.array([[0.5, 0.008]])
+    f0, f1 = np.array([0.3, -0.2, 0.5]), np.array([4.0, 3.0, -6.0])
+    times = 0.05 * np.arange(9) / 8
+    d = (f0 + f1 * times[:, None]).reshape(1, -1)
+    start = x[0].copy()
+    plant.step(x, u, theta, d)
+
+    def rhs(t, s):
+        f = f0 + f1 * t
+        return [s[2], s[3], 1.4 * np.cos(s[4]) + f[0], 1.4 * np.sin(s[4]) + f[1], s[5], 1.25 + f[2]]
+
+    exact = solve_ivp(rhs, (0, 0.05), start, rtol=1e-12, atol=1e-12, method="DOP853").y[:, -1]
+    assert np.abs(x[0] - exact).max() < 1e-9, np.abs(x[0] - exact).max()
