@@ -68,7 +68,7 @@ def test_a_direction_is_in_a_span_only_when_it_is_and_never_when_it_is_nan():
     0.999e-6 of the direction's length out of the span is tolerated and 1.001e-6 not; a NaN
     in the direction or the basis never passes (a comparison with NaN is False either way)."""
     basis = np.eye(3)[:, :2]
-    assert _spans(basis, np.array([3.0, -4.0, 0.0]))
+    assert _spans(basis, np.array([3.0, -4.0, 0.0])) and _spans(basis, np.zeros(3))  # 0: every span
     assert _spans(basis, np.array([3.0, -4.0, 0.999e-6 * 5]))
     assert not _spans(basis, np.array([3.0, -4.0, 1.001e-6 * 5]))
     assert not _spans(basis, np.array([0.0, 0.0, 1.0]))
