@@ -105,7 +105,8 @@ mutation: $(STAMP)
 	  names=$$($(BIN)/python benchmarks/mutation.py --sample $(MUTATION_SAMPLE) --seed $(MUTATION_SEED)) || exit 1; \
 	fi; \
 	$(MUTMUT) $$names && \
-	$(BIN)/python benchmarks/mutation.py --page docs/mutation-run.md --seconds $$(( $$(date +%s) - start ))
+	$(BIN)/python benchmarks/mutation.py --page docs/mutation-run.md --seconds $$(( $$(date +%s) - start )) \
+	  $(if $(MUTATION_SAMPLE),--sampled $(MUTATION_SAMPLE) --seed $(MUTATION_SEED))
 
 clean:
 	rm -rf $(VENV) build out mutants

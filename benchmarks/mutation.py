@@ -192,7 +192,12 @@ def killed_of(counts: Counter) -> tuple[int, int]:
 
 def wilson(killed: int, tested: int) -> tuple[float, float]:
     """The 95 % Wilson score interval of a proportion killed / tested."""
-    p, n = killed / tested, tested
+    return wilson_at(killed / tested, tested)
+
+
+def wilson_at(p: float, n: float) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a proportion p estimated from n (a sample size, or
+    an effective one)."""
     centre = (p + Z95**2 / (2 * n)) / (1 + Z95**2 / n)
     half = Z95 * math.sqrt(p * (1 - p) / n + Z95**2 / (4 * n * n)) / (1 + Z95**2 / n)
     return max(0.0, centre - half), min(1.0, centre + half)
@@ -212,20 +217,25 @@ def score(counts: Counter) -> str:
 
 def weighted_score(counts: dict[str, Counter]) -> str:
     """The score over all packages: each package's score weighted by its share of the
-    mutants (a stratified estimate), with its normal 95 % interval."""
+    mutants (a stratified estimate), with the 95 % Wilson interval at its effective sample
+    size (Korn and Graubard): p(1 − p) / variance, at most the mutants checked; where every
+    package's sample is all killed (or none), the variance is nil and the size is the
+    weights' (Kish's 1 / Σ w²/n), so that a sample without survivors is not read as certain."""
     sizes = {p: c["generated"] - c["equivalent"] for p, c in counts.items() if killed_of(c)[1]}
     if not sizes:
         return "—"
     total = sum(sizes.values())
-    estimate = variance = 0.0
+    estimate = variance = kish = checked = 0.0
     for package, size in sizes.items():
         killed, tested = killed_of(counts[package])
         p, w = killed / tested, size / total
         estimate += w * p
         variance += w * w * p * (1 - p) / tested
-    half = Z95 * math.sqrt(variance)
-    return (f"{100 * estimate:.1f}% ({100 * max(0.0, estimate - half):.1f}-"
-            f"{100 * min(1.0, estimate + half):.1f}%)")
+        kish += w * w / tested
+        checked += tested
+    n = min(checked, estimate * (1 - estimate) / variance if variance > 0 else 1 / kish)
+    low, high = wilson_at(estimate, n)
+    return f"{100 * estimate:.1f}% ({100 * low:.1f}-{100 * high:.1f}%)"
 
 
 def sample(names: list[str], per_package: int, seed: int) -> list[str]:
@@ -272,7 +282,7 @@ def survivors(found: dict[str, str], equivalent: dict[str, str]) -> list[str]:
                 else "its function is no longer in the source: removed since the run"
                 if found[name] == "removed" else found[name])
         rows.append(f"| `{name.split('.', 1)[1]}` | {path}:{line} | {what.replace('|', '∣')} | "
-                    f"{note} |")
+                    f"{note.replace('|', '∣')} |")
     return rows if len(rows) > 2 else ["None among the mutants checked."]
 
 
@@ -281,7 +291,17 @@ def selection() -> str:
     return shlex.join(config["pytest_add_cli_args"] + config["pytest_add_cli_args_test_selection"])
 
 
-def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | None) -> str:
+def drawn(found: dict[str, str], per_package: int, seed: int) -> str:
+    """The page's line on the sample: how it was drawn, and how many of it were checked."""
+    names = sample(list(found), per_package, seed)
+    checked = sum(found[n] != "not checked" for n in names)
+    return (f"- the sample: {per_package} mutants drawn at random from each package, seed {seed} "
+            f"(`make mutation MUTATION_SAMPLE={per_package} MUTATION_SEED={seed}`); "
+            f"{checked} of its {len(names)} checked")
+
+
+def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | None,
+         sampled: str | None = None) -> str:
     counts = tally(found, equivalent)
     checked = sorted({package_of(n) for n, s in found.items() if s != "not checked"})
     wall = f"{seconds / 60:.1f} min" if seconds else "not measured"
@@ -294,14 +314,15 @@ def page(found: dict[str, str], equivalent: dict[str, str], seconds: float | Non
         "killed / (killed + survived + no test reaches), the equivalent mutants left out. Where "
         "a package's mutants checked are a random sample (`make mutation MUTATION_SAMPLE=N`), "
         "its score is the sample's, with its 95 % Wilson interval, and the score of all is "
-        "each package's weighted by its number of mutants, with its 95 % interval.", "",
+        "each package's weighted by its number of mutants, with its 95 % Wilson interval at the "
+        "estimate's effective sample size.", "",
         f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; machine: "
         f"{platform.machine()}, {os.cpu_count()} cores, load {load:.1f} when written",
         f"- the tests of each mutant: those of `pytest {selection()}` that reach its function "
         "(mutmut's stats run)",
         f"- packages with mutants checked: {', '.join(checked) or 'none'}; "
         f"mutants checked: {sum(s != 'not checked' for s in found.values())} of {len(found)}; "
-        f"wall time of the runs: {wall}", "",
+        f"wall time of the runs: {wall}", *([sampled] if sampled else []), "",
         "## Score per package", "", *table(counts), "",
         "## Survivors", "", *survivors(found, equivalent), ""])
 
@@ -313,6 +334,9 @@ def main() -> None:
     parser.add_argument("--sample", type=int, metavar="N",
                         help="print N mutant names drawn from each package, and stop")
     parser.add_argument("--seed", type=int, default=0, help="the sample's seed (0)")
+    parser.add_argument("--sampled", type=int, metavar="N",
+                        help="the run checked a sample of N per package drawn with --seed: "
+                             "the page says so, and how many of it were checked")
     parser.add_argument("--recheck", action="store_true",
                         help="run the survivors listed in mutation_recheck.toml against their tests")
     args = parser.parse_args()
@@ -324,7 +348,8 @@ def main() -> None:
     found = statuses(ROOT / "mutants")
     if args.recheck:
         recheck(found)
-    text = page(removed(rechecked(found)), equivalent, args.seconds)
+    sampled = drawn(found, args.sampled, args.seed) if args.sampled else None
+    text = page(removed(rechecked(found)), equivalent, args.seconds, sampled)
     if args.page is not None:
         args.page.write_text(text)
     print(text)
