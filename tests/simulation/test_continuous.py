@@ -13,7 +13,8 @@ def test_the_continuous_loop_is_integrated_to_1e_6_of_every_state(design, monkey
     """One second of the nominal flight (its start: the observers' transient and the torque's
     saturation). The loop's own integration stays within 1e-6 of DOP853 at rtol = atol =
     1e-13 (it is about 1e-8 off); the same integration at scipy's default atol (1e-6) is about
-    1e-5 off (its tolerance is absolute where ω and ω̂ are large): the bound lies between."""
+    1e-5 off, most in ω (beside rtol = 1e-9, atol sets the tolerance of every state below 1000
+    in size): the bound lies between."""
     seen = {}
 
     def recorded(rhs, span, z0, **options):
