@@ -13,7 +13,6 @@ pytest.importorskip("flint")
 
 from hovercraft_codegen.design import load_design, parse_design  # noqa: E402
 from hovercraft_codegen.verification import proof  # noqa: E402
-from hovercraft_codegen.verification.proof import graph  # noqa: E402
 from hovercraft_codegen.verification.proof.result import Step  # noqa: E402
 from hovercraft_codegen.verification.sampled import nominal_flight  # noqa: E402
 
@@ -36,12 +35,14 @@ def test_a_delayed_nominal_scenario_is_not_proved_at_the_steady_flight():
 
 def test_a_waypoint_lap_of_no_whole_ticks_is_not_a_formula_in_t():
     """The waypoint lap closed at 28.01 s is 1260.45 ticks at 45 Hz: quasi-periodic, and its
-    reference (minimum-snap pieces) has no phase function: the torus fit is refused before
-    any tick is needed (tick None), no cell checked."""
+    reference (minimum-snap pieces) is no formula in t, so it has no phase: the proof stops
+    at the torus fit, saying so, no cell checked."""
     design = load_design(EXAMPLES / "waypoints.toml").replace(
         reference={"times": [0.0, 6.0, 11.0, 17.0, 22.0, 28.01]})
-    flight = nominal_flight(design)
-    assert flight.period_ticks is None
-    steps, cells = graph.torus_steps(design, None, flight, 28.01, bits=64)
-    assert steps == [Step("torus fit", False, "the reference is not a formula in t")]
-    assert cells == 0
+    assert nominal_flight(design).period_ticks is None
+    result = proof.prove(design)
+    (fit,) = result.steps
+    assert result.flight == "quasi-periodic" and result.cells == 0
+    assert fit.name == "torus fit" and fit.proved is False
+    assert fit.statement.startswith("the reference is not a formula")
+    assert result.verdict == f"not proved: torus fit: {fit.statement}"
