@@ -327,6 +327,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--page", type=Path, metavar="FILE.md",
                         help="also write the run as a Markdown page (docs/benchmark-run.md)")
     args = parser.parse_args(argv)
+    # every child starts as on a user's machine, writing bytecode: without it an editable
+    # install compiles the package again on every start
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     where = machine()
     start = time.perf_counter()
     results = {name: SECTIONS[name]() for name in (args.section or SECTIONS)}

@@ -4,7 +4,6 @@ modules (SymPy, CasADi, python-control, SciPy, matplotlib)."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -14,8 +13,6 @@ GENERATOR = ("sympy", "casadi", "control", "scipy", "matplotlib")
 LOAD = ("import sys, hovercraft_codegen as h; h.load_generated(); "
         f"print([m for m in {GENERATOR!r} if m in sys.modules])")
 REPEATS = 7
-# a user's machine writes bytecode: without it an editable install recompiles on every start
-USER_ENVIRONMENT = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def _best(code: str) -> tuple[float, str]:
@@ -24,7 +21,7 @@ def _best(code: str) -> tuple[float, str]:
     for _ in range(REPEATS + 1):
         start = time.perf_counter()
         out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
-                             text=True, env=USER_ENVIRONMENT).stdout.strip()
+                             text=True).stdout.strip()
         best = min(best, time.perf_counter() - start)
     return best, out
 

@@ -1,7 +1,6 @@
 """`verify --prove`'s cost: each proof in a fresh process on one core (imports, the tick's
 compilation to balls and the flight included), with the prover's progress on stderr; the
-targets are the hover ≤ 5 s and the paper's ellipse ≤ 10 min, each proved. The child writes
-bytecode, as on a user's machine (PYTHONDONTWRITEBYTECODE unset)."""
+targets are the hover ≤ 5 s and the paper's ellipse ≤ 10 min, each proved."""
 
 from __future__ import annotations
 
@@ -10,8 +9,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-
-from bench_import import USER_ENVIRONMENT
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = (  # (name, design, target s or None)
@@ -45,7 +42,7 @@ def _prove(design: Path) -> dict:
     """The child's figures; its stderr (the progress) passes through."""
     start = time.perf_counter()
     done = subprocess.run([sys.executable, "-c", CHILD, str(design)], cwd=ROOT, check=True,
-                          stdout=subprocess.PIPE, text=True, env=USER_ENVIRONMENT)
+                          stdout=subprocess.PIPE, text=True)
     return json.loads(done.stdout.splitlines()[-1]) | {"wall": time.perf_counter() - start}
 
 
