@@ -82,7 +82,7 @@ def test_the_tuning_step_takes_and_gives_the_step_kernels_names(design):
     inputs = dict(y=[0.1, -0.2, 0.3, 0.05], xhat=np.linspace(-0.2, 0.2, 9), r=np.zeros(8),
                   params=tuning_parameters(design))
     named, positional = step(**inputs), step(*inputs.values())
-    assert all(np.array_equal(named[k], v) for k, v in zip(step.name_out(), positional))
+    assert all(np.array_equal(named[k].full(), v.full()) for k, v in zip(step.name_out(), positional))
 
 
 def test_the_c_tuning_step_flies_like_the_casadi_map(design):
