@@ -142,7 +142,7 @@ def ellipse_torus(design):
     """The paper's ellipse: its steady flight, torus refined and metric field (floats)."""
     flight = nominal_flight(design)
     flight.window(int(round(design.simulation.steady_from / flight.h)))
-    tick = closed_tick(design.simulation.substeps, turns=True)
+    tick = closed_tick(design.simulation.substeps)
     fitted, residual = torus.refine(tick, flight, torus.fit_torus(flight, 2 * math.pi))
     return flight, tick, fitted, residual, torus.metric_field(tick, flight, fitted, graph.RHO_METRIC)
 

@@ -114,8 +114,7 @@ def _cyclic(design: Design, flight, kind: str, bits: int, lap_s: float | None,
                      f"{list(RADII)}" + (f", proved at {radius:g}" if radius else ""), cells)
     if lap_s is None or not math.isfinite(lap_s):
         return not_proved(kind, "steady flight", "the reference has no period", bits)
-    wrapped = closed_tick(design.simulation.substeps, turns=True)
-    steps, cells = torus_steps(design, wrapped, flight, bits=bits, progress=progress, settings=cover)
+    steps, cells = torus_steps(design, tick, flight, bits=bits, progress=progress, settings=cover)
     radius = next((s.figures.get("tube_radius") for s in steps if s.name == "invariant torus"), None)
     return Proof(kind, tuple(steps), bits, "the tube ‖X(φ) − X̃(φ)‖_M(φ) ≤ r over the phase"
                  + (f", r = {radius:g}" if radius else ""), cells)

@@ -222,11 +222,10 @@ class Tick:
 
 
 @cache
-def closed_tick(substeps: int, turns: bool = False) -> Tick:
-    """The closed tick of the loop that flies, compiled to balls once per process (with
-    `turns`: its wraps taken modulo 2π, `_turn`)."""
+def closed_tick(substeps: int) -> Tick:
+    """The closed tick of the loop that flies, compiled to balls once per process."""
     value, jacobian = _closed(substeps)
-    return Tick(compile_balls(value, turns=turns), compile_balls(jacobian, turns=turns), value, jacobian)
+    return Tick(compile_balls(value), compile_balls(jacobian), value, jacobian)
 
 
 def balls(values: Sequence[float] | np.ndarray, radius: float | Sequence[float] = 0.0) -> list[arb]:

@@ -88,11 +88,16 @@ class _Metric:
         self.coefficients = ball_matrix(field.coefficients)
         self.upper = list(zip(*np.triu_indices(CORE)))
 
-    def _taylor(self, phi: arb, k: int) -> arb_mat:
-        """M⁽ᵏ⁾/k! over the ball φ: d^k/dφ^k cos mφ = m^k cos(mφ + kπ/2), sin likewise."""
+    def _taylor(self, phi: arb, orders: range) -> list[arb_mat]:
+        """M⁽ᵏ⁾/k! over the ball φ for each k of `orders`: d^k/dφ^k cos mφ = m^k cos(mφ + kπ/2),
+        sin likewise (each cosine and sine evaluated once)."""
+        waves = [((m * phi).cos(), (m * phi).sin()) for m in range(1, METRIC_HARMONICS + 1)]
+        return [self._matrix(k, waves) for k in orders]
+
+    def _matrix(self, k: int, waves: list[tuple[arb, arb]]) -> arb_mat:
+        """M⁽ᵏ⁾/k! from the harmonics' cosines and sines."""
         cosines, sines = [], []
-        for m in range(1, METRIC_HARMONICS + 1):
-            c, s = (m * phi).cos(), (m * phi).sin()
+        for m, (c, s) in enumerate(waves, start=1):
             scale = arb(m) ** k / math.factorial(k)
             cosines.append(scale * (c, -s, -c, s)[k % 4])
             sines.append(scale * (s, c, -s, -c)[k % 4])
@@ -104,8 +109,8 @@ class _Metric:
 
     def form(self, centre: arb, half: float) -> taylor.Form:
         """M(centre + s) to order METRIC_ORDER, the last coefficient over |s| ≤ half."""
-        return [*(self._taylor(centre, k) for k in range(METRIC_ORDER)),
-                self._taylor(centre + arb(0, half), METRIC_ORDER)]
+        return [*self._taylor(centre, range(METRIC_ORDER)),
+                *self._taylor(centre + arb(0, half), range(METRIC_ORDER, METRIC_ORDER + 1))]
 
 
 def _identity(scale: arb) -> arb_mat:
@@ -224,7 +229,8 @@ def torus_steps(design: Design, tick: Tick, flight: AnalysedFlight, *, bits: int
                 progress: Progress | None = None, settings: Cover | None = None
                 ) -> tuple[list[Step], int]:
     """The torus fitted and refined, then its invariance proved over phase cells (see the
-    module's docstring); the cells used."""
+    module's docstring); the cells used. `tick` gives the fit and the metric field their
+    floating-point tick; the cells walk the phase function."""
     settings = settings or Cover(CELLS, RADIUS, RHO)
     phase = phase_tick(design)
     if isinstance(phase, str):

@@ -25,7 +25,7 @@ from .balls import Tick, Undecided, ball_matrix, balls, precision, upper
 from .linear import contraction
 from .result import Progress, Step
 
-__all__ = ["periodic_steps", "Ticks", "tube", "norm_bound", "cell_widths", "RHO_SHARE", "RADII", "SHOOT"]
+__all__ = ["periodic_steps", "Ticks", "tube", "norm_bound", "RHO_SHARE", "RADII", "SHOOT"]
 
 RHO_SHARE = 0.05           # ρ = a + RHO_SHARE (1 − a), a = |μ|^(1/N) the mean rate per tick
 RADII = (1e-10, 1e-12, 1e-14)  # tube radii tried, in the metric's norm
@@ -102,7 +102,7 @@ def norm_bound(d: list[arb], p: arb_mat) -> float:
     return math.nextafter(math.sqrt(upper((column.transpose() * p * column)[0, 0])), math.inf)
 
 
-def cell_widths(p: arb_mat, radius: float) -> list[float]:
+def _cell_widths(p: arb_mat, radius: float) -> list[float]:
     """Half-widths of a box holding the ball ‖v‖_P ≤ radius: radius (P⁻¹)_ii^½."""
     inverse = p.inv()
     return [radius * math.sqrt(upper(inverse[i, i])) for i in range(p.nrows())]
@@ -116,7 +116,7 @@ def _tube_step(lap: Ticks, k: int, centre: list[arb], target: list[arb], metrics
     slack = norm_bound(defect, metrics[1])
     if not slack + rho * radius <= radius:
         return f"tick {k}: the defect {slack:.3g} exceeds (1 − ρ) r = {(1 - rho) * radius:.3g}"
-    box = [c + arb(0, w) for c, w in zip(centre, cell_widths(metrics[0], radius))]
+    box = [c + arb(0, w) for c, w in zip(centre, _cell_widths(metrics[0], radius))]
     try:
         jacobian = lap.tick.balls(box, row, params)[1]
     except Undecided as why:

@@ -1,7 +1,8 @@
 """The closed tick along a torus of the quasi-periodic flight, as one function of the phase.
 
 For the torus X̃(φ) = c₀ + Σ_m (a_m cos mφ + b_m sin mφ) + τφ (τ the whole turns per lap of
-each heading) and the reference r(φ/ω) (ω = 2π / lap): the SX of `balls`' closed tick and
+each heading) and the reference r(φ/ω₀) (ω₀ its exact base frequency, t = φ/ω₀ substituted
+symbolically, so that it is 2π-periodic in φ): the SX of `balls`' closed tick and
 its Jacobian (the certificate's and the C's) composed with both, at an offset δ from the
 torus, giving X̃(φ), the reference row, d(φ, δ) = F(X̃(φ) + δ, φ) − X̃(φ + νh) (the defect
 at δ = 0) and ∂F/∂x (X̃(φ) + δ, φ), compiled once into straight-line Python over balls.
