@@ -183,7 +183,7 @@ GENERATED_PAGES = ("docs/design-reference.md", "docs/cli-reference.md")  # writt
 def test_the_readme_is_a_front_door(root):
     readme = (root / "README.md").read_text()
     assert len(readme.splitlines()) <= 150
-    assert "make        # main job" in readme and "make test   # the test suite (about 6 minutes" in readme
+    assert "make        # main job" in readme and "make test   # the test suite (6 to 7 minutes" in readme
     for link in re.findall(r"\]\((docs/[^)#]+)", readme):
         target = root / link
         assert target.exists() or link in GENERATED_PAGES, link
